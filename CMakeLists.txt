@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+project(trajopt_service VERSION 0.1.0 LANGUAGES CXX)
+
+# The main job is a Release build; tests use Debug (see deploy/test.sh).
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# Eigen at -O0 is 20-50x slower, which makes planning tests crawl; -O1 keeps
+# debug builds debuggable and asserts on.
+set(CMAKE_CXX_FLAGS_DEBUG "-O1 -g")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+set(TRAJOPT_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
+if(TRAJOPT_SANITIZE)
+  add_compile_options(-fsanitize=${TRAJOPT_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${TRAJOPT_SANITIZE})
+endif()
+
+option(TRAJOPT_BUILD_TESTS "Build the test suite" ON)
+option(TRAJOPT_BUILD_BENCH "Build the benchmarks" ON)
+
+# --- Third-party packages, all from Debian 12 (deploy/install-deps.sh) -------
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(absl CONFIG REQUIRED)
+# Double-precision Bullet: the float64 .pc adds -DBT_USE_DOUBLE_PRECISION,
+# without which the float64 libraries silently break the ABI.
+pkg_check_modules(BULLET64 REQUIRED IMPORTED_TARGET bullet-float64)
+find_package(urdfdom CONFIG REQUIRED)
+find_package(tinyxml2 CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)
+find_package(Qhull CONFIG REQUIRED)
+pkg_check_modules(FCL REQUIRED IMPORTED_TARGET fcl)
+pkg_check_modules(OMPL REQUIRED IMPORTED_TARGET ompl)
+find_package(yaml-cpp CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(fmt CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(Threads REQUIRED)
+
+# Warnings apply to project code only; third-party headers come in as SYSTEM
+# through imported targets.
+add_library(trajopt_warnings INTERFACE)
+target_compile_options(trajopt_warnings INTERFACE -Wall -Wextra -Werror)
+
+# trajopt_library(NAME SOURCES ... DEPS ...): one static library per folder.
+function(trajopt_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE trajopt_warnings)
+endfunction()
+
+add_subdirectory(engine)
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(client)
+if(TRAJOPT_BUILD_TESTS)
+  find_package(GTest CONFIG REQUIRED)
+  include(GoogleTest)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TRAJOPT_BUILD_BENCH)
+  find_package(benchmark CONFIG REQUIRED)
+  add_subdirectory(bench)
+endif()

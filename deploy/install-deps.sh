@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Installs exactly the Debian 12 packages that building, testing and running
+# trajopt-service need. Idempotent: when everything is present it only checks
+# (well under a second) and installs nothing.
+#
+# Why each group is here:
+#   toolchain        build-essential cmake pkg-config ccache
+#   engine           libeigen3-dev libbullet-dev (GJK/EPA signed distance)
+#                    liburdfdom-dev libtinyxml2-dev (URDF/SRDF) libassimp-dev
+#                    (OBJ/STL/DAE meshes) libqhull-dev (convex hulls)
+#                    libfcl-dev (independent collision validator)
+#                    libompl-dev (RRTConnect baseline in the benchmark)
+#                    libyaml-cpp-dev nlohmann-json3-dev (MoveIt YAML, TrajOpt JSON)
+#   service          libgrpc++-dev libprotobuf-dev protobuf-compiler
+#                    protobuf-compiler-grpc libspdlog-dev libcli11-dev
+#                    libcpp-httplib-dev (Prometheus /metrics: prometheus-cpp is
+#                    not packaged in Debian 12)
+#   tests/benchmarks libgtest-dev libgmock-dev libbenchmark-dev
+#                    coinor-libipopt-dev (reference QP backend for cross-checks)
+#                    python3-grpcio python3-grpc-tools (a second-language client)
+#                    prometheus (promtool and a real scraper) nginx-light (gRPC
+#                    load balancer for the multi-replica test)
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config ccache
+  libeigen3-dev libbullet-dev liburdfdom-dev libtinyxml2-dev libassimp-dev
+  libqhull-dev libfcl-dev libompl-dev libyaml-cpp-dev nlohmann-json3-dev
+  libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
+  libspdlog-dev libcli11-dev libcpp-httplib-dev
+  libgtest-dev libgmock-dev libbenchmark-dev coinor-libipopt-dev
+  python3-grpcio python3-grpc-tools prometheus nginx-light
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null || true)
+  [ "$status" = "installed" ] || missing+=("$p")
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps: missing packages: ${missing[*]}" >&2
+  echo "install-deps: run as root (sudo $0) to install them with apt-get" >&2
+  exit 1
+fi
+
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y --no-install-recommends "${missing[@]}"

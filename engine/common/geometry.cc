@@ -1,0 +1,86 @@
+#include "engine/common/geometry.h"
+
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+namespace trajopt {
+namespace {
+
+bool Positive(double v) { return std::isfinite(v) && v > 0; }
+
+// True when the points span three dimensions (not all on one plane), judged
+// relative to the extent of the set.
+bool SpansVolume(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 4) return false;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d ev = eig.eigenvalues();  // ascending
+  return ev(2) > 0 && ev(0) > 1e-12 * ev(2);
+}
+
+Status CheckHull(const ConvexHull* hull, std::string_view what) {
+  if (hull == nullptr || hull->vertices.empty()) {
+    return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no vertices", what));
+  }
+  for (const auto& v : hull->vertices) {
+    if (!v.allFinite()) {
+      return InvalidArgument("NON_FINITE_VALUE",
+                             fmt::format("{}: mesh has a non-finite vertex", what));
+    }
+  }
+  if (!SpansVolume(hull->vertices)) {
+    return InvalidArgument("DEGENERATE_MESH",
+                           fmt::format("{}: mesh needs at least 4 non-coplanar points", what));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+Status ValidateShape(const Shape& shape, std::string_view what) {
+  auto bad_size = [&](std::string_view field) {
+    return InvalidArgument("INVALID_SHAPE_SIZE",
+                           fmt::format("{}: {} must be positive and finite", what, field));
+  };
+  if (const auto* box = std::get_if<Box>(&shape)) {
+    for (int i = 0; i < 3; ++i) {
+      if (!Positive(box->size_m(i))) return bad_size("box size");
+    }
+  } else if (const auto* sphere = std::get_if<Sphere>(&shape)) {
+    if (!Positive(sphere->radius_m)) return bad_size("sphere radius");
+  } else if (const auto* cyl = std::get_if<Cylinder>(&shape)) {
+    if (!Positive(cyl->radius_m)) return bad_size("cylinder radius");
+    if (!Positive(cyl->length_m)) return bad_size("cylinder length");
+  } else if (const auto* cap = std::get_if<Capsule>(&shape)) {
+    if (!Positive(cap->radius_m)) return bad_size("capsule radius");
+    if (!(std::isfinite(cap->length_m) && cap->length_m >= 0)) return bad_size("capsule length");
+  } else if (const auto* mesh = std::get_if<Mesh>(&shape)) {
+    if (mesh->triangles == nullptr || mesh->triangles->triangles.empty()) {
+      return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", what));
+    }
+    return CheckHull(mesh->hull.get(), what);
+  } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {
+    return CheckHull(convex->hull.get(), what);
+  }
+  return absl::OkStatus();
+}
+
+Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what) {
+  if (!X.matrix().allFinite()) {
+    return InvalidArgument("NON_FINITE_VALUE",
+                           fmt::format("{}: pose has a non-finite entry", what));
+  }
+  const Eigen::Matrix3d R = X.linear();
+  if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || R.determinant() < 0) {
+    return InvalidArgument("INVALID_POSE", fmt::format("{}: rotation is not orthonormal", what));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace trajopt

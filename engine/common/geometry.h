@@ -1,0 +1,78 @@
+#pragma once
+// Shapes shared by robot links (engine/kinematics) and scene obstacles
+// (engine/collision). Plain immutable data: the collision layer builds its
+// Bullet objects from these, the independent validator its FCL objects, so the
+// two checkers share the geometry and nothing else.
+//
+// Frames follow the monogram convention: X_AB is the pose of frame B in A,
+// p_AQ the position of point Q in A.
+
+#include <array>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "engine/common/status.h"
+
+namespace trajopt {
+
+// Axis-aligned in its own frame, centred at the origin.
+struct Box {
+  Eigen::Vector3d size_m;  // full side lengths (x, y, z)
+};
+
+struct Sphere {
+  double radius_m = 0;
+};
+
+// Axis along z, centred at the origin.
+struct Cylinder {
+  double radius_m = 0;
+  double length_m = 0;
+};
+
+// Axis along z, centred at the origin; length_m excludes the two caps.
+struct Capsule {
+  double radius_m = 0;
+  double length_m = 0;
+};
+
+// A triangle mesh as loaded from a file (after scale). Kept for the
+// independent validator, which checks against the original triangles.
+struct TriangleMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+
+// The convex hull of a point set: vertices only (the optimizer's checker
+// needs support mappings, which the vertices give).
+struct ConvexHull {
+  std::vector<Eigen::Vector3d> vertices;
+};
+
+// A collision mesh of a link or an obstacle: the original triangles and
+// their convex hull. `source` names where it came from, for error messages.
+struct Mesh {
+  std::shared_ptr<const TriangleMesh> triangles;
+  std::shared_ptr<const ConvexHull> hull;
+  std::string source;
+};
+
+// A convex mesh obstacle given directly by its hull vertices.
+struct ConvexMesh {
+  std::shared_ptr<const ConvexHull> hull;
+};
+
+using Shape = std::variant<Box, Sphere, Cylinder, Capsule, Mesh, ConvexMesh>;
+
+// Checks sizes are positive and finite, hulls have >= 4 non-coplanar points;
+// `what` names the element in the error message.
+Status ValidateShape(const Shape& shape, std::string_view what);
+
+// Checks every entry of a pose is finite and its rotation orthonormal.
+Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what);
+
+}  // namespace trajopt

@@ -1,0 +1,161 @@
+#pragma once
+// The immutable robot model (Pinocchio's Model/Data split): one
+// `const RobotModel` per loaded robot, shared by every worker thread; each
+// worker keeps its own KinematicsState (kinematics_state.h).
+//
+// Every degree of freedom is a 1-DOF joint. Planar and floating virtual base
+// joints are expanded into chains of 1-DOF virtual joints in front of the root
+// (planar: x, y, yaw; floating: x, y, z, then yaw, pitch, roll about z, y, x),
+// so mobile bases (18-DOF PR2) and floating humanoids (Atlas) use the same
+// FK and Jacobian code as arms.
+
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "engine/common/geometry.h"
+#include "engine/common/status.h"
+
+namespace trajopt::kinematics {
+
+enum class JointType {
+  kFixed,
+  kRevolute,    // bounded rotation about `axis`
+  kContinuous,  // unbounded rotation about `axis` (limits are +-infinity)
+  kPrismatic,   // translation along `axis`
+};
+
+struct Joint {
+  std::string name;
+  JointType type = JointType::kFixed;
+  int parent_link = -1;
+  int child_link = -1;
+  Eigen::Isometry3d X_PJ = Eigen::Isometry3d::Identity();  // joint frame in parent link
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();         // unit, in the joint frame
+  // Index into the configuration vector; -1 for fixed and mimic joints.
+  int dof = -1;
+  // A mimic joint follows another: value = multiplier * q[mimic_dof] + offset.
+  int mimic_dof = -1;
+  double mimic_multiplier = 1.0;
+  double mimic_offset = 0.0;
+  bool is_virtual = false;  // added by BaseJoint, not in the URDF
+};
+
+// One collision element of a link, at pose X_LG in the link frame.
+struct CollisionGeometry {
+  Shape shape;
+  Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
+};
+
+struct Link {
+  std::string name;
+  int parent_joint = -1;  // -1 for the root
+  std::vector<CollisionGeometry> collision;
+};
+
+// A planning group from the SRDF: the DOFs it moves, in SRDF order.
+struct Group {
+  std::string name;
+  std::vector<int> dofs;
+  std::string tip_link;  // last link of a chain group; empty otherwise
+};
+
+// A named configuration of a group (SRDF group_state), one value per group DOF.
+struct GroupState {
+  std::string name;
+  std::string group;
+  Eigen::VectorXd values;
+};
+
+enum class BaseJoint {
+  kNone,      // the URDF root is fixed to the world
+  kPlanar,    // x, y, yaw in front of the root (mobile base)
+  kFloating,  // x, y, z, yaw, pitch, roll in front of the root (humanoid)
+};
+
+struct LoadOptions {
+  BaseJoint base = BaseJoint::kNone;
+  // Upper bound on the vertices of each link's convex hull; 0 keeps all hull
+  // vertices. Fewer vertices make GJK cheaper at a small loss of accuracy.
+  int max_hull_vertices = 0;
+};
+
+// What a robot is loaded from: the URDF and SRDF text and a way to read the
+// meshes the URDF names. Files on disk and meshes sent over the wire both
+// arrive here, so there is one loading path.
+struct RobotSource {
+  std::string urdf_xml;
+  std::string srdf_xml;  // empty: no SRDF
+  std::string name;      // used in error messages, e.g. the URDF's path
+  // Returns the bytes of the mesh named by `uri` (exactly as the URDF spells
+  // it), or an error naming the URI (not found, outside the model root, ...).
+  std::function<StatusOr<std::string>(std::string_view uri)> read_mesh;
+};
+
+// Reads a URDF (and optional SRDF, "" for none) from disk. Mesh URIs
+// (package://NAME/..., package://..., file://, relative) resolve against the
+// URDF's folder; one that resolves outside it (.., symlinks) is rejected.
+StatusOr<RobotSource> RobotSourceFromFiles(const std::string& urdf_path,
+                                           const std::string& srdf_path);
+
+class RobotModel {
+ public:
+  static StatusOr<std::shared_ptr<const RobotModel>> Load(const RobotSource& source,
+                                                          const LoadOptions& options = {});
+
+  const std::string& name() const { return name_; }
+
+  // Links in topological order: a parent precedes its children; 0 is the root.
+  const std::vector<Link>& links() const { return links_; }
+  // Joints in topological order; joint i's child is a link after its parent.
+  const std::vector<Joint>& joints() const { return joints_; }
+  int num_dofs() const { return static_cast<int>(dof_joint_.size()); }
+
+  // The joint that owns each DOF and its name.
+  int dof_joint(int dof) const { return dof_joint_[dof]; }
+  const std::string& dof_name(int dof) const { return joints_[dof_joint_[dof]].name; }
+  // Position limits (+-infinity for continuous and virtual translation DOFs).
+  const Eigen::VectorXd& lower_limits() const { return lower_; }
+  const Eigen::VectorXd& upper_limits() const { return upper_; }
+  // Velocity limits in rad/s or m/s (+infinity when the URDF gives none).
+  const Eigen::VectorXd& velocity_limits() const { return velocity_; }
+  // Zero, clamped into the limits.
+  const Eigen::VectorXd& default_configuration() const { return default_q_; }
+
+  std::optional<int> FindLink(std::string_view name) const;
+  std::optional<int> FindDof(std::string_view joint_name) const;
+  const Group* FindGroup(std::string_view name) const;
+  const std::vector<Group>& groups() const { return groups_; }
+  const GroupState* FindGroupState(std::string_view group, std::string_view name) const;
+  const std::vector<GroupState>& group_states() const { return group_states_; }
+
+  // The DOFs whose motion moves `link` (its ancestors' DOFs and the DOFs their
+  // mimic joints follow), ascending.
+  const std::vector<int>& supporting_dofs(int link) const { return supporting_dofs_[link]; }
+
+  // True when self-collision between the two links is not checked: the SRDF
+  // disables the pair, or the links are adjacent (joined by one joint).
+  bool SelfCollisionDisabled(int link_a, int link_b) const;
+
+ private:
+  RobotModel() = default;
+  friend class RobotModelBuilder;
+
+  std::string name_;
+  std::vector<Link> links_;
+  std::vector<Joint> joints_;
+  std::vector<int> dof_joint_;
+  Eigen::VectorXd lower_, upper_, velocity_, default_q_;
+  std::vector<Group> groups_;
+  std::vector<GroupState> group_states_;
+  std::vector<std::vector<int>> supporting_dofs_;
+  std::vector<std::vector<bool>> self_collision_disabled_;  // [link][link]
+};
+
+}  // namespace trajopt::kinematics

@@ -1,0 +1,27 @@
+# Tests mirror the tree: tests/<folder>/<name>_test.cc tests engine/<folder>/.
+# Data-dependent tests find ../shared through TRAJOPT_SHARED_DIR (set below to
+# the folder beside the checkout) and skip with a message when it is absent.
+
+add_library(trajopt_test_support STATIC support/shared_data.cc)
+target_include_directories(trajopt_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(trajopt_test_support PRIVATE
+  TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(trajopt_test_support PUBLIC GTest::gtest PRIVATE trajopt_warnings)
+
+# trajopt_test(NAME SOURCES ... DEPS ...): one GoogleTest binary in bin/.
+function(trajopt_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} trajopt_test_support GTest::gtest_main
+                        GTest::gmock trajopt_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "TRAJOPT_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(kinematics)
+add_subdirectory(collision)
+add_subdirectory(qp)
+add_subdirectory(sco)
+add_subdirectory(planning)
+add_subdirectory(server)

@@ -1,0 +1,47 @@
+#include "engine/common/geometry.h"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+namespace trajopt {
+namespace {
+
+TEST(ValidateShape, AcceptsPositiveSizes) {
+  EXPECT_TRUE(ValidateShape(Box{Eigen::Vector3d(1, 2, 3)}, "box").ok());
+  EXPECT_TRUE(ValidateShape(Sphere{0.1}, "s").ok());
+  EXPECT_TRUE(ValidateShape(Cylinder{0.1, 0.5}, "c").ok());
+  EXPECT_TRUE(ValidateShape(Capsule{0.1, 0.0}, "cap").ok());
+}
+
+TEST(ValidateShape, RejectsZeroNegativeAndNonFiniteSizesNamingTheElement) {
+  Status s = ValidateShape(Box{Eigen::Vector3d(1, 0, 3)}, "scene 'a': object 'shelf'");
+  EXPECT_EQ(ReasonOf(s), "INVALID_SHAPE_SIZE");
+  EXPECT_NE(s.message().find("object 'shelf'"), std::string::npos);
+  EXPECT_FALSE(ValidateShape(Sphere{-1}, "s").ok());
+  EXPECT_FALSE(ValidateShape(Cylinder{std::nan(""), 1}, "c").ok());
+  EXPECT_FALSE(ValidateShape(Sphere{std::numeric_limits<double>::infinity()}, "s").ok());
+}
+
+TEST(ValidateShape, RejectsCoplanarHulls) {
+  auto hull = std::make_shared<ConvexHull>();
+  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.5, 0}};
+  Status s = ValidateShape(ConvexMesh{hull}, "hull");
+  EXPECT_EQ(ReasonOf(s), "DEGENERATE_MESH");
+  hull->vertices.push_back({0, 0, 1});
+  EXPECT_TRUE(ValidateShape(ConvexMesh{hull}, "hull").ok());
+}
+
+TEST(ValidatePose, RejectsNonFiniteAndNonOrthonormal) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  EXPECT_TRUE(ValidatePose(X, "p").ok());
+  X.translation().x() = std::nan("");
+  EXPECT_EQ(ReasonOf(ValidatePose(X, "p")), "NON_FINITE_VALUE");
+  X = Eigen::Isometry3d::Identity();
+  X.linear()(0, 0) = 2;
+  EXPECT_EQ(ReasonOf(ValidatePose(X, "p")), "INVALID_POSE");
+}
+
+}  // namespace
+}  // namespace trajopt
