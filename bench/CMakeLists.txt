@@ -1,0 +1,12 @@
+# Google Benchmark micro-benchmarks (one binary per layer) and the planning
+# benchmark runner. Run them from a Release build; figures go in README.md.
+
+# trajopt_benchmark(NAME SOURCES ... DEPS ...): a Google Benchmark binary in bin/.
+function(trajopt_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark trajopt_warnings)
+endfunction()
+
+# One line per layer below; each owner edits only its own line.
