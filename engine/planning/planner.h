@@ -1,0 +1,155 @@
+#pragma once
+// The engine's facade: plan one trajectory for a planning group of a loaded
+// robot among a scene's obstacles (the paper's arm planning, Sec. V-VII).
+// Everything the service, the CLI and the benchmark need goes through here.
+//
+// One Planner per worker thread: it owns the per-worker workspaces
+// (kinematics state, collision world, QP solver) and is not thread-safe;
+// the RobotModel it points at is immutable and shared.
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "engine/collision/scene.h"
+#include "engine/common/status.h"
+#include "engine/kinematics/robot_model.h"
+#include "engine/sco/optimizer.h"
+
+namespace trajopt::planning {
+
+// Goal as a joint configuration, one value per group DOF.
+struct JointGoal {
+  Eigen::VectorXd positions;
+};
+
+// Goal as the pose of a link frame (Eq. 29: the log-map error of X_WT^-1 X_WL,
+// weighted per axis), imposed at the last time step.
+struct PoseGoal {
+  std::string link;
+  Eigen::Isometry3d X_WT = Eigen::Isometry3d::Identity();  // target pose in world
+  Eigen::Vector3d position_weights = Eigen::Vector3d::Ones();
+  Eigen::Vector3d rotation_weights = Eigen::Vector3d::Ones();
+};
+
+using Goal = std::variant<JointGoal, PoseGoal>;
+
+// Keeps the body vector axis_L of `link` within tolerance_rad of the world
+// direction direction_W at every step (Sec. VII-B, e.g. carrying a cup upright).
+struct OrientationConstraint {
+  std::string link;
+  Eigen::Vector3d axis_L = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d direction_W = Eigen::Vector3d::UnitZ();
+  double tolerance_rad = 0.0;
+};
+
+// Caps the Cartesian speed of a link's origin: |p(t+1) - p(t)| <= max_step_m
+// per time step (the original TrajOpt `cart_vel`).
+struct CartesianVelocityLimit {
+  std::string link;
+  double max_step_m = 0.0;
+};
+
+struct CollisionOptions {
+  bool enabled = true;
+  // Swept-volume collision between consecutive steps (Eq. 21-27); false:
+  // discrete collision at each step only (Eq. 16).
+  bool continuous = true;
+  bool self_collision = true;
+  // d_safe: the hinge |d_safe - sd|+ is zero beyond this clearance.
+  double safety_margin_m = 0.01;
+  // Per-link d_safe overrides, by link name.
+  std::map<std::string, double> link_safety_margins_m;
+  // Pairs farther apart than safety margin + this are not linearized.
+  double check_distance_m = 0.05;
+  // Penalty coefficient of each collision hinge (multiplied by mu).
+  double coeff = 20.0;
+};
+
+enum class InitKind {
+  kStationary,    // every step at the start
+  kStraightLine,  // linear interpolation in joint space, start to goal
+  kGiven,         // PlanRequest::initial_trajectory
+  kMultiInit,     // a portfolio: straight line, then start-waypoint-goal paths (Sec. VIII)
+};
+
+struct PlanRequest {
+  std::string group;
+  // Start configuration, one value per group DOF; DOFs outside the group are
+  // held at `fixed_positions` (full-size; empty: the model's default).
+  Eigen::VectorXd start;
+  Eigen::VectorXd fixed_positions;
+  Goal goal;
+  // Number of waypoints T including start and goal.
+  int num_steps = 20;
+  double joint_velocity_coeff = 1.0;      // Eq. 2: sum of squared displacements
+  double joint_acceleration_coeff = 0.0;  // sum of squared second differences
+  // Per-DOF cap on |q(t+1) - q(t)| derived from velocity limits; <= 0 disables.
+  double max_step_time_s = 0.0;
+  std::vector<OrientationConstraint> orientation_constraints;
+  std::vector<CartesianVelocityLimit> cartesian_velocity_limits;
+  CollisionOptions collision;
+  InitKind init = InitKind::kMultiInit;
+  Eigen::MatrixXd initial_trajectory;  // T x K, for kGiven
+  // Threads one plan may use for the multi-init portfolio.
+  int threads = 1;
+  sco::ScoOptions sco;
+};
+
+// Where the independent validator found the first contact.
+struct Contact {
+  double time = 0;  // waypoint index + fraction of the segment
+  std::string link;
+  std::string other;  // obstacle id or link name
+  double depth_m = 0;
+};
+
+struct PlanResult {
+  std::vector<std::string> joint_names;  // the group's DOFs
+  Eigen::MatrixXd trajectory;            // T x K, row t = waypoint t
+  // Success = collision_free && within_limits && start exact && goal reached
+  // within 1e-3 (rad, or m for pose goals).
+  bool success = false;
+  bool collision_free = false;  // from the independent FCL validator
+  bool within_limits = false;
+  std::optional<Contact> first_contact;
+  double goal_error = 0;
+  double path_length_rad = 0;  // sum of joint-space L2 segment lengths
+  sco::Termination termination = sco::Termination::kIterationLimit;
+  std::string message;
+  int iterations = 0;
+  int qp_solves = 0;
+  int inits_tried = 0;
+  std::map<std::string, double> violations;  // term name -> largest violation
+  std::chrono::duration<double> optimize_time{0};
+  std::chrono::duration<double> validate_time{0};
+  std::chrono::duration<double> total_time{0};
+};
+
+// Receives each SCO iteration; returning false stops the plan (kCancelled).
+using ProgressCallback = std::function<bool(const sco::IterationSummary&)>;
+
+class Planner {
+ public:
+  explicit Planner(std::shared_ptr<const kinematics::RobotModel> model);
+  ~Planner();
+
+  // Plans `request` in `scene`. Bad input (unknown group or link, wrong sizes,
+  // non-finite values, start or goal outside limits) is an error status naming
+  // the field; not converging is an OK result with an honest termination.
+  StatusOr<PlanResult> Plan(const collision::Scene& scene, const PlanRequest& request,
+                            const ProgressCallback& progress = {});
+
+ private:
+  std::shared_ptr<const kinematics::RobotModel> model_;
+};
+
+}  // namespace trajopt::planning
