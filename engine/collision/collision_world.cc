@@ -1,0 +1,161 @@
+#include "engine/collision/collision_world.h"
+
+#include <cstdint>
+#include <map>
+#include <utility>
+
+#include <BulletCollision/BroadphaseCollision/btDbvt.h>
+#include <fmt/format.h>
+
+namespace trajopt::collision {
+namespace {
+
+btDbvtVolume AabbOf(const btConvexShape& shape, const Eigen::Isometry3d& X_WO) {
+  btVector3 lo, hi;
+  shape.getAabb(ToBt(X_WO), lo, hi);
+  return btDbvtVolume::FromMM(lo, hi);
+}
+
+void* PieceTag(int piece) { return reinterpret_cast<void*>(static_cast<std::intptr_t>(piece)); }
+int PieceOf(const btDbvtNode* leaf) {
+  return static_cast<int>(reinterpret_cast<std::intptr_t>(leaf->data));
+}
+
+struct Collector : btDbvt::ICollide {
+  explicit Collector(std::vector<int>* out) : out(out) {}
+  void Process(const btDbvtNode* leaf) override { out->push_back(PieceOf(leaf)); }
+  std::vector<int>* out;
+};
+
+}  // namespace
+
+struct CollisionWorld::Impl {
+  struct Object {
+    std::string id;
+    Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+    std::vector<int> pieces;
+    bool live = false;
+  };
+
+  std::vector<Object> objects;
+  std::vector<Piece> pieces;
+  std::vector<btDbvtNode*> leaves;  // per piece; null once removed
+  std::map<std::string, int, std::less<>> by_id;
+  btDbvt tree;
+
+  Impl() = default;
+  // The tree's nodes belong to one tree: a copy rebuilds them.
+  Impl(const Impl& other) : objects(other.objects), pieces(other.pieces), by_id(other.by_id) {
+    leaves.assign(pieces.size(), nullptr);
+    for (size_t p = 0; p < pieces.size(); ++p) {
+      if (pieces[p].shape == nullptr) continue;
+      leaves[p] = tree.insert(AabbOf(*pieces[p].shape, objects[pieces[p].object].X_WO),
+                              PieceTag(static_cast<int>(p)));
+    }
+  }
+};
+
+CollisionWorld::CollisionWorld() : impl_(std::make_unique<Impl>()) {}
+CollisionWorld::~CollisionWorld() = default;
+CollisionWorld::CollisionWorld(const CollisionWorld& other)
+    : impl_(std::make_unique<Impl>(*other.impl_)) {}
+CollisionWorld& CollisionWorld::operator=(const CollisionWorld& other) {
+  if (this != &other) impl_ = std::make_unique<Impl>(*other.impl_);
+  return *this;
+}
+CollisionWorld::CollisionWorld(CollisionWorld&& other) noexcept = default;
+CollisionWorld& CollisionWorld::operator=(CollisionWorld&& other) noexcept = default;
+
+StatusOr<CollisionWorld> CollisionWorld::FromScene(const Scene& scene) {
+  TRAJOPT_RETURN_IF_ERROR(ValidateScene(scene));
+  CollisionWorld world;
+  for (const SceneObject& object : scene.objects) {
+    TRAJOPT_RETURN_IF_ERROR(world.AddObject(object));
+  }
+  return world;
+}
+
+Status CollisionWorld::AddObject(const SceneObject& object) {
+  if (object.id.empty()) {
+    return InvalidArgument("INVALID_OBJECT_ID", "collision object: id is empty");
+  }
+  const std::string what = fmt::format("collision object '{}'", object.id);
+  if (impl_->by_id.count(object.id) != 0) {
+    return InvalidArgument("DUPLICATE_OBJECT_ID", fmt::format("{}: id already in use", what));
+  }
+  TRAJOPT_RETURN_IF_ERROR(ValidatePose(object.X_WO, what));
+  TRAJOPT_ASSIGN_OR_RETURN(std::vector<ConvexShapePtr> shapes,
+                           MakeConvexPieces(object.shape, MeshUse::kTriangles, what));
+  const int index = static_cast<int>(impl_->objects.size());
+  Impl::Object& added = impl_->objects.emplace_back();
+  added.id = object.id;
+  added.X_WO = object.X_WO;
+  added.live = true;
+  for (ConvexShapePtr& shape : shapes) {
+    const int p = static_cast<int>(impl_->pieces.size());
+    impl_->leaves.push_back(impl_->tree.insert(AabbOf(*shape, object.X_WO), PieceTag(p)));
+    impl_->pieces.push_back(Piece{index, std::move(shape)});
+    added.pieces.push_back(p);
+  }
+  impl_->by_id.emplace(object.id, index);
+  return absl::OkStatus();
+}
+
+Status CollisionWorld::MoveObject(std::string_view id, const Eigen::Isometry3d& X_WO) {
+  const std::optional<int> index = FindObject(id);
+  const std::string what = fmt::format("collision object '{}'", id);
+  if (!index) return NotFound("UNKNOWN_OBJECT", fmt::format("{}: no such object", what));
+  TRAJOPT_RETURN_IF_ERROR(ValidatePose(X_WO, what));
+  Impl::Object& object = impl_->objects[*index];
+  object.X_WO = X_WO;
+  for (int p : object.pieces) {
+    btDbvtVolume volume = AabbOf(*impl_->pieces[p].shape, X_WO);
+    impl_->tree.update(impl_->leaves[p], volume);
+  }
+  return absl::OkStatus();
+}
+
+Status CollisionWorld::RemoveObject(std::string_view id) {
+  const std::optional<int> index = FindObject(id);
+  if (!index) {
+    return NotFound("UNKNOWN_OBJECT", fmt::format("collision object '{}': no such object", id));
+  }
+  Impl::Object& object = impl_->objects[*index];
+  for (int p : object.pieces) {
+    impl_->tree.remove(impl_->leaves[p]);
+    impl_->leaves[p] = nullptr;
+    impl_->pieces[p].shape.reset();
+  }
+  object.pieces.clear();
+  object.live = false;
+  impl_->by_id.erase(impl_->by_id.find(id));
+  return absl::OkStatus();
+}
+
+std::optional<int> CollisionWorld::FindObject(std::string_view id) const {
+  auto it = impl_->by_id.find(id);
+  if (it == impl_->by_id.end()) return std::nullopt;
+  return it->second;
+}
+
+int CollisionWorld::num_live_objects() const { return static_cast<int>(impl_->by_id.size()); }
+int CollisionWorld::object_capacity() const { return static_cast<int>(impl_->objects.size()); }
+bool CollisionWorld::is_live(int object) const { return impl_->objects[object].live; }
+const std::string& CollisionWorld::object_id(int object) const { return impl_->objects[object].id; }
+const Eigen::Isometry3d& CollisionWorld::X_WO(int object) const {
+  return impl_->objects[object].X_WO;
+}
+const CollisionWorld::Piece& CollisionWorld::piece(int piece) const { return impl_->pieces[piece]; }
+
+void CollisionWorld::PiecesNear(const Eigen::Vector3d& lo_W, const Eigen::Vector3d& hi_W,
+                                double margin_m, std::vector<int>* pieces) const {
+  pieces->clear();
+  const Eigen::Vector3d lo = lo_W.array() - margin_m;
+  const Eigen::Vector3d hi = hi_W.array() + margin_m;
+  const btDbvtVolume box =
+      btDbvtVolume::FromMM(btVector3(lo.x(), lo.y(), lo.z()), btVector3(hi.x(), hi.y(), hi.z()));
+  Collector collector(pieces);
+  impl_->tree.collideTV(impl_->tree.m_root, box, collector);
+}
+
+}  // namespace trajopt::collision

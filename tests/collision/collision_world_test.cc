@@ -1,0 +1,115 @@
+#include "engine/collision/collision_world.h"
+
+#include <algorithm>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+namespace trajopt::collision {
+namespace {
+
+SceneObject BoxAt(const std::string& id, double x, double y, double z, double size = 0.2) {
+  SceneObject object;
+  object.id = id;
+  object.shape = Box{Eigen::Vector3d::Constant(size)};
+  object.X_WO.translation() = Eigen::Vector3d(x, y, z);
+  return object;
+}
+
+std::vector<std::string> IdsNear(const CollisionWorld& world, const Eigen::Vector3d& p,
+                                 double margin) {
+  std::vector<int> pieces;
+  world.PiecesNear(p, p, margin, &pieces);
+  std::vector<std::string> ids;
+  for (int piece : pieces) ids.push_back(world.object_id(world.piece(piece).object));
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  return ids;
+}
+
+TEST(CollisionWorld, BroadphaseReturnsOnlyObjectsWithinTheMargin) {
+  Scene scene;
+  scene.objects = {BoxAt("near", 0.3, 0, 0), BoxAt("far", 2, 0, 0)};
+  auto world = CollisionWorld::FromScene(scene);
+  ASSERT_TRUE(world.ok()) << world.status();
+  // "near" spans x in [0.2, 0.4]: a point at the origin is 0.2 away.
+  EXPECT_TRUE(IdsNear(*world, Eigen::Vector3d::Zero(), 0.15).empty());
+  EXPECT_EQ(IdsNear(*world, Eigen::Vector3d::Zero(), 0.25), std::vector<std::string>{"near"});
+  EXPECT_EQ(IdsNear(*world, Eigen::Vector3d::Zero(), 2.0),
+            (std::vector<std::string>{"far", "near"}));
+}
+
+TEST(CollisionWorld, MovedAndRemovedObjectsLeaveTheBroadphase) {
+  CollisionWorld world;
+  ASSERT_TRUE(world.AddObject(BoxAt("crate", 0.3, 0, 0)).ok());
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(5, 0, 0);
+  ASSERT_TRUE(world.MoveObject("crate", far).ok());
+  EXPECT_TRUE(IdsNear(world, Eigen::Vector3d::Zero(), 0.5).empty());
+  EXPECT_EQ(IdsNear(world, Eigen::Vector3d(5, 0, 0), 0), std::vector<std::string>{"crate"});
+  EXPECT_EQ(world.X_WO(*world.FindObject("crate")).translation().x(), 5);
+
+  ASSERT_TRUE(world.RemoveObject("crate").ok());
+  EXPECT_TRUE(IdsNear(world, Eigen::Vector3d(5, 0, 0), 1).empty());
+  EXPECT_FALSE(world.FindObject("crate").has_value());
+  EXPECT_EQ(world.num_live_objects(), 0);
+  // The id is free again.
+  EXPECT_TRUE(world.AddObject(BoxAt("crate", 0, 0, 0)).ok());
+}
+
+TEST(CollisionWorld, CopiesShareShapesButMoveIndependently) {
+  CollisionWorld original;
+  ASSERT_TRUE(original.AddObject(BoxAt("crate", 0, 0, 0)).ok());
+  CollisionWorld copy = original;
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(5, 0, 0);
+  ASSERT_TRUE(copy.MoveObject("crate", far).ok());
+  EXPECT_EQ(IdsNear(original, Eigen::Vector3d::Zero(), 0), std::vector<std::string>{"crate"});
+  EXPECT_TRUE(IdsNear(copy, Eigen::Vector3d::Zero(), 0).empty());
+  EXPECT_EQ(original.piece(0).shape.get(), copy.piece(0).shape.get());
+}
+
+TEST(CollisionWorld, RejectsBadInputNamingTheObject) {
+  CollisionWorld world;
+  ASSERT_TRUE(world.AddObject(BoxAt("shelf", 0, 0, 0)).ok());
+
+  Status duplicate = world.AddObject(BoxAt("shelf", 1, 0, 0));
+  EXPECT_EQ(duplicate.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReasonOf(duplicate), "DUPLICATE_OBJECT_ID");
+  EXPECT_NE(duplicate.message().find("'shelf'"), std::string::npos);
+
+  Status degenerate = world.AddObject(BoxAt("plate", 0, 0, 0, 0.0));
+  EXPECT_EQ(ReasonOf(degenerate), "INVALID_SHAPE_SIZE");
+  EXPECT_NE(degenerate.message().find("'plate'"), std::string::npos);
+
+  SceneObject nan_pose = BoxAt("ghost", 0, 0, 0);
+  nan_pose.X_WO.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  Status non_finite = world.AddObject(nan_pose);
+  EXPECT_EQ(ReasonOf(non_finite), "NON_FINITE_VALUE");
+  EXPECT_NE(non_finite.message().find("'ghost'"), std::string::npos);
+  EXPECT_FALSE(world.FindObject("ghost").has_value());
+
+  Eigen::Isometry3d inf = Eigen::Isometry3d::Identity();
+  inf.translation().y() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(ReasonOf(world.MoveObject("shelf", inf)), "NON_FINITE_VALUE");
+
+  Status unknown = world.RemoveObject("table");
+  EXPECT_EQ(unknown.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(ReasonOf(unknown), "UNKNOWN_OBJECT");
+  EXPECT_NE(unknown.message().find("'table'"), std::string::npos);
+  EXPECT_EQ(ReasonOf(world.MoveObject("table", Eigen::Isometry3d::Identity())), "UNKNOWN_OBJECT");
+}
+
+TEST(ValidateScene, RejectsEmptyAndDuplicateIds) {
+  Scene scene;
+  scene.objects = {BoxAt("a", 0, 0, 0), BoxAt("a", 1, 0, 0)};
+  EXPECT_EQ(ReasonOf(ValidateScene(scene)), "DUPLICATE_OBJECT_ID");
+  EXPECT_EQ(ReasonOf(CollisionWorld::FromScene(scene).status()), "DUPLICATE_OBJECT_ID");
+  scene.objects = {BoxAt("", 0, 0, 0)};
+  EXPECT_EQ(ReasonOf(ValidateScene(scene)), "INVALID_OBJECT_ID");
+  scene.objects = {BoxAt("a", 0, 0, 0), BoxAt("b", 1, 0, 0)};
+  EXPECT_TRUE(ValidateScene(scene).ok());
+}
+
+}  // namespace
+}  // namespace trajopt::collision
