@@ -79,11 +79,42 @@ enum class BaseJoint {
   kFloating,  // x, y, z, yaw, pitch, roll in front of the root (humanoid)
 };
 
+// Virtual base DOFs, in this order, in front of the URDF root (stable names):
+//   kPlanar:   base_x, base_y (prismatic along world x, y), base_yaw (about z)
+//   kFloating: base_x, base_y, base_z, base_yaw, base_pitch, base_roll
+//              (X_W,root = T(x, y, z) Rz(yaw) Ry(pitch) Rx(roll))
+// The new root link is "<root>_base" (fixed to the world) and the links
+// between the virtual joints are "<root>_base_x", "<root>_base_y", ...
+// A URDF floating or planar joint J (parent P, child C) expands the same way:
+// joints J_x, J_y, (J_z), J_yaw, (J_pitch, J_roll), links "<C>_J_x", ...
+//
+// The SRDF's virtual_joint is recorded (srdf_virtual_joints()) but does not
+// add DOFs: LoadOptions::base decides. A group naming the SRDF virtual joint
+// gets all base DOFs (none when base is kNone).
 struct LoadOptions {
   BaseJoint base = BaseJoint::kNone;
   // Upper bound on the vertices of each link's convex hull; 0 keeps all hull
   // vertices. Fewer vertices make GJK cheaper at a small loss of accuracy.
+  // Decimation keeps a farthest-point subset of the hull vertices (the first
+  // is the one farthest from the centroid, each next one the farthest from
+  // those kept), so the reduced hull lies inside the full one.
   int max_hull_vertices = 0;
+};
+
+// An SRDF <virtual_joint>, as written (type: "fixed", "planar", "floating").
+struct SrdfVirtualJoint {
+  std::string name;
+  std::string type;
+  std::string parent_frame;
+  std::string child_link;
+};
+
+// A joint that moves a link, for the Jacobians: d(joint value)/d q[dof] is
+// `scale` (1 for the joint that owns the DOF, the multiplier for a mimic).
+struct JointSupport {
+  int joint = -1;
+  int dof = -1;
+  double scale = 1.0;
 };
 
 // What a robot is loaded from: the URDF and SRDF text and a way to read the
@@ -91,18 +122,27 @@ struct LoadOptions {
 // arrive here, so there is one loading path.
 struct RobotSource {
   std::string urdf_xml;
-  std::string srdf_xml;  // empty: no SRDF
-  std::string name;      // used in error messages, e.g. the URDF's path
+  std::string srdf_xml;   // empty: no SRDF
+  std::string name;       // used in error messages, e.g. the URDF's path
+  std::string srdf_name;  // used in SRDF error messages; empty: "<name> (SRDF)"
   // Returns the bytes of the mesh named by `uri` (exactly as the URDF spells
   // it), or an error naming the URI (not found, outside the model root, ...).
   std::function<StatusOr<std::string>(std::string_view uri)> read_mesh;
 };
 
-// Reads a URDF (and optional SRDF, "" for none) from disk. Mesh URIs
-// (package://NAME/..., package://..., file://, relative) resolve against the
-// URDF's folder; one that resolves outside it (.., symlinks) is rejected.
+// Reads a URDF (and optional SRDF, "" for none) from disk. Mesh URIs resolve
+// inside the model root (`model_root`, default "": the URDF's folder):
+//   package://NAME/rest  root/NAME/rest, else root/rest
+//   package://rest       root/rest
+//   file:///abs, /abs    the absolute path
+//   file://rel, rel      relative to the URDF's folder
+// A URI that resolves outside the root (.., symlinks) is rejected with
+// MESH_OUTSIDE_ROOT, a missing file with MESH_NOT_FOUND. The PR2's URDF sits
+// in pr2_description/urdf/ and names package://<pkg>/urdf/...: pass
+// pr2_description/ as the root.
 StatusOr<RobotSource> RobotSourceFromFiles(const std::string& urdf_path,
-                                           const std::string& srdf_path);
+                                           const std::string& srdf_path,
+                                           const std::string& model_root = "");
 
 class RobotModel {
  public:
@@ -138,6 +178,14 @@ class RobotModel {
   // The DOFs whose motion moves `link` (its ancestors' DOFs and the DOFs their
   // mimic joints follow), ascending.
   const std::vector<int>& supporting_dofs(int link) const { return supporting_dofs_[link]; }
+  // The moving joints (own DOF or mimic) between the root and `link`,
+  // root first; what the Jacobians sum over.
+  const std::vector<JointSupport>& supporting_joints(int link) const {
+    return supporting_joints_[link];
+  }
+
+  BaseJoint base_joint() const { return base_; }
+  const std::vector<SrdfVirtualJoint>& srdf_virtual_joints() const { return srdf_virtual_joints_; }
 
   // True when self-collision between the two links is not checked: the SRDF
   // disables the pair, or the links are adjacent (joined by one joint).
@@ -155,6 +203,9 @@ class RobotModel {
   std::vector<Group> groups_;
   std::vector<GroupState> group_states_;
   std::vector<std::vector<int>> supporting_dofs_;
+  std::vector<std::vector<JointSupport>> supporting_joints_;
+  BaseJoint base_ = BaseJoint::kNone;
+  std::vector<SrdfVirtualJoint> srdf_virtual_joints_;
   std::vector<std::vector<bool>> self_collision_disabled_;  // [link][link]
 };
 

@@ -1,0 +1,221 @@
+#include "engine/kinematics/mesh_loader.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <map>
+#include <memory>
+#include <utility>
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <fmt/format.h>
+#include <assimp/Importer.hpp>
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
+
+namespace trajopt::kinematics {
+namespace {
+
+std::string ExtensionOf(std::string_view uri) {
+  const auto dot = uri.rfind('.');
+  const auto slash = uri.rfind('/');
+  if (dot == std::string_view::npos || (slash != std::string_view::npos && dot < slash)) {
+    return "";
+  }
+  std::string ext(uri.substr(dot + 1));
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+// Merges the meshes below `node` into `out`, each vertex moved by the
+// accumulated node transform and scaled; welds vertices at equal positions so
+// that edges can be counted (STL repeats every vertex per face).
+class MeshMerger {
+ public:
+  MeshMerger(const aiScene& scene, const Eigen::Vector3d& scale) : scene_(scene), scale_(scale) {}
+
+  void Add(const aiNode& node, const aiMatrix4x4& X_WN) {
+    for (unsigned m = 0; m < node.mNumMeshes; ++m) {
+      const aiMesh& mesh = *scene_.mMeshes[node.mMeshes[m]];
+      std::vector<int> index(mesh.mNumVertices);
+      for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+        const aiVector3D p = X_WN * mesh.mVertices[v];
+        index[v] = Weld(Eigen::Vector3d(p.x * scale_.x(), p.y * scale_.y(), p.z * scale_.z()));
+      }
+      for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+        const aiFace& face = mesh.mFaces[f];
+        if (face.mNumIndices != 3) continue;  // points and lines carry no surface
+        const std::array<int, 3> t = {index[face.mIndices[0]], index[face.mIndices[1]],
+                                      index[face.mIndices[2]]};
+        if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;  // zero-area sliver
+        mesh_.triangles.push_back(t);
+      }
+    }
+    for (unsigned c = 0; c < node.mNumChildren; ++c) {
+      Add(*node.mChildren[c], X_WN * node.mChildren[c]->mTransformation);
+    }
+  }
+
+  TriangleMesh& mesh() { return mesh_; }
+
+ private:
+  int Weld(const Eigen::Vector3d& p) {
+    const std::array<double, 3> key = {p.x(), p.y(), p.z()};
+    auto [it, inserted] = welded_.try_emplace(key, static_cast<int>(mesh_.vertices.size()));
+    if (inserted) mesh_.vertices.push_back(p);
+    return it->second;
+  }
+
+  const aiScene& scene_;
+  Eigen::Vector3d scale_;
+  TriangleMesh mesh_;
+  std::map<std::array<double, 3>, int> welded_;
+};
+
+// Each edge of a closed or open 2-manifold surface borders at most two
+// triangles; more means fins or duplicated faces.
+Status CheckManifold(const TriangleMesh& mesh, std::string_view uri) {
+  std::map<std::pair<int, int>, int> edge_count;
+  for (const auto& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const int a = t[e], b = t[(e + 1) % 3];
+      const int count = ++edge_count[{std::min(a, b), std::max(a, b)}];
+      if (count > 2) {
+        const Eigen::Vector3d& pa = mesh.vertices[a];
+        const Eigen::Vector3d& pb = mesh.vertices[b];
+        return InvalidArgument(
+            "NON_MANIFOLD_MESH",
+            fmt::format("{}: mesh is not manifold: the edge ({}, {}, {})-({}, {}, {}) borders "
+                        "more than two triangles",
+                        uri, pa.x(), pa.y(), pa.z(), pb.x(), pb.y(), pb.z()));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector3d>& points,
+                                                 int count) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  std::vector<double> distance(points.size());
+  for (size_t i = 0; i < points.size(); ++i) distance[i] = (points[i] - centroid).squaredNorm();
+  std::vector<Eigen::Vector3d> kept;
+  kept.reserve(count);
+  while (static_cast<int>(kept.size()) < count) {
+    const size_t next = std::max_element(distance.begin(), distance.end()) - distance.begin();
+    kept.push_back(points[next]);
+    for (size_t i = 0; i < points.size(); ++i) {
+      distance[i] = std::min(distance[i], (points[i] - points[next]).squaredNorm());
+    }
+  }
+  return kept;
+}
+
+}  // namespace
+
+StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
+                                       std::string_view what) {
+  if (points.size() < 4) {
+    return InvalidArgument(
+        "DEGENERATE_MESH",
+        fmt::format("{}: mesh needs at least 4 non-coplanar points, has {}", what, points.size()));
+  }
+  std::vector<coordT> coords;
+  coords.reserve(points.size() * 3);
+  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
+
+  char* err_text = nullptr;
+  size_t err_size = 0;
+  FILE* err_file = open_memstream(&err_text, &err_size);
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  qh_zero(qh, err_file);
+  char options[] = "qhull";
+  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
+                                     /*ismalloc=*/False, options, nullptr, err_file);
+  ConvexHull hull;
+  if (exit_code == 0) {
+    for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
+      hull.vertices.emplace_back(vertex->point[0], vertex->point[1], vertex->point[2]);
+    }
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int cur_long = 0, tot_long = 0;
+  qh_memfreeshort(qh, &cur_long, &tot_long);
+  if (err_file != nullptr) std::fclose(err_file);
+  std::string qhull_message = err_text != nullptr ? std::string(err_text, err_size) : "";
+  std::free(err_text);
+  if (exit_code != 0) {
+    // qhull's first line names the problem ("QH6154 ... initial simplex is flat").
+    qhull_message = qhull_message.substr(0, qhull_message.find('\n'));
+    return InvalidArgument("DEGENERATE_MESH",
+                           fmt::format("{}: mesh needs at least 4 non-coplanar points (qhull: {})",
+                                       what, qhull_message));
+  }
+  if (max_vertices > 0 && static_cast<int>(hull.vertices.size()) > max_vertices) {
+    hull.vertices = FarthestPointSubset(hull.vertices, std::max(max_vertices, 4));
+  }
+  TRAJOPT_RETURN_IF_ERROR(ValidateShape(ConvexMesh{std::make_shared<ConvexHull>(hull)}, what));
+  return hull;
+}
+
+StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
+                        int max_hull_vertices) {
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(scale(i)) || scale(i) <= 0) {
+      return InvalidArgument("INVALID_SCALE",
+                             fmt::format("{}: mesh scale ({}, {}, {}) must be positive and finite",
+                                         uri, scale.x(), scale.y(), scale.z()));
+    }
+  }
+  const std::string hint = ExtensionOf(uri);
+  Assimp::Importer importer;
+  const aiScene* scene = nullptr;
+  try {
+    scene = importer.ReadFileFromMemory(
+        bytes.data(), bytes.size(), aiProcess_Triangulate | aiProcess_SortByPType, hint.c_str());
+  } catch (const std::exception& e) {
+    return InvalidArgument("MESH_PARSE_ERROR",
+                           fmt::format("{}: cannot read the mesh: {}", uri, e.what()));
+  }
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    return InvalidArgument("MESH_PARSE_ERROR", fmt::format("{}: cannot read the mesh: {}", uri,
+                                                           importer.GetErrorString()));
+  }
+  MeshMerger merger(*scene, scale);
+  merger.Add(*scene->mRootNode, aiMatrix4x4());
+  TriangleMesh& triangles = merger.mesh();
+  for (const auto& v : triangles.vertices) {
+    if (!v.allFinite()) {
+      return InvalidArgument("NON_FINITE_VALUE",
+                             fmt::format("{}: mesh has a non-finite vertex", uri));
+    }
+  }
+  if (triangles.triangles.empty()) {
+    return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", uri));
+  }
+  TRAJOPT_RETURN_IF_ERROR(CheckManifold(triangles, uri));
+  // Only vertices used by a triangle count for the hull.
+  std::vector<bool> used(triangles.vertices.size(), false);
+  for (const auto& t : triangles.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;
+  std::vector<Eigen::Vector3d> points;
+  for (size_t i = 0; i < used.size(); ++i) {
+    if (used[i]) points.push_back(triangles.vertices[i]);
+  }
+  TRAJOPT_ASSIGN_OR_RETURN(ConvexHull hull, ComputeConvexHull(points, max_hull_vertices, uri));
+  Mesh mesh;
+  mesh.triangles = std::make_shared<TriangleMesh>(std::move(triangles));
+  mesh.hull = std::make_shared<ConvexHull>(std::move(hull));
+  mesh.source = std::string(uri);
+  return mesh;
+}
+
+}  // namespace trajopt::kinematics

@@ -1,0 +1,722 @@
+#include "engine/kinematics/robot_model.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <set>
+#include <utility>
+
+#include <console_bridge/console.h>
+#include <fmt/format.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include "engine/kinematics/mesh_loader.h"
+#include "engine/kinematics/srdf.h"
+#include "engine/kinematics/urdf_structure.h"
+
+namespace trajopt::kinematics {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Keeps urdfdom's console messages out of stderr and puts the first error
+// into the Status instead.
+class CapturingOutputHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
+           int /*line*/) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error.empty()) {
+      first_error = text;
+    }
+  }
+  std::string first_error;
+};
+
+StatusOr<urdf::ModelInterfaceSharedPtr> ParseWithUrdfdom(const std::string& xml,
+                                                         std::string_view file) {
+  // console_bridge's output handler is process-wide.
+  static std::mutex mutex;
+  std::lock_guard<std::mutex> lock(mutex);
+  CapturingOutputHandler handler;
+  console_bridge::OutputHandler* previous = console_bridge::getOutputHandler();
+  console_bridge::useOutputHandler(&handler);
+  urdf::ModelInterfaceSharedPtr model;
+  std::string exception;
+  try {
+    model = urdf::parseURDF(xml);
+  } catch (const std::exception& e) {
+    exception = e.what();
+  }
+  console_bridge::useOutputHandler(previous);
+  if (model == nullptr) {
+    const std::string why = !exception.empty()             ? exception
+                            : !handler.first_error.empty() ? handler.first_error
+                                                           : "urdfdom rejected the file";
+    return InvalidArgument("URDF_PARSE_ERROR", fmt::format("{}: {}", file, why));
+  }
+  return model;
+}
+
+// Prefixes the message of a non-OK status, keeping its code and reason.
+Status Annotate(const Status& status, std::string_view prefix) {
+  Status out(status.code(), fmt::format("{}: {}", prefix, std::string(status.message())));
+  return WithReason(out, ReasonOf(status));
+}
+
+Status NonFinite(std::string_view file, std::string_view element, std::string_view field) {
+  return InvalidArgument("NON_FINITE_VALUE",
+                         fmt::format("{}: {}: {} is not finite", file, element, field));
+}
+
+bool Finite(const urdf::Vector3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+StatusOr<Eigen::Isometry3d> ToIsometry(const urdf::Pose& pose, std::string_view file,
+                                       std::string_view element) {
+  const urdf::Rotation& r = pose.rotation;
+  if (!Finite(pose.position) ||
+      !(std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.z) && std::isfinite(r.w))) {
+    return NonFinite(file, element, "origin");
+  }
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
+  X.linear() = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized().toRotationMatrix();
+  return X;
+}
+
+struct PendingMimic {
+  int joint;
+  std::string master;
+};
+
+}  // namespace
+
+class RobotModelBuilder {
+ public:
+  RobotModelBuilder(const RobotSource& source, const LoadOptions& options)
+      : source_(source),
+        options_(options),
+        file_(source.name.empty() ? "robot" : source.name),
+        srdf_file_(!source.srdf_name.empty() ? source.srdf_name : file_ + " (SRDF)"),
+        model_(new RobotModel()) {}
+
+  StatusOr<std::shared_ptr<const RobotModel>> Build() {
+    TRAJOPT_ASSIGN_OR_RETURN(tree_, urdf_structure::Check(source_.urdf_xml, file_));
+    TRAJOPT_ASSIGN_OR_RETURN(urdf_, ParseWithUrdfdom(source_.urdf_xml, file_));
+    model_->name_ = tree_.robot_name;
+    model_->base_ = options_.base;
+    TRAJOPT_RETURN_IF_ERROR(AddTree());
+    TRAJOPT_RETURN_IF_ERROR(AssignDofs());
+    TRAJOPT_RETURN_IF_ERROR(AddCollisionGeometry());
+    ComputeSupport();
+    TRAJOPT_RETURN_IF_ERROR(AddSrdf());
+    return std::shared_ptr<const RobotModel>(std::move(model_));
+  }
+
+ private:
+  // Virtual joints of a planar or floating joint, in chain order.
+  struct AxisJoint {
+    const char* suffix;
+    JointType type;
+    Eigen::Vector3d axis;
+  };
+
+  static std::vector<AxisJoint> Expansion(bool floating, const Eigen::Vector3d& plane_normal) {
+    if (floating) {
+      return {{"x", JointType::kPrismatic, Eigen::Vector3d::UnitX()},
+              {"y", JointType::kPrismatic, Eigen::Vector3d::UnitY()},
+              {"z", JointType::kPrismatic, Eigen::Vector3d::UnitZ()},
+              {"yaw", JointType::kContinuous, Eigen::Vector3d::UnitZ()},
+              {"pitch", JointType::kContinuous, Eigen::Vector3d::UnitY()},
+              {"roll", JointType::kContinuous, Eigen::Vector3d::UnitX()}};
+    }
+    // The plane's in-plane directions: world x, y for the usual normal z.
+    const Eigen::Vector3d n = plane_normal.normalized();
+    const Eigen::Vector3d u =
+        n.isApprox(Eigen::Vector3d::UnitZ()) ? Eigen::Vector3d::UnitX() : n.unitOrthogonal();
+    return {{"x", JointType::kPrismatic, u},
+            {"y", JointType::kPrismatic, n.cross(u)},
+            {"yaw", JointType::kContinuous, n}};
+  }
+
+  StatusOr<int> AddLink(const std::string& name, int parent_joint) {
+    if (!names_.insert("link:" + name).second) {
+      return InvalidArgument("DUPLICATE_NAME", fmt::format("{}: link '{}' is defined twice "
+                                                           "(an expanded virtual link clashes?)",
+                                                           file_, name));
+    }
+    const int index = static_cast<int>(model_->links_.size());
+    model_->links_.push_back(Link{name, parent_joint, {}});
+    link_index_[name] = index;
+    return index;
+  }
+
+  // Adds `joint` and then its child link named `child`; returns the child.
+  StatusOr<int> AddJointAndChild(Joint joint, const std::string& child) {
+    if (!names_.insert("joint:" + joint.name).second) {
+      return InvalidArgument("DUPLICATE_NAME",
+                             fmt::format("{}: joint '{}' is defined twice", file_, joint.name));
+    }
+    const int index = static_cast<int>(model_->joints_.size());
+    joint.child_link = static_cast<int>(model_->links_.size());
+    joint_index_[joint.name] = index;
+    model_->joints_.push_back(std::move(joint));
+    return AddLink(child, index);
+  }
+
+  // A planar or floating joint as a chain of 1-DOF joints named
+  // "<prefix>_x", ...; the last one's child is `child`.
+  StatusOr<int> AddExpanded(const std::string& prefix, bool floating,
+                            const Eigen::Vector3d& plane_normal, int parent,
+                            const Eigen::Isometry3d& X_PJ, const std::string& child,
+                            bool is_virtual) {
+    const auto axes = Expansion(floating, plane_normal);
+    std::vector<int> dofs_of_prefix;
+    int link = parent;
+    for (size_t i = 0; i < axes.size(); ++i) {
+      Joint j;
+      j.name = prefix + "_" + axes[i].suffix;
+      j.type = axes[i].type;
+      j.parent_link = link;
+      j.X_PJ = i == 0 ? X_PJ : Eigen::Isometry3d::Identity();
+      j.axis = axes[i].axis;
+      j.is_virtual = is_virtual;
+      const bool last = i + 1 == axes.size();
+      expanded_members_[prefix].push_back(static_cast<int>(model_->joints_.size()));
+      TRAJOPT_ASSIGN_OR_RETURN(link, AddJointAndChild(j, last ? child : child + "_" + j.name));
+    }
+    return link;
+  }
+
+  Status AddTree() {
+    const std::string& root = tree_.root;
+    int root_index = -1;
+    if (options_.base == BaseJoint::kNone) {
+      TRAJOPT_ASSIGN_OR_RETURN(root_index, AddLink(root, -1));
+    } else {
+      TRAJOPT_ASSIGN_OR_RETURN(const int world, AddLink(root + "_base", -1));
+      TRAJOPT_ASSIGN_OR_RETURN(
+          root_index,
+          AddExpanded("base", options_.base == BaseJoint::kFloating, Eigen::Vector3d::UnitZ(),
+                      world, Eigen::Isometry3d::Identity(), root, /*is_virtual=*/true));
+    }
+    std::multimap<std::string, const urdf_structure::JointEdge*> children;
+    for (const auto& j : tree_.joints) children.emplace(j.parent, &j);
+    // Depth-first, children in document order; a stack of (link, its index).
+    std::vector<std::pair<std::string, int>> stack = {{root, root_index}};
+    while (!stack.empty()) {
+      const auto [name, index] = stack.back();
+      stack.pop_back();
+      auto [begin, end] = children.equal_range(name);
+      std::vector<std::pair<std::string, int>> added;
+      for (auto it = begin; it != end; ++it) {
+        TRAJOPT_ASSIGN_OR_RETURN(const int child, AddUrdfJoint(*it->second, index));
+        added.emplace_back(it->second->child, child);
+      }
+      stack.insert(stack.end(), added.rbegin(), added.rend());
+    }
+    return absl::OkStatus();
+  }
+
+  StatusOr<int> AddUrdfJoint(const urdf_structure::JointEdge& edge, int parent) {
+    const urdf::JointConstSharedPtr u = urdf_->getJoint(edge.name);
+    const std::string element = fmt::format("joint '{}'", edge.name);
+    TRAJOPT_ASSIGN_OR_RETURN(const Eigen::Isometry3d X_PJ,
+                             ToIsometry(u->parent_to_joint_origin_transform, file_, element));
+    if (!Finite(u->axis)) return NonFinite(file_, element, "axis");
+    const Eigen::Vector3d axis(u->axis.x, u->axis.y, u->axis.z);
+    if (u->type == urdf::Joint::FLOATING || u->type == urdf::Joint::PLANAR) {
+      if (u->type == urdf::Joint::PLANAR && axis.norm() < 1e-9) {
+        return InvalidArgument(
+            "INVALID_AXIS", fmt::format("{}: {}: the plane normal (axis) is zero", file_, element));
+      }
+      return AddExpanded(edge.name, u->type == urdf::Joint::FLOATING, axis, parent, X_PJ,
+                         edge.child, /*is_virtual=*/false);
+    }
+    Joint j;
+    j.name = edge.name;
+    j.parent_link = parent;
+    j.X_PJ = X_PJ;
+    switch (u->type) {
+      case urdf::Joint::FIXED:
+        j.type = JointType::kFixed;
+        break;
+      case urdf::Joint::REVOLUTE:
+        j.type = JointType::kRevolute;
+        break;
+      case urdf::Joint::CONTINUOUS:
+        j.type = JointType::kContinuous;
+        break;
+      case urdf::Joint::PRISMATIC:
+        j.type = JointType::kPrismatic;
+        break;
+      default:
+        return InvalidArgument("URDF_PARSE_ERROR",
+                               fmt::format("{}: {}: unknown joint type", file_, element));
+    }
+    if (j.type != JointType::kFixed) {
+      if (axis.norm() < 1e-9) {
+        return InvalidArgument("INVALID_AXIS", fmt::format("{}: {}: axis is zero", file_, element));
+      }
+      j.axis = axis.normalized();
+      TRAJOPT_RETURN_IF_ERROR(ReadLimits(*u, element));
+      if (u->mimic != nullptr) {
+        if (!std::isfinite(u->mimic->multiplier) || !std::isfinite(u->mimic->offset)) {
+          return NonFinite(file_, element, "mimic multiplier or offset");
+        }
+        j.mimic_multiplier = u->mimic->multiplier;
+        j.mimic_offset = u->mimic->offset;
+        mimics_.push_back({static_cast<int>(model_->joints_.size()), u->mimic->joint_name});
+      }
+    }
+    return AddJointAndChild(std::move(j), edge.child);
+  }
+
+  Status ReadLimits(const urdf::Joint& u, std::string_view element) {
+    Limits limits;
+    if (u.limits != nullptr) {
+      if (!std::isfinite(u.limits->velocity)) return NonFinite(file_, element, "velocity limit");
+      if (u.limits->velocity > 0) limits.velocity = u.limits->velocity;
+      if (u.type != urdf::Joint::CONTINUOUS) {
+        if (!std::isfinite(u.limits->lower) || !std::isfinite(u.limits->upper)) {
+          return NonFinite(file_, element, "position limit");
+        }
+        if (u.limits->lower > u.limits->upper) {
+          return InvalidArgument(
+              "INVALID_LIMITS", fmt::format("{}: {}: lower limit {} is above upper limit {}", file_,
+                                            element, u.limits->lower, u.limits->upper));
+        }
+        limits.lower = u.limits->lower;
+        limits.upper = u.limits->upper;
+      }
+    }
+    limits_[u.name] = limits;
+    return absl::OkStatus();
+  }
+
+  Status AssignDofs() {
+    RobotModel& m = *model_;
+    std::set<int> mimic_joints;
+    for (const auto& p : mimics_) mimic_joints.insert(p.joint);
+    std::vector<double> lower, upper, velocity;
+    for (int i = 0; i < static_cast<int>(m.joints_.size()); ++i) {
+      Joint& j = m.joints_[i];
+      if (j.type == JointType::kFixed || mimic_joints.contains(i)) continue;
+      j.dof = static_cast<int>(m.dof_joint_.size());
+      m.dof_joint_.push_back(i);
+      const auto it = limits_.find(j.name);
+      const Limits limits = it == limits_.end() ? Limits{} : it->second;
+      const bool bounded = j.type == JointType::kRevolute ||
+                           (j.type == JointType::kPrismatic && it != limits_.end());
+      lower.push_back(bounded ? limits.lower : -kInf);
+      upper.push_back(bounded ? limits.upper : kInf);
+      velocity.push_back(limits.velocity);
+    }
+    for (const auto& p : mimics_) {
+      TRAJOPT_RETURN_IF_ERROR(ResolveMimic(p));
+    }
+    const int n = m.num_dofs();
+    m.lower_ = Eigen::Map<Eigen::VectorXd>(lower.data(), n);
+    m.upper_ = Eigen::Map<Eigen::VectorXd>(upper.data(), n);
+    m.velocity_ = Eigen::Map<Eigen::VectorXd>(velocity.data(), n);
+    m.default_q_ = Eigen::VectorXd::Zero(n).cwiseMax(m.lower_).cwiseMin(m.upper_);
+    // What SRDF groups and states may name: URDF joints, expanded joints.
+    for (const Joint& j : m.joints_) {
+      named_dofs_[j.name] = j.dof >= 0 ? std::vector<int>{j.dof} : std::vector<int>{};
+    }
+    for (const auto& [prefix, members] : expanded_members_) {
+      if (prefix == "base") continue;
+      std::vector<int>& dofs = named_dofs_[prefix];
+      for (int joint : members) dofs.push_back(m.joints_[joint].dof);
+    }
+    return absl::OkStatus();
+  }
+
+  // value = multiplier * master + offset, composed through mimics of mimics.
+  Status ResolveMimic(const PendingMimic& p) {
+    RobotModel& m = *model_;
+    Joint& j = m.joints_[p.joint];
+    const std::string element = fmt::format("joint '{}'", j.name);
+    double multiplier = j.mimic_multiplier, offset = j.mimic_offset;
+    std::string master = p.master;
+    for (size_t hops = 0; hops <= m.joints_.size(); ++hops) {
+      const auto it = joint_index_.find(master);
+      if (it == joint_index_.end()) {
+        return InvalidArgument(
+            "UNKNOWN_JOINT",
+            fmt::format("{}: {}: mimics joint '{}', which is not defined", file_, element, master));
+      }
+      const Joint& target = m.joints_[it->second];
+      if (target.dof >= 0) {
+        j.mimic_dof = target.dof;
+        j.mimic_multiplier = multiplier;
+        j.mimic_offset = offset;
+        return absl::OkStatus();
+      }
+      if (target.mimic_dof >= 0) {  // a mimic resolved before this one
+        j.mimic_dof = target.mimic_dof;
+        j.mimic_multiplier = multiplier * target.mimic_multiplier;
+        j.mimic_offset = multiplier * target.mimic_offset + offset;
+        return absl::OkStatus();
+      }
+      const auto next = std::find_if(mimics_.begin(), mimics_.end(),
+                                     [&](const PendingMimic& q) { return q.joint == it->second; });
+      if (next == mimics_.end()) {
+        return InvalidArgument(
+            "INVALID_MIMIC",
+            fmt::format("{}: {}: mimics joint '{}', which does not move", file_, element, master));
+      }
+      offset = multiplier * target.mimic_offset + offset;
+      multiplier *= target.mimic_multiplier;
+      // target still holds its own URDF multiplier/offset until resolved.
+      master = next->master;
+    }
+    return InvalidArgument(
+        "INVALID_MIMIC",
+        fmt::format("{}: {}: mimic joints follow each other in a cycle", file_, element));
+  }
+
+  StatusOr<Shape> ToShape(const urdf::Geometry& g, const std::string& element) {
+    switch (g.type) {
+      case urdf::Geometry::BOX: {
+        const auto& box = static_cast<const urdf::Box&>(g);
+        if (!Finite(box.dim)) return NonFinite(file_, element, "box size");
+        return Shape(Box{Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z)});
+      }
+      case urdf::Geometry::SPHERE: {
+        const auto& sphere = static_cast<const urdf::Sphere&>(g);
+        if (!std::isfinite(sphere.radius)) return NonFinite(file_, element, "sphere radius");
+        return Shape(Sphere{sphere.radius});
+      }
+      case urdf::Geometry::CYLINDER: {
+        const auto& cyl = static_cast<const urdf::Cylinder&>(g);
+        if (!std::isfinite(cyl.radius) || !std::isfinite(cyl.length)) {
+          return NonFinite(file_, element, "cylinder size");
+        }
+        return Shape(Cylinder{cyl.radius, cyl.length});
+      }
+      case urdf::Geometry::MESH: {
+        const auto& mesh = static_cast<const urdf::Mesh&>(g);
+        if (!Finite(mesh.scale)) return NonFinite(file_, element, "mesh scale");
+        const Eigen::Vector3d scale(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+        const auto key =
+            std::make_pair(mesh.filename, std::array<double, 3>{scale.x(), scale.y(), scale.z()});
+        if (auto it = mesh_cache_.find(key); it != mesh_cache_.end()) return Shape(it->second);
+        const std::string prefix = fmt::format("{}: {}", file_, element);
+        if (!source_.read_mesh) {
+          return Annotate(
+              NotFound("MESH_NOT_FOUND",
+                       fmt::format("mesh '{}': the source reads no meshes", mesh.filename)),
+              prefix);
+        }
+        auto bytes = source_.read_mesh(mesh.filename);
+        if (!bytes.ok()) return Annotate(bytes.status(), prefix);
+        auto loaded = LoadMesh(*bytes, mesh.filename, scale, options_.max_hull_vertices);
+        if (!loaded.ok()) return Annotate(loaded.status(), prefix);
+        mesh_cache_.emplace(key, *loaded);
+        return Shape(*std::move(loaded));
+      }
+    }
+    return InvalidArgument("URDF_PARSE_ERROR",
+                           fmt::format("{}: {}: unknown geometry type", file_, element));
+  }
+
+  Status AddCollisionGeometry() {
+    for (Link& link : model_->links_) {
+      const urdf::LinkConstSharedPtr u = urdf_->getLink(link.name);
+      if (u == nullptr) continue;  // a virtual link
+      for (size_t i = 0; i < u->collision_array.size(); ++i) {
+        const urdf::Collision& c = *u->collision_array[i];
+        const std::string element = fmt::format("link '{}' collision {}", link.name, i);
+        if (c.geometry == nullptr) {
+          return InvalidArgument("URDF_PARSE_ERROR",
+                                 fmt::format("{}: {}: has no geometry", file_, element));
+        }
+        CollisionGeometry geometry;
+        TRAJOPT_ASSIGN_OR_RETURN(geometry.X_LG, ToIsometry(c.origin, file_, element));
+        TRAJOPT_ASSIGN_OR_RETURN(geometry.shape, ToShape(*c.geometry, element));
+        TRAJOPT_RETURN_IF_ERROR(
+            ValidateShape(geometry.shape, fmt::format("{}: {}", file_, element)));
+        link.collision.push_back(std::move(geometry));
+      }
+    }
+    return absl::OkStatus();
+  }
+
+  void ComputeSupport() {
+    RobotModel& m = *model_;
+    const int n = static_cast<int>(m.links_.size());
+    m.supporting_joints_.resize(n);
+    m.supporting_dofs_.resize(n);
+    // Topological order: a link's parent's lists are complete before it.
+    for (int l = 0; l < n; ++l) {
+      const int pj = m.links_[l].parent_joint;
+      if (pj < 0) continue;
+      const Joint& j = m.joints_[pj];
+      auto& joints = m.supporting_joints_[l];
+      joints = m.supporting_joints_[j.parent_link];
+      if (j.dof >= 0) joints.push_back({pj, j.dof, 1.0});
+      if (j.mimic_dof >= 0) joints.push_back({pj, j.mimic_dof, j.mimic_multiplier});
+      auto& dofs = m.supporting_dofs_[l];
+      for (const auto& s : joints) dofs.push_back(s.dof);
+      std::sort(dofs.begin(), dofs.end());
+      dofs.erase(std::unique(dofs.begin(), dofs.end()), dofs.end());
+    }
+    m.self_collision_disabled_.assign(n, std::vector<bool>(n, false));
+    for (const Joint& j : m.joints_) DisablePair(j.parent_link, j.child_link);
+  }
+
+  void DisablePair(int a, int b) {
+    model_->self_collision_disabled_[a][b] = true;
+    model_->self_collision_disabled_[b][a] = true;
+  }
+
+  Status SrdfError(std::string_view reason, int line, std::string_view what) {
+    return InvalidArgument(reason, fmt::format("{}: line {}: {}", srdf_file_, line, what));
+  }
+
+  Status AddSrdf() {
+    if (source_.srdf_xml.empty()) return absl::OkStatus();
+    TRAJOPT_ASSIGN_OR_RETURN(srdf_, srdf::Parse(source_.srdf_xml, srdf_file_));
+    RobotModel& m = *model_;
+    for (const auto& vj : srdf_.virtual_joints) {
+      if (!m.FindLink(vj.child_link)) {
+        return InvalidArgument("UNKNOWN_LINK",
+                               fmt::format("{}: virtual_joint '{}': child link '{}' is not defined",
+                                           srdf_file_, vj.name, vj.child_link));
+      }
+      if (!named_dofs_.contains(vj.name)) {
+        std::vector<int>& dofs = named_dofs_[vj.name];
+        for (int joint : expanded_members_["base"]) dofs.push_back(m.joints_[joint].dof);
+      }
+    }
+    m.srdf_virtual_joints_ = srdf_.virtual_joints;
+    for (const auto& g : srdf_.groups) {
+      if (!srdf_groups_.emplace(g.name, &g).second) {
+        return SrdfError("DUPLICATE_NAME", g.line,
+                         fmt::format("group '{}' is defined twice", g.name));
+      }
+    }
+    for (const auto& g : srdf_.groups) {
+      TRAJOPT_RETURN_IF_ERROR(ResolveGroup(g).status());
+    }
+    for (const auto& g : srdf_.groups) m.groups_.push_back(resolved_groups_.at(g.name));
+    for (const auto& s : srdf_.group_states) TRAJOPT_RETURN_IF_ERROR(AddGroupState(s));
+    for (const auto& p : srdf_.disabled_pairs) {
+      const auto a = m.FindLink(p.link1);
+      const auto b = m.FindLink(p.link2);
+      if (!a || !b) {
+        return SrdfError(
+            "UNKNOWN_LINK", p.line,
+            fmt::format("disable_collisions: link '{}' is not defined", a ? p.link2 : p.link1));
+      }
+      DisablePair(*a, *b);
+    }
+    return absl::OkStatus();
+  }
+
+  // The DOFs of a chain from `base` (exclusive) to `tip`, root to tip.
+  StatusOr<std::vector<int>> ChainDofs(const std::string& group, const srdf::GroupMember& chain,
+                                       int line) {
+    const RobotModel& m = *model_;
+    const auto base = m.FindLink(chain.name);
+    const auto tip = m.FindLink(chain.tip_link);
+    if (!base || !tip) {
+      return SrdfError("UNKNOWN_LINK", line,
+                       fmt::format("group '{}': chain link '{}' is not defined", group,
+                                   base ? chain.tip_link : chain.name));
+    }
+    std::vector<int> dofs;
+    int link = *tip;
+    while (link != *base) {
+      const int pj = m.links_[link].parent_joint;
+      if (pj < 0) {
+        return SrdfError("INVALID_CHAIN", line,
+                         fmt::format("group '{}': chain base '{}' is not an ancestor of tip '{}'",
+                                     group, chain.name, chain.tip_link));
+      }
+      if (m.joints_[pj].dof >= 0) dofs.push_back(m.joints_[pj].dof);
+      link = m.joints_[pj].parent_link;
+    }
+    std::reverse(dofs.begin(), dofs.end());
+    return dofs;
+  }
+
+  StatusOr<const Group*> ResolveGroup(const srdf::Group& g) {
+    if (auto it = resolved_groups_.find(g.name); it != resolved_groups_.end()) return &it->second;
+    if (!resolving_.insert(g.name).second) {
+      return SrdfError("GROUP_CYCLE", g.line,
+                       fmt::format("group '{}' contains itself through its subgroups", g.name));
+    }
+    Group out;
+    out.name = g.name;
+    auto append = [&out](const std::vector<int>& dofs) {
+      for (int d : dofs) {
+        if (std::find(out.dofs.begin(), out.dofs.end(), d) == out.dofs.end()) out.dofs.push_back(d);
+      }
+    };
+    for (const auto& member : g.members) {
+      using Kind = srdf::GroupMember::Kind;
+      switch (member.kind) {
+        case Kind::kJoint: {
+          const auto it = named_dofs_.find(member.name);
+          if (it == named_dofs_.end()) {
+            return SrdfError(
+                "UNKNOWN_JOINT", g.line,
+                fmt::format("group '{}': joint '{}' is not defined", g.name, member.name));
+          }
+          append(it->second);
+          break;
+        }
+        case Kind::kLink: {
+          const auto link = model_->FindLink(member.name);
+          if (!link) {
+            return SrdfError(
+                "UNKNOWN_LINK", g.line,
+                fmt::format("group '{}': link '{}' is not defined", g.name, member.name));
+          }
+          const int pj = model_->links_[*link].parent_joint;
+          if (pj >= 0 && model_->joints_[pj].dof >= 0) append({model_->joints_[pj].dof});
+          break;
+        }
+        case Kind::kChain: {
+          TRAJOPT_ASSIGN_OR_RETURN(const std::vector<int> dofs, ChainDofs(g.name, member, g.line));
+          append(dofs);
+          if (g.members.size() == 1) out.tip_link = member.tip_link;
+          break;
+        }
+        case Kind::kSubgroup: {
+          const auto it = srdf_groups_.find(member.name);
+          if (it == srdf_groups_.end()) {
+            return SrdfError(
+                "UNKNOWN_GROUP", g.line,
+                fmt::format("group '{}': subgroup '{}' is not defined", g.name, member.name));
+          }
+          TRAJOPT_ASSIGN_OR_RETURN(const Group* sub, ResolveGroup(*it->second));
+          append(sub->dofs);
+          break;
+        }
+      }
+    }
+    resolving_.erase(g.name);
+    return &resolved_groups_.emplace(g.name, std::move(out)).first->second;
+  }
+
+  Status AddGroupState(const srdf::GroupState& s) {
+    RobotModel& m = *model_;
+    const Group* group = m.FindGroup(s.group);
+    if (group == nullptr) {
+      return SrdfError("UNKNOWN_GROUP", s.line,
+                       fmt::format("group_state '{}': group '{}' is not defined", s.name, s.group));
+    }
+    if (m.FindGroupState(s.group, s.name) != nullptr) {
+      return SrdfError(
+          "DUPLICATE_NAME", s.line,
+          fmt::format("group_state '{}' of group '{}' is defined twice", s.name, s.group));
+    }
+    GroupState state{s.name, s.group, Eigen::VectorXd(group->dofs.size())};
+    // Joints the state leaves out keep their default value.
+    for (size_t i = 0; i < group->dofs.size(); ++i) state.values(i) = m.default_q_(group->dofs[i]);
+    for (const auto& jv : s.joints) {
+      const auto it = named_dofs_.find(jv.joint);
+      if (it == named_dofs_.end()) {
+        return SrdfError(
+            "UNKNOWN_JOINT", s.line,
+            fmt::format("group_state '{}': joint '{}' is not defined", s.name, jv.joint));
+      }
+      const std::vector<int>& dofs = it->second;
+      if (dofs.empty()) continue;  // fixed or mimic: follows from the others
+      if (jv.values.size() != dofs.size()) {
+        return SrdfError("SRDF_PARSE_ERROR", s.line,
+                         fmt::format("group_state '{}': joint '{}' needs {} values, has {}", s.name,
+                                     jv.joint, dofs.size(), jv.values.size()));
+      }
+      for (size_t k = 0; k < dofs.size(); ++k) {
+        const auto pos = std::find(group->dofs.begin(), group->dofs.end(), dofs[k]);
+        if (pos == group->dofs.end()) {
+          return SrdfError("JOINT_NOT_IN_GROUP", s.line,
+                           fmt::format("group_state '{}': joint '{}' is not in group '{}'", s.name,
+                                       jv.joint, s.group));
+        }
+        state.values(pos - group->dofs.begin()) = jv.values[k];
+      }
+    }
+    m.group_states_.push_back(std::move(state));
+    return absl::OkStatus();
+  }
+
+  struct Limits {
+    double lower = -kInf, upper = kInf, velocity = kInf;
+  };
+
+  const RobotSource& source_;
+  const LoadOptions& options_;
+  std::string file_, srdf_file_;
+  std::unique_ptr<RobotModel> model_;
+  urdf_structure::Tree tree_;
+  urdf::ModelInterfaceSharedPtr urdf_;
+  srdf::Document srdf_;
+  std::set<std::string> names_;
+  std::map<std::string, int> link_index_, joint_index_;
+  std::map<std::string, Limits> limits_;
+  std::vector<PendingMimic> mimics_;
+  std::map<std::string, std::vector<int>> expanded_members_;  // prefix -> its joints
+  std::map<std::string, std::vector<int>> named_dofs_;        // joint name -> its DOFs
+  std::map<std::pair<std::string, std::array<double, 3>>, Mesh> mesh_cache_;
+  std::map<std::string, const srdf::Group*> srdf_groups_;
+  std::map<std::string, Group> resolved_groups_;
+  std::set<std::string> resolving_;
+};
+
+StatusOr<std::shared_ptr<const RobotModel>> RobotModel::Load(const RobotSource& source,
+                                                             const LoadOptions& options) {
+  if (options.max_hull_vertices < 0) {
+    return InvalidArgument(
+        "INVALID_OPTIONS",
+        fmt::format("LoadOptions.max_hull_vertices = {}; must be >= 0", options.max_hull_vertices));
+  }
+  try {
+    return RobotModelBuilder(source, options).Build();
+  } catch (const std::exception& e) {
+    // urdfdom and assimp are wrapped where called; this is the last guard.
+    return absl::InternalError(fmt::format("{}: loading failed: {}", source.name, e.what()));
+  }
+}
+
+std::optional<int> RobotModel::FindLink(std::string_view name) const {
+  for (size_t i = 0; i < links_.size(); ++i) {
+    if (links_[i].name == name) return static_cast<int>(i);
+  }
+  return std::nullopt;
+}
+
+std::optional<int> RobotModel::FindDof(std::string_view joint_name) const {
+  for (int d = 0; d < num_dofs(); ++d) {
+    if (dof_name(d) == joint_name) return d;
+  }
+  return std::nullopt;
+}
+
+const Group* RobotModel::FindGroup(std::string_view name) const {
+  for (const auto& g : groups_) {
+    if (g.name == name) return &g;
+  }
+  return nullptr;
+}
+
+const GroupState* RobotModel::FindGroupState(std::string_view group, std::string_view name) const {
+  for (const auto& s : group_states_) {
+    if (s.group == group && s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+bool RobotModel::SelfCollisionDisabled(int link_a, int link_b) const {
+  return self_collision_disabled_[link_a][link_b];
+}
+
+}  // namespace trajopt::kinematics

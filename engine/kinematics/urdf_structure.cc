@@ -1,0 +1,141 @@
+#include "engine/kinematics/urdf_structure.h"
+
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <tinyxml2.h>
+
+namespace trajopt::kinematics::urdf_structure {
+namespace {
+
+using tinyxml2::XMLElement;
+
+Status ParseError(std::string_view file, const XMLElement& e, std::string_view what) {
+  return InvalidArgument("URDF_PARSE_ERROR",
+                         fmt::format("{}: line {}: <{}> {}", file, e.GetLineNum(), e.Name(), what));
+}
+
+StatusOr<std::string> Name(std::string_view file, const XMLElement& e, const char* attribute) {
+  const char* value = e.Attribute(attribute);
+  if (value == nullptr || *value == '\0') {
+    return ParseError(file, e, fmt::format("needs the attribute '{}'", attribute));
+  }
+  return std::string(value);
+}
+
+StatusOr<std::string> ChildLinkName(std::string_view file, const XMLElement& joint,
+                                    const std::string& joint_name, const char* tag) {
+  const XMLElement* e = joint.FirstChildElement(tag);
+  if (e == nullptr) {
+    return ParseError(file, joint, fmt::format("joint '{}' has no <{}>", joint_name, tag));
+  }
+  return Name(file, *e, "link");
+}
+
+}  // namespace
+
+StatusOr<Tree> Check(std::string_view xml, std::string_view file) {
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(xml.data(), xml.size()) != tinyxml2::XML_SUCCESS) {
+    return InvalidArgument("URDF_PARSE_ERROR", fmt::format("{}: line {}: malformed XML: {}", file,
+                                                           doc.ErrorLineNum(), doc.ErrorStr()));
+  }
+  const XMLElement* robot = doc.RootElement();
+  if (robot == nullptr || std::string_view(robot->Name()) != "robot") {
+    return InvalidArgument("URDF_PARSE_ERROR",
+                           fmt::format("{}: the root element must be <robot>", file));
+  }
+  Tree tree;
+  TRAJOPT_ASSIGN_OR_RETURN(tree.robot_name, Name(file, *robot, "name"));
+  std::set<std::string> links;
+  for (const XMLElement* e = robot->FirstChildElement("link"); e != nullptr;
+       e = e->NextSiblingElement("link")) {
+    TRAJOPT_ASSIGN_OR_RETURN(std::string name, Name(file, *e, "name"));
+    if (!links.insert(name).second) {
+      return InvalidArgument(
+          "DUPLICATE_NAME",
+          fmt::format("{}: line {}: link '{}' is defined twice", file, e->GetLineNum(), name));
+    }
+    tree.links.push_back(std::move(name));
+  }
+  if (tree.links.empty()) {
+    return InvalidArgument("URDF_PARSE_ERROR", fmt::format("{}: the robot has no link", file));
+  }
+  std::set<std::string> joints;
+  std::map<std::string, std::string> parent_joint;  // child link -> joint
+  for (const XMLElement* e = robot->FirstChildElement("joint"); e != nullptr;
+       e = e->NextSiblingElement("joint")) {
+    JointEdge edge;
+    TRAJOPT_ASSIGN_OR_RETURN(edge.name, Name(file, *e, "name"));
+    if (!joints.insert(edge.name).second) {
+      return InvalidArgument("DUPLICATE_NAME",
+                             fmt::format("{}: line {}: joint '{}' is defined twice", file,
+                                         e->GetLineNum(), edge.name));
+    }
+    TRAJOPT_ASSIGN_OR_RETURN(edge.parent, ChildLinkName(file, *e, edge.name, "parent"));
+    TRAJOPT_ASSIGN_OR_RETURN(edge.child, ChildLinkName(file, *e, edge.name, "child"));
+    for (const std::string* link : {&edge.parent, &edge.child}) {
+      if (!links.contains(*link)) {
+        return InvalidArgument(
+            "UNKNOWN_LINK", fmt::format("{}: line {}: joint '{}': link '{}' is not defined", file,
+                                        e->GetLineNum(), edge.name, *link));
+      }
+    }
+    if (edge.parent == edge.child) {
+      return InvalidArgument("JOINT_CYCLE",
+                             fmt::format("{}: line {}: joint '{}' joins link '{}' to itself", file,
+                                         e->GetLineNum(), edge.name, edge.child));
+    }
+    auto [it, inserted] = parent_joint.try_emplace(edge.child, edge.name);
+    if (!inserted) {
+      return InvalidArgument(
+          "JOINT_CYCLE",
+          fmt::format("{}: link '{}' is the child of both joint '{}' and joint '{}' (a closed "
+                      "kinematic loop)",
+                      file, edge.child, it->second, edge.name));
+    }
+    tree.joints.push_back(std::move(edge));
+  }
+  std::vector<std::string> roots;
+  for (const auto& link : tree.links) {
+    if (!parent_joint.contains(link)) roots.push_back(link);
+  }
+  if (roots.empty()) {
+    return InvalidArgument(
+        "JOINT_CYCLE",
+        fmt::format("{}: every link has a parent joint: the joints form a cycle", file));
+  }
+  if (roots.size() > 1) {
+    return InvalidArgument("MULTIPLE_ROOTS",
+                           fmt::format("{}: links '{}' have no parent joint; a robot has one root",
+                                       file, fmt::join(roots, "', '")));
+  }
+  tree.root = roots[0];
+  // One root and one parent per link: a link not reachable from the root
+  // sits on a cycle.
+  std::multimap<std::string, std::string> children;
+  for (const auto& j : tree.joints) children.emplace(j.parent, j.child);
+  std::set<std::string> reached = {tree.root};
+  std::vector<std::string> stack = {tree.root};
+  while (!stack.empty()) {
+    const std::string link = stack.back();
+    stack.pop_back();
+    auto [begin, end] = children.equal_range(link);
+    for (auto it = begin; it != end; ++it) {
+      if (reached.insert(it->second).second) stack.push_back(it->second);
+    }
+  }
+  for (const auto& link : tree.links) {
+    if (!reached.contains(link)) {
+      return InvalidArgument(
+          "JOINT_CYCLE",
+          fmt::format("{}: link '{}' is not connected to the root '{}': its joints form a cycle",
+                      file, link, tree.root));
+    }
+  }
+  return tree;
+}
+
+}  // namespace trajopt::kinematics::urdf_structure
