@@ -1,3 +1,4 @@
 trajopt_library(trajopt_collision
-  SOURCES scene.cc narrowphase.cc collision_world.cc
-  DEPS trajopt_common PkgConfig::BULLET64 Eigen3::Eigen fmt::fmt)
+  SOURCES scene.cc narrowphase.cc collision_world.cc robot_checker.cc validator.cc
+  DEPS trajopt_common trajopt_kinematics PkgConfig::BULLET64 PkgConfig::FCL Qhull::qhull_r
+       Eigen3::Eigen fmt::fmt)

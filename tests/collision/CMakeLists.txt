@@ -1,3 +1,3 @@
 trajopt_test(collision_test
-  SOURCES narrowphase_test.cc collision_world_test.cc
-  DEPS trajopt_collision)
+  SOURCES narrowphase_test.cc collision_world_test.cc robot_checker_test.cc mbm_scene.cc
+  DEPS trajopt_collision yaml-cpp)

@@ -1,0 +1,310 @@
+#include "engine/collision/validator.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+
+#include <fcl/fcl.h>
+#include <fmt/format.h>
+
+#include "engine/kinematics/kinematics_state.h"
+
+// qhull's macros (qh, FORALLfacets) are global: keep them last.
+#include <libqhull_r/qhull_ra.h>
+
+namespace trajopt::collision {
+namespace {
+
+using GeometryPtr = std::shared_ptr<fcl::CollisionGeometryd>;
+
+GeometryPtr MakeBvh(const std::vector<Eigen::Vector3d>& vertices,
+                    const std::vector<std::array<int, 3>>& triangles) {
+  std::vector<fcl::Vector3d> points(vertices.begin(), vertices.end());
+  std::vector<fcl::Triangle> faces;
+  faces.reserve(triangles.size());
+  for (const auto& t : triangles) faces.emplace_back(t[0], t[1], t[2]);
+  auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+  bvh->beginModel(static_cast<int>(faces.size()), static_cast<int>(points.size()));
+  bvh->addSubModel(points, faces);
+  bvh->endModel();
+  return bvh;
+}
+
+// The triangles of the convex hull of `points` (qhull, triangulated output).
+StatusOr<std::vector<std::array<int, 3>>> HullTriangles(const std::vector<Eigen::Vector3d>& points,
+                                                        std::string_view what) {
+  std::vector<coordT> coords;
+  coords.reserve(points.size() * 3);
+  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  qh_zero(qh, nullptr);
+  char options[] = "qhull Qt";
+  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
+                                     /*ismalloc=*/False, options, nullptr, nullptr);
+  std::vector<std::array<int, 3>> triangles;
+  if (exit_code == 0) {
+    for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
+      std::array<int, 3> t{};
+      int k = 0;
+      vertexT* vertex;
+      vertexT** vertexp;
+      FOREACHvertex_(facet->vertices) {
+        if (k < 3) t[k++] = qh_pointid(qh, vertex->point);
+      }
+      if (k == 3) triangles.push_back(t);
+    }
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int cur_long = 0, tot_long = 0;
+  qh_memfreeshort(qh, &cur_long, &tot_long);
+  if (exit_code != 0 || triangles.empty()) {
+    return InvalidArgument("DEGENERATE_MESH", fmt::format("{}: qhull found no hull", what));
+  }
+  return triangles;
+}
+
+// FCL geometry on the original shape: primitives as FCL primitives, meshes as
+// a BVH of their triangles, convex meshes as a BVH of their hull's triangles.
+StatusOr<GeometryPtr> MakeFclGeometry(const Shape& shape, std::string_view what) {
+  TRAJOPT_RETURN_IF_ERROR(ValidateShape(shape, what));
+  if (const auto* box = std::get_if<Box>(&shape)) {
+    return GeometryPtr(
+        std::make_shared<fcl::Boxd>(box->size_m.x(), box->size_m.y(), box->size_m.z()));
+  }
+  if (const auto* sphere = std::get_if<Sphere>(&shape)) {
+    return GeometryPtr(std::make_shared<fcl::Sphered>(sphere->radius_m));
+  }
+  if (const auto* cyl = std::get_if<Cylinder>(&shape)) {
+    return GeometryPtr(std::make_shared<fcl::Cylinderd>(cyl->radius_m, cyl->length_m));
+  }
+  if (const auto* cap = std::get_if<Capsule>(&shape)) {
+    return GeometryPtr(std::make_shared<fcl::Capsuled>(cap->radius_m, cap->length_m));
+  }
+  if (const auto* mesh = std::get_if<Mesh>(&shape)) {
+    const int n = static_cast<int>(mesh->triangles->vertices.size());
+    for (const auto& t : mesh->triangles->triangles) {
+      for (int i : t) {
+        if (i < 0 || i >= n) {
+          return InvalidArgument(
+              "INVALID_MESH",
+              fmt::format("{}: triangle index {} out of range [0, {})", what, i, n));
+        }
+      }
+    }
+    return MakeBvh(mesh->triangles->vertices, mesh->triangles->triangles);
+  }
+  const auto& hull = *std::get<ConvexMesh>(shape).hull;
+  TRAJOPT_ASSIGN_OR_RETURN(auto triangles, HullTriangles(hull.vertices, what));
+  return MakeBvh(hull.vertices, triangles);
+}
+
+double DeepestPenetration(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b) {
+  fcl::CollisionRequestd request(/*num_max_contacts=*/64, /*enable_contact=*/true);
+  fcl::CollisionResultd result;
+  fcl::collide(a, b, request, result);
+  double depth = 0;
+  for (size_t i = 0; i < result.numContacts(); ++i) {
+    depth = std::max(depth, result.getContact(i).penetration_depth);
+  }
+  return depth;
+}
+
+struct WorldHit {
+  fcl::CollisionObjectd* robot = nullptr;
+  fcl::CollisionObjectd* obstacle = nullptr;
+};
+
+// Broadphase callback: stops (returns true) at the first touching pair.
+bool FirstWorldHit(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* data) {
+  auto* hit = static_cast<WorldHit*>(data);
+  fcl::CollisionRequestd request;
+  fcl::CollisionResultd result;
+  if (fcl::collide(o1, o2, request, result) == 0) return false;
+  hit->obstacle = o1 == hit->robot ? o2 : o1;
+  return true;
+}
+
+Status CheckWaypoints(const kinematics::RobotModel& model,
+                      const std::vector<Eigen::VectorXd>& waypoints,
+                      const ValidationOptions& options) {
+  if (!(std::isfinite(options.max_step) && options.max_step > 0)) {
+    return InvalidArgument(
+        "INVALID_OPTION",
+        fmt::format("ValidationOptions.max_step = {}; must be positive", options.max_step));
+  }
+  if (waypoints.empty()) {
+    return InvalidArgument("EMPTY_TRAJECTORY", "trajectory: no waypoints");
+  }
+  for (size_t t = 0; t < waypoints.size(); ++t) {
+    if (waypoints[t].size() != model.num_dofs()) {
+      return InvalidArgument(
+          "TRAJECTORY_SIZE_MISMATCH",
+          fmt::format("trajectory waypoint {}: has {} values, robot '{}' has {} DOFs", t,
+                      waypoints[t].size(), model.name(), model.num_dofs()));
+    }
+    if (!waypoints[t].allFinite()) {
+      return InvalidArgument("NON_FINITE_VALUE",
+                             fmt::format("trajectory waypoint {}: non-finite value", t));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+struct ValidatorRobot::Impl {
+  struct Geometry {
+    int link = -1;
+    GeometryPtr geometry;
+    Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
+  };
+  std::vector<Geometry> geometries;
+  std::vector<std::pair<int, int>> self_pairs;  // geometry indices, links not disabled
+};
+
+ValidatorRobot::~ValidatorRobot() = default;
+
+StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
+    std::shared_ptr<const kinematics::RobotModel> model) {
+  auto impl = std::make_unique<Impl>();
+  try {
+    const auto& links = model->links();
+    for (int l = 0; l < static_cast<int>(links.size()); ++l) {
+      for (size_t i = 0; i < links[l].collision.size(); ++i) {
+        const std::string what = fmt::format("link '{}' collision #{}", links[l].name, i);
+        TRAJOPT_RETURN_IF_ERROR(ValidatePose(links[l].collision[i].X_LG, what));
+        TRAJOPT_ASSIGN_OR_RETURN(GeometryPtr geometry,
+                                 MakeFclGeometry(links[l].collision[i].shape, what));
+        impl->geometries.push_back({l, std::move(geometry), links[l].collision[i].X_LG});
+      }
+    }
+  } catch (const std::exception& e) {
+    return absl::InternalError(fmt::format("robot '{}': FCL: {}", model->name(), e.what()));
+  }
+  const int n = static_cast<int>(impl->geometries.size());
+  for (int a = 0; a < n; ++a) {
+    for (int b = a + 1; b < n; ++b) {
+      const int la = impl->geometries[a].link, lb = impl->geometries[b].link;
+      if (la != lb && !model->SelfCollisionDisabled(la, lb)) impl->self_pairs.emplace_back(a, b);
+    }
+  }
+  std::shared_ptr<ValidatorRobot> robot(new ValidatorRobot());
+  robot->model_ = std::move(model);
+  robot->impl_ = std::move(impl);
+  return std::shared_ptr<const ValidatorRobot>(std::move(robot));
+}
+
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+                                              const std::vector<Eigen::VectorXd>& waypoints,
+                                              const ValidationOptions& options) {
+  const kinematics::RobotModel& model = robot.model();
+  const ValidatorRobot::Impl& impl = robot.impl();
+  TRAJOPT_RETURN_IF_ERROR(CheckWaypoints(model, waypoints, options));
+  TRAJOPT_RETURN_IF_ERROR(ValidateScene(scene));
+
+  ValidationResult result;
+  for (size_t t = 0; t < waypoints.size() && !result.first_limit_violation; ++t) {
+    for (int d = 0; d < model.num_dofs(); ++d) {
+      const double q = waypoints[t](d);
+      const double lo = model.lower_limits()(d), hi = model.upper_limits()(d);
+      if (q < lo - options.joint_limit_tolerance || q > hi + options.joint_limit_tolerance) {
+        result.within_limits = false;
+        result.first_limit_violation =
+            JointLimitViolation{static_cast<int>(t), model.dof_name(d), q, lo, hi};
+        break;
+      }
+    }
+  }
+
+  try {
+    std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;
+    std::vector<fcl::CollisionObjectd*> obstacle_ptrs;
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+      const SceneObject& object = scene.objects[i];
+      TRAJOPT_ASSIGN_OR_RETURN(
+          GeometryPtr geometry,
+          MakeFclGeometry(object.shape, fmt::format("scene object '{}'", object.id)));
+      obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(geometry, object.X_WO));
+      obstacles.back()->setUserData(const_cast<SceneObject*>(&object));
+      obstacle_ptrs.push_back(obstacles.back().get());
+    }
+    fcl::DynamicAABBTreeCollisionManagerd manager;
+    manager.registerObjects(obstacle_ptrs);
+    manager.setup();
+
+    std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts;
+    for (const auto& g : impl.geometries) {
+      parts.push_back(std::make_unique<fcl::CollisionObjectd>(g.geometry));
+    }
+    kinematics::KinematicsState state(model);
+    const auto& links = model.links();
+
+    // Checks configuration q; records the first contact at `time`.
+    auto collides = [&](const Eigen::VectorXd& q, double time) {
+      ++result.states_checked;
+      kinematics::ForwardKinematics(model, q, &state);
+      for (size_t g = 0; g < parts.size(); ++g) {
+        parts[g]->setTransform(state.X_WL(impl.geometries[g].link) * impl.geometries[g].X_LG);
+        parts[g]->computeAABB();
+      }
+      for (size_t g = 0; g < parts.size(); ++g) {
+        WorldHit hit{parts[g].get(), nullptr};
+        manager.collide(parts[g].get(), &hit, FirstWorldHit);
+        if (hit.obstacle != nullptr) {
+          result.first_contact =
+              TrajectoryContact{time, links[impl.geometries[g].link].name,
+                                static_cast<const SceneObject*>(hit.obstacle->getUserData())->id,
+                                false, DeepestPenetration(parts[g].get(), hit.obstacle)};
+          return true;
+        }
+      }
+      if (!options.check_self_collision) return false;
+      for (auto [a, b] : impl.self_pairs) {
+        if (!parts[a]->getAABB().overlap(parts[b]->getAABB())) continue;
+        fcl::CollisionRequestd request;
+        fcl::CollisionResultd contact;
+        if (fcl::collide(parts[a].get(), parts[b].get(), request, contact) == 0) continue;
+        result.first_contact = TrajectoryContact{
+            time, links[impl.geometries[a].link].name, links[impl.geometries[b].link].name, true,
+            DeepestPenetration(parts[a].get(), parts[b].get())};
+        return true;
+      }
+      return false;
+    };
+
+    Eigen::VectorXd q(model.num_dofs());
+    for (size_t t = 0; t + 1 < waypoints.size(); ++t) {
+      const Eigen::VectorXd delta = waypoints[t + 1] - waypoints[t];
+      const int steps =
+          std::max(1, static_cast<int>(std::ceil(delta.cwiseAbs().maxCoeff() / options.max_step)));
+      for (int k = 0; k < steps; ++k) {
+        const double f = static_cast<double>(k) / steps;
+        q = waypoints[t] + f * delta;
+        if (collides(q, static_cast<double>(t) + f)) {
+          result.collision_free = false;
+          return result;
+        }
+      }
+    }
+    if (collides(waypoints.back(), static_cast<double>(waypoints.size() - 1))) {
+      result.collision_free = false;
+    }
+  } catch (const std::exception& e) {
+    return absl::InternalError(fmt::format("trajectory validation: FCL: {}", e.what()));
+  }
+  return result;
+}
+
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+                                              const Eigen::MatrixXd& waypoints,
+                                              const ValidationOptions& options) {
+  std::vector<Eigen::VectorXd> rows;
+  rows.reserve(waypoints.rows());
+  for (Eigen::Index t = 0; t < waypoints.rows(); ++t) rows.emplace_back(waypoints.row(t));
+  return ValidateTrajectory(robot, scene, rows, options);
+}
+
+}  // namespace trajopt::collision
