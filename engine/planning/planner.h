@@ -19,7 +19,9 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "engine/collision/robot_checker.h"
 #include "engine/collision/scene.h"
+#include "engine/collision/validator.h"
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
 #include "engine/sco/optimizer.h"
@@ -128,6 +130,7 @@ struct PlanResult {
   int iterations = 0;
   int qp_solves = 0;
   int inits_tried = 0;
+  long long narrowphase_calls = 0;           // collision pair computations over all inits
   std::map<std::string, double> violations;  // term name -> largest violation
   std::chrono::duration<double> optimize_time{0};
   std::chrono::duration<double> validate_time{0};
@@ -148,8 +151,15 @@ class Planner {
   StatusOr<PlanResult> Plan(const collision::Scene& scene, const PlanRequest& request,
                             const ProgressCallback& progress = {});
 
+  const kinematics::RobotModel& model() const { return *model_; }
+
  private:
+  // The per-robot collision and validation geometry, built on first use.
+  Status EnsureRobotGeometry();
+
   std::shared_ptr<const kinematics::RobotModel> model_;
+  std::shared_ptr<const collision::RobotCollisionModel> collision_model_;
+  std::shared_ptr<const collision::ValidatorRobot> validator_robot_;
 };
 
 }  // namespace trajopt::planning

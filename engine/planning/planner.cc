@@ -1,0 +1,443 @@
+#include "engine/planning/planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "engine/common/se3.h"
+#include "engine/planning/collision_term.h"
+#include "engine/planning/initialization.h"
+#include "engine/planning/kinematic_terms.h"
+#include "engine/planning/trajectory.h"
+
+namespace trajopt::planning {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A plan counts as reaching its goal within this (rad, or m for pose goals).
+constexpr double kGoalTolerance = 1e-3;
+// Waypoint inits the multi-init portfolio tries after the straight line.
+constexpr int kMaxWaypointInits = 8;
+constexpr int kMaxSteps = 1000;
+
+// The request after validation, in model terms.
+struct Resolved {
+  const kinematics::Group* group = nullptr;
+  Eigen::VectorXd fixed_q;              // full configuration holding non-group DOFs
+  std::optional<Eigen::VectorXd> goal;  // joint goal, group DOFs
+  int pose_link = -1;
+  std::vector<int> orientation_links, cartesian_links;
+  Eigen::VectorXd lower, upper;  // group limits
+  std::vector<double> margins;   // d_safe per link
+};
+
+Status BadField(std::string_view field, std::string_view reason, const std::string& message) {
+  return InvalidArgument(reason, fmt::format("PlanRequest.{}: {}", field, message));
+}
+
+Status CheckVector(const Eigen::VectorXd& v, int size, std::string_view field) {
+  if (v.size() != size) {
+    return BadField(field, "WRONG_JOINT_COUNT",
+                    fmt::format("has {} values; the group has {} joints", v.size(), size));
+  }
+  if (!v.allFinite()) return BadField(field, "NON_FINITE_VALUE", "has a non-finite value");
+  return absl::OkStatus();
+}
+
+Status CheckWithinLimits(const Eigen::VectorXd& v, const Resolved& r,
+                         const kinematics::RobotModel& model, std::string_view field) {
+  constexpr double kTolerance = 1e-6;
+  for (int k = 0; k < v.size(); ++k) {
+    if (v(k) < r.lower(k) - kTolerance || v(k) > r.upper(k) + kTolerance) {
+      return BadField(field, "OUTSIDE_JOINT_LIMITS",
+                      fmt::format("joint '{}' = {} is outside [{}, {}]",
+                                  model.dof_name(r.group->dofs[k]), v(k), r.lower(k), r.upper(k)));
+    }
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<int> FindLink(const kinematics::RobotModel& model, const std::string& name,
+                       std::string_view field) {
+  auto link = model.FindLink(name);
+  if (!link) return BadField(field, "UNKNOWN_LINK", fmt::format("no link named '{}'", name));
+  return *link;
+}
+
+StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanRequest& request) {
+  Resolved r;
+  r.group = model.FindGroup(request.group);
+  if (r.group == nullptr) {
+    return BadField("group", "UNKNOWN_GROUP",
+                    fmt::format("robot '{}' has no group '{}'", model.name(), request.group));
+  }
+  const int K = static_cast<int>(r.group->dofs.size());
+  if (request.num_steps < 2 || request.num_steps > kMaxSteps) {
+    return BadField("num_steps", "INVALID_NUM_STEPS",
+                    fmt::format("= {}; must be in [2, {}]", request.num_steps, kMaxSteps));
+  }
+  r.lower.resize(K);
+  r.upper.resize(K);
+  for (int k = 0; k < K; ++k) {
+    r.lower(k) = model.lower_limits()(r.group->dofs[k]);
+    r.upper(k) = model.upper_limits()(r.group->dofs[k]);
+  }
+  if (request.fixed_positions.size() == 0) {
+    r.fixed_q = model.default_configuration();
+  } else {
+    if (request.fixed_positions.size() != model.num_dofs()) {
+      return BadField("fixed_positions", "WRONG_JOINT_COUNT",
+                      fmt::format("has {} values; the robot has {} DOFs",
+                                  request.fixed_positions.size(), model.num_dofs()));
+    }
+    if (!request.fixed_positions.allFinite()) {
+      return BadField("fixed_positions", "NON_FINITE_VALUE", "has a non-finite value");
+    }
+    r.fixed_q = request.fixed_positions;
+  }
+  TRAJOPT_RETURN_IF_ERROR(CheckVector(request.start, K, "start"));
+  TRAJOPT_RETURN_IF_ERROR(CheckWithinLimits(request.start, r, model, "start"));
+  if (const auto* joint = std::get_if<JointGoal>(&request.goal)) {
+    TRAJOPT_RETURN_IF_ERROR(CheckVector(joint->positions, K, "goal.positions"));
+    TRAJOPT_RETURN_IF_ERROR(CheckWithinLimits(joint->positions, r, model, "goal.positions"));
+    r.goal = joint->positions;
+  } else {
+    const auto& pose = std::get<PoseGoal>(request.goal);
+    TRAJOPT_ASSIGN_OR_RETURN(r.pose_link, FindLink(model, pose.link, "goal.link"));
+    TRAJOPT_RETURN_IF_ERROR(ValidatePose(pose.X_WT, "PlanRequest.goal.X_WT"));
+    if (!pose.position_weights.allFinite() || !pose.rotation_weights.allFinite() ||
+        (pose.position_weights.array() < 0).any() || (pose.rotation_weights.array() < 0).any()) {
+      return BadField("goal.weights", "INVALID_WEIGHT", "weights must be finite and >= 0");
+    }
+  }
+  for (const auto& c : request.orientation_constraints) {
+    TRAJOPT_ASSIGN_OR_RETURN(int link, FindLink(model, c.link, "orientation_constraints.link"));
+    if (!c.axis_L.allFinite() || !c.direction_W.allFinite() || c.axis_L.norm() < 1e-9 ||
+        c.direction_W.norm() < 1e-9 || !std::isfinite(c.tolerance_rad) || c.tolerance_rad < 0) {
+      return BadField("orientation_constraints", "INVALID_ORIENTATION_CONSTRAINT",
+                      "axes must be finite and non-zero, tolerance finite and >= 0");
+    }
+    r.orientation_links.push_back(link);
+  }
+  for (const auto& c : request.cartesian_velocity_limits) {
+    TRAJOPT_ASSIGN_OR_RETURN(int link, FindLink(model, c.link, "cartesian_velocity_limits.link"));
+    if (!std::isfinite(c.max_step_m) || c.max_step_m <= 0) {
+      return BadField("cartesian_velocity_limits.max_step_m", "INVALID_LIMIT", "must be > 0");
+    }
+    r.cartesian_links.push_back(link);
+  }
+  const CollisionOptions& col = request.collision;
+  auto valid_margin = [](double m) { return std::isfinite(m) && m >= 0 && m < 1.0; };
+  if (!valid_margin(col.safety_margin_m)) {
+    return BadField("collision.safety_margin_m", "INVALID_MARGIN", "must be in [0, 1) m");
+  }
+  if (!std::isfinite(col.check_distance_m) || col.check_distance_m <= 0 ||
+      col.check_distance_m >= 1.0) {
+    return BadField("collision.check_distance_m", "INVALID_MARGIN", "must be in (0, 1) m");
+  }
+  if (!std::isfinite(col.coeff) || col.coeff <= 0) {
+    return BadField("collision.coeff", "INVALID_WEIGHT", "must be > 0");
+  }
+  r.margins.assign(model.links().size(), col.safety_margin_m);
+  for (const auto& [name, margin] : col.link_safety_margins_m) {
+    TRAJOPT_ASSIGN_OR_RETURN(int link, FindLink(model, name, "collision.link_safety_margins_m"));
+    if (!valid_margin(margin)) {
+      return BadField("collision.link_safety_margins_m", "INVALID_MARGIN",
+                      fmt::format("'{}' must be in [0, 1) m", name));
+    }
+    r.margins[link] = margin;
+  }
+  for (double c : {request.joint_velocity_coeff, request.joint_acceleration_coeff}) {
+    if (!std::isfinite(c) || c < 0) {
+      return BadField("joint_velocity_coeff", "INVALID_WEIGHT", "cost coefficients must be >= 0");
+    }
+  }
+  if (!std::isfinite(request.max_step_time_s)) {
+    return BadField("max_step_time_s", "NON_FINITE_VALUE", "must be finite");
+  }
+  if (request.init == InitKind::kGiven) {
+    const Eigen::MatrixXd& m = request.initial_trajectory;
+    if (m.rows() != request.num_steps || m.cols() != K) {
+      return BadField("initial_trajectory", "WRONG_TRAJECTORY_SHAPE",
+                      fmt::format("is {} x {}; expected num_steps x joints = {} x {}", m.rows(),
+                                  m.cols(), request.num_steps, K));
+    }
+    if (!m.allFinite()) {
+      return BadField("initial_trajectory", "NON_FINITE_VALUE", "has a non-finite value");
+    }
+  }
+  if (request.threads < 1) return BadField("threads", "INVALID_THREADS", "must be >= 1");
+  TRAJOPT_RETURN_IF_ERROR(sco::Validate(request.sco));
+  return r;
+}
+
+// The trajectory optimization problem of one request (Sec. V): velocity and
+// acceleration costs exact in the QP, limits and the fixed start (and joint
+// goal) as bounds, everything else as penalized constraint terms.
+sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest& request,
+                          const Resolved& r, const TrajectoryLayout& layout,
+                          collision::RobotCollisionChecker* checker) {
+  const int T = layout.num_steps();
+  const int K = layout.num_group_dofs();
+  sco::Problem problem;
+  problem.AddVariables("q", T * K, r.lower.replicate(T, 1), r.upper.replicate(T, 1));
+  for (int k = 0; k < K; ++k) {
+    problem.SetBounds(layout.var(0, k), request.start(k), request.start(k));
+    if (r.goal) problem.SetBounds(layout.var(T - 1, k), (*r.goal)(k), (*r.goal)(k));
+  }
+  for (int t = 0; t + 1 < T; ++t) {
+    for (int k = 0; k < K; ++k) {
+      sco::AffExpr dq;
+      dq.AddTerm(layout.var(t + 1, k), 1.0);
+      dq.AddTerm(layout.var(t, k), -1.0);
+      if (request.joint_velocity_coeff > 0)
+        problem.AddSquaredCost(request.joint_velocity_coeff, dq);
+      const double v_max = model.velocity_limits()(r.group->dofs[k]);
+      if (request.max_step_time_s > 0 && std::isfinite(v_max)) {
+        const double step = v_max * request.max_step_time_s;
+        sco::AffExpr upper = dq, lower;
+        upper.constant = -step;  // dq - step <= 0
+        lower.AddTerm(layout.var(t + 1, k), -1.0);
+        lower.AddTerm(layout.var(t, k), 1.0);
+        lower.constant = -step;  // -dq - step <= 0
+        problem.AddLinearConstraint(std::move(upper), sco::ConstraintType::kInequality);
+        problem.AddLinearConstraint(std::move(lower), sco::ConstraintType::kInequality);
+      }
+    }
+  }
+  if (request.joint_acceleration_coeff > 0) {
+    for (int t = 1; t + 1 < T; ++t) {
+      for (int k = 0; k < K; ++k) {
+        sco::AffExpr ddq;
+        ddq.AddTerm(layout.var(t + 1, k), 1.0);
+        ddq.AddTerm(layout.var(t, k), -2.0);
+        ddq.AddTerm(layout.var(t - 1, k), 1.0);
+        problem.AddSquaredCost(request.joint_acceleration_coeff, ddq);
+      }
+    }
+  }
+  if (request.collision.enabled) {
+    problem.AddConstraint(
+        MakeCollisionConstraint(model, layout, checker, request.collision, r.margins));
+  }
+  if (r.pose_link >= 0) {
+    problem.AddConstraint(
+        MakePoseConstraint(model, layout, r.pose_link, std::get<PoseGoal>(request.goal), T - 1));
+  }
+  for (size_t i = 0; i < r.orientation_links.size(); ++i) {
+    problem.AddConstraint(MakeOrientationConstraint(model, layout, r.orientation_links[i],
+                                                    request.orientation_constraints[i]));
+  }
+  for (size_t i = 0; i < r.cartesian_links.size(); ++i) {
+    problem.AddConstraint(MakeCartesianVelocityLimit(model, layout, r.cartesian_links[i],
+                                                     request.cartesian_velocity_limits[i]));
+  }
+  return problem;
+}
+
+// The distance of the last waypoint from the goal: joint error (rad) or the
+// larger of position (m) and rotation (rad) errors.
+double GoalError(const kinematics::RobotModel& model, const PlanRequest& request, const Resolved& r,
+                 const TrajectoryLayout& layout, const Eigen::VectorXd& x) {
+  const int T = layout.num_steps();
+  Eigen::VectorXd last = layout.ToMatrix(x).row(T - 1).transpose();
+  if (r.goal) return (last - *r.goal).cwiseAbs().maxCoeff();
+  const auto& pose = std::get<PoseGoal>(request.goal);
+  Eigen::VectorXd q;
+  layout.FullConfiguration(x, T - 1, &q);
+  kinematics::KinematicsState state(model);
+  kinematics::ForwardKinematics(model, q, &state);
+  const Eigen::Isometry3d& X_WL = state.X_WL(r.pose_link);
+  const double position = (X_WL.translation() - pose.X_WT.translation()).norm();
+  const double rotation = So3Log(pose.X_WT.linear().transpose() * X_WL.linear()).norm();
+  return std::max(position, rotation);
+}
+
+// One optimization from one initial trajectory, validated.
+struct Attempt {
+  sco::ScoResult sco;
+  PlanResult result;  // trajectory and checks; timing filled by the caller
+};
+
+}  // namespace
+
+Planner::Planner(std::shared_ptr<const kinematics::RobotModel> model) : model_(std::move(model)) {}
+Planner::~Planner() = default;
+
+Status Planner::EnsureRobotGeometry() {
+  if (collision_model_ && validator_robot_) return absl::OkStatus();
+  TRAJOPT_ASSIGN_OR_RETURN(collision_model_, collision::RobotCollisionModel::Build(model_));
+  TRAJOPT_ASSIGN_OR_RETURN(validator_robot_, collision::ValidatorRobot::Build(model_));
+  return absl::OkStatus();
+}
+
+StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequest& request,
+                                   const ProgressCallback& progress) {
+  const Clock::time_point start_time = Clock::now();
+  const kinematics::RobotModel& model = *model_;
+  TRAJOPT_ASSIGN_OR_RETURN(Resolved r, Resolve(model, request));
+  TRAJOPT_RETURN_IF_ERROR(EnsureRobotGeometry());
+  TRAJOPT_ASSIGN_OR_RETURN(collision::CollisionWorld world,
+                           collision::CollisionWorld::FromScene(scene));
+
+  const int T = request.num_steps;
+  const TrajectoryLayout layout(T, r.group->dofs, r.fixed_q);
+  const std::vector<int> active_links = collision::LinksMovedBy(model, r.group->dofs);
+
+  // The portfolio of initial trajectories, in the order they are tried.
+  std::vector<Eigen::MatrixXd> inits;
+  switch (request.init) {
+    case InitKind::kStationary:
+      inits.push_back(StationaryTrajectory(request.start, T));
+      break;
+    case InitKind::kGiven:
+      inits.push_back(request.initial_trajectory);
+      break;
+    case InitKind::kStraightLine:
+    case InitKind::kMultiInit:
+      inits.push_back(r.goal ? StraightLineTrajectory(request.start, *r.goal, T)
+                             : StationaryTrajectory(request.start, T));
+      break;
+  }
+  // Waypoints are sampled only when the first init fails (most problems stop there).
+  bool waypoints_added = request.init != InitKind::kMultiInit;
+  auto add_waypoint_inits = [&] {
+    waypoints_added = true;
+    collision::RobotCollisionChecker checker(collision_model_, &world);
+    checker.SetActiveLinks(active_links);
+    kinematics::KinematicsState state(model);
+    Eigen::VectorXd q;
+    const Eigen::VectorXd goal = r.goal ? *r.goal : request.start;
+    Eigen::VectorXd x_one(layout.num_group_dofs());
+    const TrajectoryLayout single(1, r.group->dofs, r.fixed_q);
+    auto collision_free = [&](const Eigen::VectorXd& w) {
+      single.FullConfiguration(w, 0, &q);
+      kinematics::ForwardKinematics(model, q, &state);
+      collision::ContactQuery query;
+      query.check_distance_m = request.collision.safety_margin_m + 1e-3;
+      query.self = request.collision.self_collision;
+      return !checker.InCollision(state, query);
+    };
+    for (Eigen::VectorXd& w : SampleWaypoints(request.start, goal, r.lower, r.upper,
+                                              kMaxWaypointInits, collision_free)) {
+      inits.push_back(WaypointTrajectory(request.start, w, goal, T));
+    }
+  };
+
+  const Clock::time_point deadline = start_time + request.sco.time_limit;
+  std::mutex progress_mutex;
+  bool cancelled = false;
+  long long narrowphase_calls = 0;
+
+  auto run = [&](const Eigen::MatrixXd& init) -> StatusOr<Attempt> {
+    collision::RobotCollisionChecker checker(collision_model_, &world);
+    checker.SetActiveLinks(active_links);
+    sco::Problem problem = BuildProblem(model, request, r, layout, &checker);
+    sco::ScoOptions options = request.sco;
+    options.time_limit =
+        std::max(std::chrono::milliseconds(0),
+                 std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+    sco::IterationCallback callback;
+    if (progress) {
+      callback = [&](const sco::IterationSummary& s) {
+        std::lock_guard lock(progress_mutex);
+        if (!cancelled && !progress(s)) cancelled = true;
+        return !cancelled;
+      };
+    }
+    TRAJOPT_ASSIGN_OR_RETURN(sco::ScoResult sco_result,
+                             sco::Optimize(problem, layout.FromMatrix(init), options, callback));
+    Attempt a;
+    a.sco = std::move(sco_result);
+    PlanResult& out = a.result;
+    out.trajectory = layout.ToMatrix(a.sco.x);
+    std::vector<Eigen::VectorXd> full(T);
+    for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
+    TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v,
+                             collision::ValidateTrajectory(*validator_robot_, scene, full));
+    out.collision_free = v.collision_free;
+    out.within_limits = v.within_limits;
+    if (v.first_contact) {
+      out.first_contact = Contact{v.first_contact->time, v.first_contact->link,
+                                  v.first_contact->other, v.first_contact->depth_m};
+    }
+    out.goal_error = GoalError(model, request, r, layout, a.sco.x);
+    const bool start_exact = out.trajectory.row(0).transpose() == request.start;
+    out.success =
+        out.collision_free && out.within_limits && start_exact && out.goal_error <= kGoalTolerance;
+    {
+      std::lock_guard lock(progress_mutex);
+      narrowphase_calls += checker.stats().narrowphase_calls;
+    }
+    return a;
+  };
+
+  std::optional<Attempt> best;
+  int tried = 0, iterations = 0, qp_solves = 0;
+  auto better = [](const Attempt& a, const Attempt& b) {
+    if (a.result.success != b.result.success) return a.result.success;
+    if (a.result.collision_free != b.result.collision_free) return a.result.collision_free;
+    return a.sco.max_violation < b.sco.max_violation;
+  };
+  size_t next = 0;
+  while (true) {
+    if (next >= inits.size()) {
+      if (waypoints_added) break;
+      add_waypoint_inits();
+      if (next >= inits.size()) break;
+    }
+    // A batch of up to `threads` inits at once; the earliest success wins, so
+    // the answer does not depend on thread timing.
+    const size_t batch = std::min<size_t>(request.threads, inits.size() - next);
+    std::vector<std::optional<StatusOr<Attempt>>> attempts(batch);
+    if (batch == 1) {
+      attempts[0] = run(inits[next]);
+    } else {
+      std::vector<std::thread> threads;
+      for (size_t i = 0; i < batch; ++i) {
+        threads.emplace_back([&, i] { attempts[i] = run(inits[next + i]); });
+      }
+      for (auto& th : threads) th.join();
+    }
+    next += batch;
+    bool done = false;
+    for (auto& attempt : attempts) {
+      if (!attempt->ok()) return attempt->status();
+      Attempt& a = **attempt;
+      ++tried;
+      iterations += static_cast<int>(a.sco.iterations.size());
+      qp_solves += a.sco.qp_solves;
+      const bool stop = a.result.success || a.sco.termination == sco::Termination::kCancelled ||
+                        a.sco.termination == sco::Termination::kTimeLimit;
+      if (!best || better(a, *best)) best = std::move(a);
+      if (stop) {
+        done = true;
+        break;
+      }
+    }
+    if (done || Clock::now() >= deadline) break;
+  }
+
+  PlanResult result = std::move(best->result);
+  const sco::ScoResult& sco_result = best->sco;
+  for (int k = 0; k < layout.num_group_dofs(); ++k) {
+    result.joint_names.push_back(model.dof_name(r.group->dofs[k]));
+  }
+  result.path_length_rad = PathLength(result.trajectory);
+  result.termination = sco_result.termination;
+  result.message = sco_result.message;
+  result.iterations = iterations;
+  result.qp_solves = qp_solves;
+  result.inits_tried = tried;
+  result.narrowphase_calls = narrowphase_calls;
+  for (const auto& v : sco_result.violations) result.violations[v.name] = v.max_violation;
+  result.total_time = Clock::now() - start_time;
+  return result;
+}
+
+}  // namespace trajopt::planning
