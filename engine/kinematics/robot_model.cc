@@ -66,22 +66,9 @@ Status Annotate(const Status& status, std::string_view prefix) {
   return WithReason(out, ReasonOf(status));
 }
 
-Status NonFinite(std::string_view file, std::string_view element, std::string_view field) {
-  return InvalidArgument("NON_FINITE_VALUE",
-                         fmt::format("{}: {}: {} is not finite", file, element, field));
-}
-
-bool Finite(const urdf::Vector3& v) {
-  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-}
-
-StatusOr<Eigen::Isometry3d> ToIsometry(const urdf::Pose& pose, std::string_view file,
-                                       std::string_view element) {
+// urdf_structure::Check has rejected nan and inf in every numeric attribute.
+Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
   const urdf::Rotation& r = pose.rotation;
-  if (!Finite(pose.position) ||
-      !(std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.z) && std::isfinite(r.w))) {
-    return NonFinite(file, element, "origin");
-  }
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
   X.linear() = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized().toRotationMatrix();
@@ -225,9 +212,7 @@ class RobotModelBuilder {
   StatusOr<int> AddUrdfJoint(const urdf_structure::JointEdge& edge, int parent) {
     const urdf::JointConstSharedPtr u = urdf_->getJoint(edge.name);
     const std::string element = fmt::format("joint '{}'", edge.name);
-    TRAJOPT_ASSIGN_OR_RETURN(const Eigen::Isometry3d X_PJ,
-                             ToIsometry(u->parent_to_joint_origin_transform, file_, element));
-    if (!Finite(u->axis)) return NonFinite(file_, element, "axis");
+    const Eigen::Isometry3d X_PJ = ToIsometry(u->parent_to_joint_origin_transform);
     const Eigen::Vector3d axis(u->axis.x, u->axis.y, u->axis.z);
     if (u->type == urdf::Joint::FLOATING || u->type == urdf::Joint::PLANAR) {
       if (u->type == urdf::Joint::PLANAR && axis.norm() < 1e-9) {
@@ -265,9 +250,6 @@ class RobotModelBuilder {
       j.axis = axis.normalized();
       TRAJOPT_RETURN_IF_ERROR(ReadLimits(*u, element));
       if (u->mimic != nullptr) {
-        if (!std::isfinite(u->mimic->multiplier) || !std::isfinite(u->mimic->offset)) {
-          return NonFinite(file_, element, "mimic multiplier or offset");
-        }
         j.mimic_multiplier = u->mimic->multiplier;
         j.mimic_offset = u->mimic->offset;
         mimics_.push_back({static_cast<int>(model_->joints_.size()), u->mimic->joint_name});
@@ -279,12 +261,8 @@ class RobotModelBuilder {
   Status ReadLimits(const urdf::Joint& u, std::string_view element) {
     Limits limits;
     if (u.limits != nullptr) {
-      if (!std::isfinite(u.limits->velocity)) return NonFinite(file_, element, "velocity limit");
       if (u.limits->velocity > 0) limits.velocity = u.limits->velocity;
       if (u.type != urdf::Joint::CONTINUOUS) {
-        if (!std::isfinite(u.limits->lower) || !std::isfinite(u.limits->upper)) {
-          return NonFinite(file_, element, "position limit");
-        }
         if (u.limits->lower > u.limits->upper) {
           return InvalidArgument(
               "INVALID_LIMITS", fmt::format("{}: {}: lower limit {} is above upper limit {}", file_,
@@ -384,24 +362,18 @@ class RobotModelBuilder {
     switch (g.type) {
       case urdf::Geometry::BOX: {
         const auto& box = static_cast<const urdf::Box&>(g);
-        if (!Finite(box.dim)) return NonFinite(file_, element, "box size");
         return Shape(Box{Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z)});
       }
       case urdf::Geometry::SPHERE: {
         const auto& sphere = static_cast<const urdf::Sphere&>(g);
-        if (!std::isfinite(sphere.radius)) return NonFinite(file_, element, "sphere radius");
         return Shape(Sphere{sphere.radius});
       }
       case urdf::Geometry::CYLINDER: {
         const auto& cyl = static_cast<const urdf::Cylinder&>(g);
-        if (!std::isfinite(cyl.radius) || !std::isfinite(cyl.length)) {
-          return NonFinite(file_, element, "cylinder size");
-        }
         return Shape(Cylinder{cyl.radius, cyl.length});
       }
       case urdf::Geometry::MESH: {
         const auto& mesh = static_cast<const urdf::Mesh&>(g);
-        if (!Finite(mesh.scale)) return NonFinite(file_, element, "mesh scale");
         const Eigen::Vector3d scale(mesh.scale.x, mesh.scale.y, mesh.scale.z);
         const auto key =
             std::make_pair(mesh.filename, std::array<double, 3>{scale.x(), scale.y(), scale.z()});
@@ -437,8 +409,12 @@ class RobotModelBuilder {
                                  fmt::format("{}: {}: has no geometry", file_, element));
         }
         CollisionGeometry geometry;
-        TRAJOPT_ASSIGN_OR_RETURN(geometry.X_LG, ToIsometry(c.origin, file_, element));
+        geometry.X_LG = ToIsometry(c.origin);
         TRAJOPT_ASSIGN_OR_RETURN(geometry.shape, ToShape(*c.geometry, element));
+        if (const auto* sphere = std::get_if<Sphere>(&geometry.shape);
+            sphere != nullptr && sphere->radius_m == 0) {
+          continue;  // a contact point marker
+        }
         TRAJOPT_RETURN_IF_ERROR(
             ValidateShape(geometry.shape, fmt::format("{}: {}", file_, element)));
         link.collision.push_back(std::move(geometry));
@@ -509,6 +485,7 @@ class RobotModelBuilder {
     for (const auto& p : srdf_.disabled_pairs) {
       const auto a = m.FindLink(p.link1);
       const auto b = m.FindLink(p.link2);
+      if ((!a || !b) && options_.skip_unknown_disabled_pairs) continue;
       if (!a || !b) {
         return SrdfError(
             "UNKNOWN_LINK", p.line,

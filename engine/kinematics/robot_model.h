@@ -53,6 +53,8 @@ struct CollisionGeometry {
   Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
 };
 
+// Drake-style URDFs mark contact points with spheres of radius 0; those are
+// not collision volumes and are left out of `collision`.
 struct Link {
   std::string name;
   int parent_joint = -1;  // -1 for the root
@@ -99,6 +101,10 @@ struct LoadOptions {
   // is the one farthest from the centroid, each next one the farthest from
   // those kept), so the reduced hull lies inside the full one.
   int max_hull_vertices = 0;
+  // Tesseract-style SRDFs name world objects in disable_collisions (the PR2's
+  // "table_link"); true skips pairs naming a link the URDF lacks instead of
+  // failing with UNKNOWN_LINK.
+  bool skip_unknown_disabled_pairs = false;
 };
 
 // An SRDF <virtual_joint>, as written (type: "fixed", "planar", "floating").

@@ -94,6 +94,7 @@ StatusOr<RobotSource> RobotSourceFromFiles(const std::string& urdf_path,
                                            const std::string& model_root) {
   RobotSource source;
   source.name = urdf_path;
+  source.srdf_name = srdf_path;
   TRAJOPT_ASSIGN_OR_RETURN(source.urdf_xml, ReadFile(urdf_path, "URDF"));
   if (!srdf_path.empty()) {
     TRAJOPT_ASSIGN_OR_RETURN(source.srdf_xml, ReadFile(srdf_path, "SRDF"));

@@ -1,7 +1,11 @@
 #include "engine/kinematics/urdf_structure.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -34,6 +38,41 @@ StatusOr<std::string> ChildLinkName(std::string_view file, const XMLElement& joi
   return Name(file, *e, "link");
 }
 
+// Numeric attributes of URDF elements, checked for nan and inf before urdfdom
+// (which rejects some spellings with a vague message and accepts others).
+constexpr std::string_view kNumericAttributes[] = {
+    "xyz",   "rpy",      "size",   "radius",     "length", "scale", "lower",
+    "upper", "velocity", "effort", "multiplier", "offset", "value", "rgba"};
+
+// `owner` names the enclosing link or joint, for the message.
+Status CheckFinite(std::string_view file, const XMLElement& e, std::string owner) {
+  const std::string_view tag = e.Name();
+  if ((tag == "link" || tag == "joint") && e.Attribute("name") != nullptr) {
+    owner = fmt::format("{} '{}'", tag, e.Attribute("name"));
+  }
+  for (const tinyxml2::XMLAttribute* a = e.FirstAttribute(); a != nullptr; a = a->Next()) {
+    if (std::find(std::begin(kNumericAttributes), std::end(kNumericAttributes),
+                  std::string_view(a->Name())) == std::end(kNumericAttributes)) {
+      continue;
+    }
+    std::istringstream words(a->Value());
+    std::string word;
+    while (words >> word) {
+      const double v = std::strtod(word.c_str(), nullptr);
+      if (std::isnan(v) || std::isinf(v)) {
+        return InvalidArgument(
+            "NON_FINITE_VALUE",
+            fmt::format("{}: line {}: {}: <{} {}=\"{}\"> is not finite", file, e.GetLineNum(),
+                        owner.empty() ? "robot" : owner, tag, a->Name(), a->Value()));
+      }
+    }
+  }
+  for (const XMLElement* c = e.FirstChildElement(); c != nullptr; c = c->NextSiblingElement()) {
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(file, *c, owner));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 StatusOr<Tree> Check(std::string_view xml, std::string_view file) {
@@ -49,6 +88,7 @@ StatusOr<Tree> Check(std::string_view xml, std::string_view file) {
   }
   Tree tree;
   TRAJOPT_ASSIGN_OR_RETURN(tree.robot_name, Name(file, *robot, "name"));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(file, *robot, ""));
   std::set<std::string> links;
   for (const XMLElement* e = robot->FirstChildElement("link"); e != nullptr;
        e = e->NextSiblingElement("link")) {

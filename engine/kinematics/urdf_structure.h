@@ -25,6 +25,7 @@ struct Tree {
 };
 
 // Reasons: URDF_PARSE_ERROR (malformed XML, no <robot>, a missing name),
+// NON_FINITE_VALUE (nan or inf in a numeric attribute),
 // DUPLICATE_NAME, UNKNOWN_LINK (a joint's parent or child),
 // JOINT_CYCLE (a link with two parent joints, or links unreachable from the
 // root, or no root at all), MULTIPLE_ROOTS. Messages start with `file`.

@@ -1,3 +1,3 @@
 trajopt_test(kinematics_test
-  SOURCES kinematics_test_util.cc forward_kinematics_test.cc
+  SOURCES kinematics_test_util.cc forward_kinematics_test.cc robot_model_test.cc mesh_loader_test.cc bad_input_test.cc
   DEPS trajopt_kinematics)
