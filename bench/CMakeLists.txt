@@ -10,3 +10,4 @@ function(trajopt_benchmark name)
 endfunction()
 
 # One line per layer below; each owner edits only its own line.
+trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
