@@ -100,6 +100,7 @@ class RobotModelBuilder {
     TRAJOPT_RETURN_IF_ERROR(AssignDofs());
     TRAJOPT_RETURN_IF_ERROR(AddCollisionGeometry());
     ComputeSupport();
+    DisableAdjacentPairs();
     TRAJOPT_RETURN_IF_ERROR(AddSrdf());
     return std::shared_ptr<const RobotModel>(std::move(model_));
   }
@@ -132,9 +133,11 @@ class RobotModelBuilder {
 
   StatusOr<int> AddLink(const std::string& name, int parent_joint) {
     if (!names_.insert("link:" + name).second) {
-      return InvalidArgument("DUPLICATE_NAME", fmt::format("{}: link '{}' is defined twice "
-                                                           "(an expanded virtual link clashes?)",
-                                                           file_, name));
+      return InvalidArgument(
+          "DUPLICATE_NAME",
+          fmt::format("{}: link '{}' is defined twice (URDF links and the links added for "
+                      "virtual joints share one namespace)",
+                      file_, name));
     }
     const int index = static_cast<int>(model_->links_.size());
     model_->links_.push_back(Link{name, parent_joint, {}});
@@ -442,8 +445,12 @@ class RobotModelBuilder {
       std::sort(dofs.begin(), dofs.end());
       dofs.erase(std::unique(dofs.begin(), dofs.end()), dofs.end());
     }
-    m.self_collision_disabled_.assign(n, std::vector<bool>(n, false));
-    for (const Joint& j : m.joints_) DisablePair(j.parent_link, j.child_link);
+  }
+
+  void DisableAdjacentPairs() {
+    const size_t n = model_->links_.size();
+    model_->self_collision_disabled_.assign(n, std::vector<bool>(n, false));
+    for (const Joint& j : model_->joints_) DisablePair(j.parent_link, j.child_link);
   }
 
   void DisablePair(int a, int b) {

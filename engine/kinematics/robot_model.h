@@ -152,6 +152,15 @@ StatusOr<RobotSource> RobotSourceFromFiles(const std::string& urdf_path,
 
 class RobotModel {
  public:
+  // Builds the model; every error names the file and the element. Reasons:
+  // URDF_PARSE_ERROR, SRDF_PARSE_ERROR, DUPLICATE_NAME, UNKNOWN_LINK,
+  // UNKNOWN_JOINT, UNKNOWN_GROUP, JOINT_CYCLE, MULTIPLE_ROOTS, GROUP_CYCLE,
+  // INVALID_CHAIN, JOINT_NOT_IN_GROUP, INVALID_AXIS, INVALID_LIMITS,
+  // INVALID_MIMIC, NON_FINITE_VALUE, INVALID_SHAPE_SIZE, INVALID_OPTIONS, and
+  // for meshes MESH_NOT_FOUND, MESH_OUTSIDE_ROOT, MESH_PARSE_ERROR,
+  // EMPTY_MESH, NON_MANIFOLD_MESH, DEGENERATE_MESH, INVALID_SCALE.
+  // SRDF groups list DOFs only: fixed and mimic joints contribute none; a
+  // group_state leaves unlisted group DOFs at default_configuration().
   static StatusOr<std::shared_ptr<const RobotModel>> Load(const RobotSource& source,
                                                           const LoadOptions& options = {});
 
