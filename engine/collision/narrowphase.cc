@@ -128,19 +128,38 @@ Eigen::Vector3d SupportPoint(const btConvexShape& shape, const Eigen::Isometry3d
 }
 
 SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
-                                    const btConvexShape& b, const Eigen::Isometry3d& X_WB) {
+                                    const btConvexShape& b, const Eigen::Isometry3d& X_WB,
+                                    double max_distance_m) {
   btVoronoiSimplexSolver simplex;
   btGjkEpaPenetrationDepthSolver epa;
   btGjkPairDetector gjk(&a, &b, &simplex, &epa);
   btDiscreteCollisionDetectorInterface::ClosestPointInput input;
   input.m_transformA = ToBt(X_WA);
   input.m_transformB = ToBt(X_WB);
-  input.m_maximumDistanceSquared = BT_LARGE_FLOAT;
+  // GJK measures the cores; the margins (sphere and capsule radii) come off after.
+  const double core_bound = max_distance_m + a.getMargin() + b.getMargin();
+  input.m_maximumDistanceSquared =
+      std::isfinite(core_bound) && core_bound >= 0 ? core_bound * core_bound : BT_LARGE_FLOAT;
   btPointCollector collector;
   gjk.getClosestPoints(input, collector, nullptr);
 
   SignedDistanceResult result;
   bool have_result = collector.m_hasResult && std::isfinite(collector.m_distance);
+  // GJK found a separating axis proving the cores farther apart than the
+  // bound (btGjkPairDetector marks that exit with 10); its point pair is
+  // whatever the simplex held then, so only "beyond the bound" is known.
+  constexpr int kProvenBeyondBound = 10;
+  if (gjk.m_degenerateSimplex == kProvenBeyondBound) {
+    if (have_result) {
+      result.n_W = ToEigen(collector.m_normalOnBInWorld).normalized();
+      result.p_WB = ToEigen(collector.m_pointInWorld);
+    }
+    result.distance =
+        std::max(have_result ? collector.m_distance : max_distance_m,
+                 std::nextafter(max_distance_m, std::numeric_limits<double>::infinity()));
+    result.p_WA = result.p_WB + result.n_W * result.distance;
+    return result;
+  }
   if (have_result) {
     result.n_W = ToEigen(collector.m_normalOnBInWorld).normalized();
     result.distance = collector.m_distance;
@@ -186,15 +205,15 @@ SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometr
 SweptDistanceResult SweptSignedDistance(const btConvexShape& a, const Eigen::Isometry3d& X_WA0,
                                         const Eigen::Isometry3d& X_WA1, const btConvexShape& b,
                                         const Eigen::Isometry3d& X_WB0,
-                                        const Eigen::Isometry3d& X_WB1) {
+                                        const Eigen::Isometry3d& X_WB1, double max_distance_m) {
   const SweptConvexShape swept_a(a, X_WA0, X_WA1);
   const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
   SignedDistanceResult sd;
   if (X_WB0.matrix() == X_WB1.matrix()) {
-    sd = SignedDistance(swept_a, I, b, X_WB0);
+    sd = SignedDistance(swept_a, I, b, X_WB0, max_distance_m);
   } else {
     const SweptConvexShape swept_b(b, X_WB0, X_WB1);
-    sd = SignedDistance(swept_a, I, swept_b, I);
+    sd = SignedDistance(swept_a, I, swept_b, I, max_distance_m);
   }
   SweptDistanceResult result;
   result.distance = sd.distance;

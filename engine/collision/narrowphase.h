@@ -9,6 +9,7 @@
 // spheres and capsules, whose margin *is* their radius (their core is a point
 // or a segment), which is exact.
 
+#include <limits>
 #include <memory>
 #include <string_view>
 #include <vector>
@@ -63,8 +64,13 @@ struct SignedDistanceResult {
 // (largest) of these separations is reported. Each is a lower bound of the
 // true signed distance (Eq. 17 is a max over directions), so a residual EPA
 // error can only make the answer conservative.
-SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
-                                    const btConvexShape& b, const Eigen::Isometry3d& X_WB);
+//
+// `max_distance_m` lets GJK stop as soon as it proves the bodies farther
+// apart than that: the result then has distance > max_distance_m and is not
+// otherwise exact. Results below the bound are exact.
+SignedDistanceResult SignedDistance(
+    const btConvexShape& a, const Eigen::Isometry3d& X_WA, const btConvexShape& b,
+    const Eigen::Isometry3d& X_WB, double max_distance_m = std::numeric_limits<double>::infinity());
 
 // The world-frame support point of `shape` at X_WS along direction v_W
 // (including the margin): argmax over the body of v_W . p (Eq. 14).
@@ -116,10 +122,11 @@ struct SweptDistanceResult {
 
 // Signed distance between convhull(A(X_WA0), A(X_WA1)) and convhull(B(X_WB0),
 // B(X_WB1)) from their support mappings (Eq. 21-22). A static B (equal
-// poses) costs one plain support call per GJK step.
-SweptDistanceResult SweptSignedDistance(const btConvexShape& a, const Eigen::Isometry3d& X_WA0,
-                                        const Eigen::Isometry3d& X_WA1, const btConvexShape& b,
-                                        const Eigen::Isometry3d& X_WB0,
-                                        const Eigen::Isometry3d& X_WB1);
+// poses) costs one plain support call per GJK step. `max_distance_m` as for
+// SignedDistance.
+SweptDistanceResult SweptSignedDistance(
+    const btConvexShape& a, const Eigen::Isometry3d& X_WA0, const Eigen::Isometry3d& X_WA1,
+    const btConvexShape& b, const Eigen::Isometry3d& X_WB0, const Eigen::Isometry3d& X_WB1,
+    double max_distance_m = std::numeric_limits<double>::infinity());
 
 }  // namespace trajopt::collision

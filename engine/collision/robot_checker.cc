@@ -142,12 +142,13 @@ void RobotCollisionChecker::DiscreteContacts(const kinematics::KinematicsState& 
       const CollisionWorld::Piece& p = world_->piece(piece);
       c.object = p.object;
       X_WB = world_->X_WO(p.object);
-      r = SignedDistance(*a.shape, X_WG0_[g], *p.shape, X_WB);
+      r = SignedDistance(*a.shape, X_WG0_[g], *p.shape, X_WB, query.check_distance_m);
     } else {
       c.other_link = geometries[h].link;
       c.other_geometry = geometries[h].index;
       X_WB = state.X_WL(c.other_link);
-      r = SignedDistance(*a.shape, X_WG0_[g], *geometries[h].shape, X_WG0_[h]);
+      r = SignedDistance(*a.shape, X_WG0_[g], *geometries[h].shape, X_WG0_[h],
+                         query.check_distance_m);
     }
     if (r.distance < query.check_distance_m) {
       c.distance_m = r.distance;
@@ -180,14 +181,16 @@ void RobotCollisionChecker::SweptContacts(const kinematics::KinematicsState& sta
       const CollisionWorld::Piece& p = world_->piece(piece);
       c.object = p.object;
       X_WB0 = X_WB1 = world_->X_WO(p.object);
-      r = SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *p.shape, X_WB0, X_WB1);
+      r = SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *p.shape, X_WB0, X_WB1,
+                              query.check_distance_m);
     } else {
       const auto& b = geometries[h];
       c.other_link = b.link;
       c.other_geometry = b.index;
       X_WB0 = state0.X_WL(b.link);
       X_WB1 = state1.X_WL(b.link);
-      r = SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *b.shape, X_WG0_[h], X_WG1_[h]);
+      r = SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *b.shape, X_WG0_[h], X_WG1_[h],
+                              query.check_distance_m);
       c.arc_correction_m = ArcCorrection(X_WG0_[h], X_WG1_[h], b.bounding_radius_m);
     }
     if (r.distance < query.check_distance_m) {
@@ -214,9 +217,9 @@ bool RobotCollisionChecker::InCollision(const kinematics::KinematicsState& state
     double d;
     if (piece >= 0) {
       const CollisionWorld::Piece& p = world_->piece(piece);
-      d = SignedDistance(*a.shape, X_WG0_[g], *p.shape, world_->X_WO(p.object)).distance;
+      d = SignedDistance(*a.shape, X_WG0_[g], *p.shape, world_->X_WO(p.object), 0).distance;
     } else {
-      d = SignedDistance(*a.shape, X_WG0_[g], *geometries[h].shape, X_WG0_[h]).distance;
+      d = SignedDistance(*a.shape, X_WG0_[g], *geometries[h].shape, X_WG0_[h], 0).distance;
     }
     colliding = d < 0;
     return !colliding;

@@ -57,6 +57,22 @@ StatusOr<Eigen::VectorXd> ReadMbmStart(const kinematics::RobotModel& model,
   return q;
 }
 
+StatusOr<Eigen::VectorXd> ReadMbmGoal(const kinematics::RobotModel& model,
+                                      const std::string& path) {
+  Eigen::VectorXd q = model.default_configuration();
+  try {
+    const YAML::Node goal = YAML::LoadFile(path)["goal_constraints"][0]["joint_constraints"];
+    for (const YAML::Node& joint : goal) {
+      if (auto dof = model.FindDof(joint["joint_name"].as<std::string>())) {
+        q(*dof) = joint["position"].as<double>();
+      }
+    }
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(fmt::format("{}: {}", path, e.what()));
+  }
+  return q;
+}
+
 StatusOr<std::shared_ptr<const kinematics::RobotModel>> LoadPanda(const std::string& shared_dir) {
   const std::string dir = shared_dir + "/robots/panda/";
   TRAJOPT_ASSIGN_OR_RETURN(

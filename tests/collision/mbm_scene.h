@@ -25,6 +25,10 @@ StatusOr<collision::Scene> ReadMbmScene(const std::string& path);
 StatusOr<Eigen::VectorXd> ReadMbmStart(const kinematics::RobotModel& model,
                                        const std::string& path);
 
+// The request's joint-space goal (goal_constraints[0].joint_constraints) as a
+// full configuration, like ReadMbmStart.
+StatusOr<Eigen::VectorXd> ReadMbmGoal(const kinematics::RobotModel& model, const std::string& path);
+
 // The Panda of ../shared/robots/panda (URDF + SRDF), or an error.
 StatusOr<std::shared_ptr<const kinematics::RobotModel>> LoadPanda(const std::string& shared_dir);
 

@@ -185,6 +185,33 @@ TEST(SignedDistance, ConvexHullMatchesTheEquivalentBox) {
   }
 }
 
+TEST(SignedDistance, BoundedQueriesAreExactBelowTheBoundAndAboveItOtherwise) {
+  auto hull = std::make_shared<ConvexHull>();
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 60; ++i)
+    hull->vertices.emplace_back(0.2 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
+  const ConvexShapePtr shapes[] = {Piece(ConvexMesh{hull}), Piece(Sphere{0.1}),
+                                   Piece(Capsule{0.05, 0.2}), UnitBox()};
+  int early = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const auto& a = shapes[i % 4];
+    const auto& b = shapes[(i / 4) % 4];
+    const Eigen::Isometry3d X_WA = At(u(rng), u(rng), u(rng), Rot(3 * u(rng), {u(rng), u(rng), 1}));
+    const Eigen::Isometry3d X_WB = At(u(rng), u(rng), u(rng), Rot(3 * u(rng), {1, u(rng), u(rng)}));
+    const double bound = i % 2 == 0 ? 0.05 : 0.0;
+    const auto exact = SignedDistance(*a, X_WA, *b, X_WB);
+    const auto bounded = SignedDistance(*a, X_WA, *b, X_WB, bound);
+    if (exact.distance < bound) {
+      EXPECT_NEAR(bounded.distance, exact.distance, 1e-9) << i;
+    } else {
+      EXPECT_GT(bounded.distance, bound) << i;
+      early += std::abs(bounded.distance - exact.distance) > 1e-9;
+    }
+  }
+  EXPECT_GT(early, 0);  // the bound does cut work short
+}
+
 TEST(MakeConvexPieces, RejectsDegenerateShapesWithTheirName) {
   auto flat = std::make_shared<ConvexHull>();
   flat->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
