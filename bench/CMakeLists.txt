@@ -11,3 +11,4 @@ endfunction()
 
 # One line per layer below; each owner edits only its own line.
 trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
+trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc DEPS trajopt_collision trajopt_test_support yaml-cpp)
