@@ -1,0 +1,552 @@
+#include "server/convert.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "engine/io/trajopt_json.h"
+#include "engine/kinematics/mesh_loader.h"
+#include "server/status_mapping.h"
+
+namespace trajopt::server {
+namespace {
+
+using google::protobuf::RepeatedField;
+
+std::string Field(std::string_view parent, std::string_view child) {
+  return parent.empty() ? std::string(child) : fmt::format("{}.{}", parent, child);
+}
+
+std::string Indexed(std::string_view parent, int i) { return fmt::format("{}[{}]", parent, i); }
+
+Status CheckFinite(double value, std::string_view field) {
+  if (std::isfinite(value)) return absl::OkStatus();
+  return InvalidField(field, "NON_FINITE_VALUE",
+                      fmt::format("{} = {}; must be finite", field, value));
+}
+
+StatusOr<Eigen::Vector3d> VectorFromProto(const v1::Vector3& v, std::string_view field) {
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(v.x(), Field(field, "x")));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(v.y(), Field(field, "y")));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(v.z(), Field(field, "z")));
+  return Eigen::Vector3d(v.x(), v.y(), v.z());
+}
+
+// Unset weight vectors mean "all ones" (the engine's default).
+StatusOr<Eigen::Vector3d> WeightsFromProto(bool has, const v1::Vector3& v, std::string_view field) {
+  if (!has) return Eigen::Vector3d::Ones().eval();
+  return VectorFromProto(v, field);
+}
+
+StatusOr<Eigen::Quaterniond> QuaternionFromProto(const v1::Quaternion& q, std::string_view field) {
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(q.x(), Field(field, "x")));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(q.y(), Field(field, "y")));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(q.z(), Field(field, "z")));
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(q.w(), Field(field, "w")));
+  Eigen::Quaterniond quat(q.w(), q.x(), q.y(), q.z());
+  if (quat.norm() == 0.0) return Eigen::Quaterniond::Identity();
+  return quat.normalized();
+}
+
+StatusOr<std::vector<Eigen::Vector3d>> PointsFromProto(const RepeatedField<double>& coords,
+                                                       std::string_view field) {
+  if (coords.size() % 3 != 0) {
+    return InvalidField(
+        field, "INVALID_MESH",
+        fmt::format("{} has {} values; expected x y z per vertex", field, coords.size()));
+  }
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(coords.size() / 3);
+  for (int i = 0; i < coords.size(); ++i) {
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(coords[i], Indexed(field, i)));
+  }
+  for (int i = 0; i + 2 < coords.size(); i += 3) {
+    points.emplace_back(coords[i], coords[i + 1], coords[i + 2]);
+  }
+  return points;
+}
+
+StatusOr<Shape> ShapeFromProto(const v1::SceneObject& object, std::string_view field) {
+  switch (object.shape_case()) {
+    case v1::SceneObject::kBox: {
+      TRAJOPT_ASSIGN_OR_RETURN(Eigen::Vector3d size,
+                               VectorFromProto(object.box().size_m(), Field(field, "box.size_m")));
+      return Shape(Box{size});
+    }
+    case v1::SceneObject::kSphere:
+      TRAJOPT_RETURN_IF_ERROR(
+          CheckFinite(object.sphere().radius_m(), Field(field, "sphere.radius_m")));
+      return Shape(Sphere{object.sphere().radius_m()});
+    case v1::SceneObject::kCylinder:
+      TRAJOPT_RETURN_IF_ERROR(
+          CheckFinite(object.cylinder().radius_m(), Field(field, "cylinder.radius_m")));
+      TRAJOPT_RETURN_IF_ERROR(
+          CheckFinite(object.cylinder().length_m(), Field(field, "cylinder.length_m")));
+      return Shape(Cylinder{object.cylinder().radius_m(), object.cylinder().length_m()});
+    case v1::SceneObject::kCapsule:
+      TRAJOPT_RETURN_IF_ERROR(
+          CheckFinite(object.capsule().radius_m(), Field(field, "capsule.radius_m")));
+      TRAJOPT_RETURN_IF_ERROR(
+          CheckFinite(object.capsule().length_m(), Field(field, "capsule.length_m")));
+      return Shape(Capsule{object.capsule().radius_m(), object.capsule().length_m()});
+    case v1::SceneObject::kConvexMesh: {
+      const std::string f = Field(field, "convex_mesh.vertices_m");
+      TRAJOPT_ASSIGN_OR_RETURN(auto points, PointsFromProto(object.convex_mesh().vertices_m(), f));
+      auto hull = kinematics::ComputeConvexHull(points, 0, f);
+      if (!hull.ok()) return WithField(hull.status(), f);
+      return Shape(ConvexMesh{std::make_shared<const ConvexHull>(*std::move(hull))});
+    }
+    case v1::SceneObject::kTriangleMesh: {
+      const v1::TriangleMesh& wire = object.triangle_mesh();
+      const std::string f = Field(field, "triangle_mesh.vertices_m");
+      auto mesh = std::make_shared<TriangleMesh>();
+      TRAJOPT_ASSIGN_OR_RETURN(mesh->vertices, PointsFromProto(wire.vertices_m(), f));
+      const std::string fi = Field(field, "triangle_mesh.triangle_vertex_indices");
+      const auto& indices = wire.triangle_vertex_indices();
+      if (indices.empty() || indices.size() % 3 != 0) {
+        return InvalidField(fi, "INVALID_MESH",
+                            fmt::format("{} has {} values; expected 3 per triangle, at least one "
+                                        "triangle",
+                                        fi, indices.size()));
+      }
+      for (int i = 0; i < indices.size(); ++i) {
+        if (indices[i] >= mesh->vertices.size()) {
+          return InvalidField(fi, "INVALID_MESH",
+                              fmt::format("{}[{}] = {}; the mesh has {} vertices", fi, i,
+                                          indices[i], mesh->vertices.size()));
+        }
+      }
+      for (int i = 0; i + 2 < indices.size(); i += 3) {
+        mesh->triangles.push_back({static_cast<int>(indices[i]), static_cast<int>(indices[i + 1]),
+                                   static_cast<int>(indices[i + 2])});
+      }
+      auto hull = kinematics::ComputeConvexHull(mesh->vertices, 0, f);
+      if (!hull.ok()) return WithField(hull.status(), f);
+      return Shape(Mesh{std::move(mesh), std::make_shared<const ConvexHull>(*std::move(hull)),
+                        std::string(field)});
+    }
+    case v1::SceneObject::SHAPE_NOT_SET:
+      break;
+  }
+  return InvalidField(field, "MISSING_SHAPE", fmt::format("{}: no shape set", field));
+}
+
+// Maps a JointState onto the DOFs `dofs` (in that order). Without names,
+// positions are taken in order and must match in count.
+StatusOr<Eigen::VectorXd> JointValues(const v1::JointState& state, const std::vector<int>& dofs,
+                                      const kinematics::RobotModel& model, std::string_view what,
+                                      std::string_view field) {
+  const int n = static_cast<int>(dofs.size());
+  const std::string positions_field = Field(field, "positions");
+  for (int i = 0; i < state.positions_size(); ++i) {
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(state.positions(i), Indexed(positions_field, i)));
+  }
+  Eigen::VectorXd values(n);
+  if (state.joint_names().empty()) {
+    if (state.positions_size() != n) {
+      return InvalidField(positions_field, "JOINT_COUNT_MISMATCH",
+                          fmt::format("{} has {} values; {} has {} joints", positions_field,
+                                      state.positions_size(), what, n));
+    }
+    for (int i = 0; i < n; ++i) values[i] = state.positions(i);
+    return values;
+  }
+  const std::string names_field = Field(field, "joint_names");
+  if (state.joint_names_size() != state.positions_size()) {
+    return InvalidField(positions_field, "JOINT_COUNT_MISMATCH",
+                        fmt::format("{} has {} values for {} joint names", positions_field,
+                                    state.positions_size(), state.joint_names_size()));
+  }
+  std::map<std::string, int> slot;  // joint name -> index into dofs
+  for (int i = 0; i < n; ++i) slot[model.dof_name(dofs[i])] = i;
+  std::vector<bool> seen(n, false);
+  for (int i = 0; i < state.joint_names_size(); ++i) {
+    const std::string& name = state.joint_names(i);
+    auto it = slot.find(name);
+    if (it == slot.end()) {
+      return InvalidField(
+          Indexed(names_field, i), "UNKNOWN_JOINT",
+          fmt::format("{}[{}] = '{}' is not a joint of {}", names_field, i, name, what));
+    }
+    if (seen[it->second]) {
+      return InvalidField(Indexed(names_field, i), "DUPLICATE_JOINT",
+                          fmt::format("{}[{}]: joint '{}' is listed twice", names_field, i, name));
+    }
+    seen[it->second] = true;
+    values[it->second] = state.positions(i);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!seen[i]) {
+      return InvalidField(
+          names_field, "MISSING_JOINT",
+          fmt::format("{} lacks joint '{}' of {}", names_field, model.dof_name(dofs[i]), what));
+    }
+  }
+  return values;
+}
+
+double Seconds(const google::protobuf::Duration& d) { return d.seconds() + d.nanos() * 1e-9; }
+
+void SetDuration(std::chrono::nanoseconds t, google::protobuf::Duration* d) {
+  d->set_seconds(t.count() / 1'000'000'000);
+  d->set_nanos(static_cast<int>(t.count() % 1'000'000'000));
+}
+
+template <typename Rep, typename Period>
+void SetDuration(std::chrono::duration<Rep, Period> t, google::protobuf::Duration* d) {
+  SetDuration(std::chrono::duration_cast<std::chrono::nanoseconds>(t), d);
+}
+
+// Copies a wrapper double when set, checking it is finite.
+Status SetIfPresent(bool has, const google::protobuf::DoubleValue& value, std::string_view field,
+                    double* target) {
+  if (!has) return absl::OkStatus();
+  TRAJOPT_RETURN_IF_ERROR(CheckFinite(value.value(), field));
+  *target = value.value();
+  return absl::OkStatus();
+}
+
+Status ApplyScoOptions(const v1::ScoOptions& wire, sco::ScoOptions* sco) {
+  if (wire.has_max_iterations()) sco->max_iterations = wire.max_iterations().value();
+  if (wire.has_max_penalty_increases()) {
+    sco->max_penalty_increases = wire.max_penalty_increases().value();
+  }
+  TRAJOPT_RETURN_IF_ERROR(
+      SetIfPresent(wire.has_penalty_increase_factor(), wire.penalty_increase_factor(),
+                   "sco.penalty_increase_factor", &sco->penalty_increase_factor));
+  TRAJOPT_RETURN_IF_ERROR(
+      SetIfPresent(wire.has_improve_ratio_threshold(), wire.improve_ratio_threshold(),
+                   "sco.improve_ratio_threshold", &sco->improve_ratio_threshold));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_initial_trust_region(), wire.initial_trust_region(),
+                                       "sco.initial_trust_region", &sco->initial_trust_region));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_min_trust_region(), wire.min_trust_region(),
+                                       "sco.min_trust_region", &sco->min_trust_region));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_constraint_tolerance(), wire.constraint_tolerance(),
+                                       "sco.constraint_tolerance", &sco->constraint_tolerance));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_initial_penalty(), wire.initial_penalty(),
+                                       "sco.initial_penalty", &sco->initial_penalty));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_function_tolerance(), wire.function_tolerance(),
+                                       "sco.function_tolerance", &sco->ftol));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_step_tolerance(), wire.step_tolerance(),
+                                       "sco.step_tolerance", &sco->xtol));
+  if (wire.has_time_limit()) {
+    sco->time_limit = std::chrono::milliseconds(
+        static_cast<long long>(std::llround(Seconds(wire.time_limit()) * 1e3)));
+  }
+  Status valid = sco::Validate(*sco);
+  if (!valid.ok()) return WithField(valid, "sco");
+  return absl::OkStatus();
+}
+
+Status ApplyCollisionOptions(const v1::CollisionOptions& wire, planning::CollisionOptions* c) {
+  if (wire.has_enabled()) c->enabled = wire.enabled().value();
+  if (wire.has_continuous()) c->continuous = wire.continuous().value();
+  if (wire.has_self_collision()) c->self_collision = wire.self_collision().value();
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_safety_margin_m(), wire.safety_margin_m(),
+                                       "collision.safety_margin_m", &c->safety_margin_m));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_check_distance_m(), wire.check_distance_m(),
+                                       "collision.check_distance_m", &c->check_distance_m));
+  TRAJOPT_RETURN_IF_ERROR(
+      SetIfPresent(wire.has_coeff(), wire.coeff(), "collision.coeff", &c->coeff));
+  for (const auto& [link, margin] : wire.link_safety_margins_m()) {
+    TRAJOPT_RETURN_IF_ERROR(
+        CheckFinite(margin, fmt::format("collision.link_safety_margins_m[{}]", link)));
+    c->link_safety_margins_m[link] = margin;
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<planning::Goal> GoalFromProto(const v1::Goal& goal, const std::vector<int>& dofs,
+                                       const kinematics::RobotModel& model, std::string_view what) {
+  switch (goal.kind_case()) {
+    case v1::Goal::kJoint: {
+      TRAJOPT_ASSIGN_OR_RETURN(Eigen::VectorXd q, JointValues(goal.joint().state(), dofs, model,
+                                                              what, "goal.joint.state"));
+      return planning::Goal(planning::JointGoal{std::move(q)});
+    }
+    case v1::Goal::kPose: {
+      const v1::PoseGoal& wire = goal.pose();
+      planning::PoseGoal pose;
+      pose.link = wire.link();
+      TRAJOPT_ASSIGN_OR_RETURN(pose.X_WT, FromProto(wire.target_pose(), "goal.pose.target_pose"));
+      TRAJOPT_ASSIGN_OR_RETURN(
+          pose.position_weights,
+          WeightsFromProto(wire.has_position_weights(), wire.position_weights(),
+                           "goal.pose.position_weights"));
+      TRAJOPT_ASSIGN_OR_RETURN(
+          pose.rotation_weights,
+          WeightsFromProto(wire.has_rotation_weights(), wire.rotation_weights(),
+                           "goal.pose.rotation_weights"));
+      return planning::Goal(std::move(pose));
+    }
+    case v1::Goal::kOrientation: {
+      const v1::OrientationGoal& wire = goal.orientation();
+      planning::PoseGoal pose;
+      pose.link = wire.link();
+      TRAJOPT_ASSIGN_OR_RETURN(
+          Eigen::Quaterniond R,
+          QuaternionFromProto(wire.target_orientation(), "goal.orientation.target_orientation"));
+      pose.X_WT = Eigen::Isometry3d(R);
+      pose.position_weights = Eigen::Vector3d::Zero();
+      TRAJOPT_ASSIGN_OR_RETURN(
+          pose.rotation_weights,
+          WeightsFromProto(wire.has_rotation_weights(), wire.rotation_weights(),
+                           "goal.orientation.rotation_weights"));
+      return planning::Goal(std::move(pose));
+    }
+    case v1::Goal::KIND_NOT_SET:
+      break;
+  }
+  return InvalidField("goal", "MISSING_GOAL", "goal: none of joint, pose, orientation is set");
+}
+
+Status CheckNumSteps(int num_steps) {
+  if (num_steps >= 2 && num_steps <= kMaxNumSteps) return absl::OkStatus();
+  return InvalidField("num_steps", "NUM_STEPS_OUT_OF_RANGE",
+                      fmt::format("num_steps = {}; must be in [2, {}]", num_steps, kMaxNumSteps));
+}
+
+}  // namespace
+
+StatusOr<Eigen::Isometry3d> FromProto(const v1::Pose& pose, std::string_view field) {
+  TRAJOPT_ASSIGN_OR_RETURN(Eigen::Vector3d p,
+                           VectorFromProto(pose.position_m(), Field(field, "position_m")));
+  TRAJOPT_ASSIGN_OR_RETURN(Eigen::Quaterniond R,
+                           QuaternionFromProto(pose.orientation(), Field(field, "orientation")));
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = R.toRotationMatrix();
+  X.translation() = p;
+  return X;
+}
+
+StatusOr<collision::SceneObject> FromProto(const v1::SceneObject& object,
+                                           const Eigen::Isometry3d& X_WF, std::string_view field) {
+  collision::SceneObject out;
+  out.id = object.id();
+  TRAJOPT_ASSIGN_OR_RETURN(out.shape, ShapeFromProto(object, field));
+  TRAJOPT_ASSIGN_OR_RETURN(Eigen::Isometry3d X_FO, FromProto(object.pose(), Field(field, "pose")));
+  out.X_WO = X_WF * X_FO;
+  return out;
+}
+
+StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
+                                          const kinematics::RobotModel& model) {
+  planning::PlanRequest out;
+  if (!request.trajopt_json_problem().empty()) {
+    io::TrajOptJsonOptions options;
+    options.group = request.group();
+    if (!request.group().empty() && request.start().positions_size() > 0) {
+      const kinematics::Group* group = model.FindGroup(request.group());
+      if (group == nullptr) {
+        return InvalidField(
+            "group", "UNKNOWN_GROUP",
+            fmt::format("group '{}' is not a group of robot '{}'", request.group(), model.name()));
+      }
+      TRAJOPT_ASSIGN_OR_RETURN(options.start,
+                               JointValues(request.start(), group->dofs, model,
+                                           fmt::format("group '{}'", group->name), "start"));
+    }
+    auto parsed = io::ParseTrajOptJson(request.trajopt_json_problem(), "trajopt_json_problem",
+                                       model, options);
+    if (!parsed.ok()) return WithField(parsed.status(), "trajopt_json_problem");
+    out = *std::move(parsed);
+    TRAJOPT_RETURN_IF_ERROR(CheckNumSteps(out.num_steps));
+    TRAJOPT_RETURN_IF_ERROR(ApplyScoOptions(request.sco(), &out.sco));
+    return out;
+  }
+
+  const kinematics::Group* group = model.FindGroup(request.group());
+  if (group == nullptr) {
+    return InvalidField(
+        "group", "UNKNOWN_GROUP",
+        fmt::format("group '{}' is not a group of robot '{}'", request.group(), model.name()));
+  }
+  const std::string what = fmt::format("group '{}'", group->name);
+  out.group = group->name;
+  TRAJOPT_ASSIGN_OR_RETURN(out.start,
+                           JointValues(request.start(), group->dofs, model, what, "start"));
+
+  if (request.fixed_joints().positions_size() > 0 ||
+      request.fixed_joints().joint_names_size() > 0) {
+    std::vector<int> dofs;
+    for (int i = 0; i < request.fixed_joints().joint_names_size(); ++i) {
+      const std::string& name = request.fixed_joints().joint_names(i);
+      std::optional<int> dof = model.FindDof(name);
+      if (!dof) {
+        return InvalidField(Indexed("fixed_joints.joint_names", i), "UNKNOWN_JOINT",
+                            fmt::format("fixed_joints.joint_names[{}] = '{}' is not a joint of "
+                                        "robot '{}'",
+                                        i, name, model.name()));
+      }
+      dofs.push_back(*dof);
+    }
+    if (dofs.empty()) {
+      return InvalidField("fixed_joints.joint_names", "MISSING_JOINT",
+                          "fixed_joints.joint_names: positions of held joints need their names");
+    }
+    TRAJOPT_ASSIGN_OR_RETURN(Eigen::VectorXd held, JointValues(request.fixed_joints(), dofs, model,
+                                                               "the robot", "fixed_joints"));
+    out.fixed_positions = model.default_configuration();
+    for (size_t i = 0; i < dofs.size(); ++i)
+      out.fixed_positions[dofs[i]] = held[static_cast<int>(i)];
+  }
+
+  TRAJOPT_ASSIGN_OR_RETURN(out.goal, GoalFromProto(request.goal(), group->dofs, model, what));
+  TRAJOPT_RETURN_IF_ERROR(CheckNumSteps(request.num_steps()));
+  out.num_steps = request.num_steps();
+
+  const v1::Costs& costs = request.costs();
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(costs.has_joint_velocity_coeff(),
+                                       costs.joint_velocity_coeff(), "costs.joint_velocity_coeff",
+                                       &out.joint_velocity_coeff));
+  TRAJOPT_RETURN_IF_ERROR(
+      SetIfPresent(costs.has_joint_acceleration_coeff(), costs.joint_acceleration_coeff(),
+                   "costs.joint_acceleration_coeff", &out.joint_acceleration_coeff));
+  if (costs.has_max_step_time()) out.max_step_time_s = Seconds(costs.max_step_time());
+
+  for (int i = 0; i < request.orientation_constraints_size(); ++i) {
+    const v1::OrientationConstraint& wire = request.orientation_constraints(i);
+    const std::string f = Indexed("orientation_constraints", i);
+    planning::OrientationConstraint c;
+    c.link = wire.link();
+    TRAJOPT_ASSIGN_OR_RETURN(c.axis_L, VectorFromProto(wire.axis_l(), Field(f, "axis_l")));
+    TRAJOPT_ASSIGN_OR_RETURN(c.direction_W,
+                             VectorFromProto(wire.direction_w(), Field(f, "direction_w")));
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(wire.tolerance_rad(), Field(f, "tolerance_rad")));
+    c.tolerance_rad = wire.tolerance_rad();
+    out.orientation_constraints.push_back(std::move(c));
+  }
+  for (int i = 0; i < request.cartesian_velocity_limits_size(); ++i) {
+    const v1::CartesianVelocityLimit& wire = request.cartesian_velocity_limits(i);
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(
+        wire.max_step_m(), Field(Indexed("cartesian_velocity_limits", i), "max_step_m")));
+    out.cartesian_velocity_limits.push_back({wire.link(), wire.max_step_m()});
+  }
+  TRAJOPT_RETURN_IF_ERROR(ApplyCollisionOptions(request.collision(), &out.collision));
+
+  switch (request.init_strategy()) {
+    case v1::INIT_STRATEGY_STATIONARY:
+      out.init = planning::InitKind::kStationary;
+      break;
+    case v1::INIT_STRATEGY_STRAIGHT_LINE:
+      out.init = planning::InitKind::kStraightLine;
+      break;
+    case v1::INIT_STRATEGY_GIVEN: {
+      out.init = planning::InitKind::kGiven;
+      const v1::JointTrajectory& traj = request.initial_trajectory();
+      const int T = traj.points_size();
+      out.initial_trajectory.resize(T, static_cast<int>(group->dofs.size()));
+      for (int t = 0; t < T; ++t) {
+        v1::JointState state;
+        *state.mutable_joint_names() = traj.joint_names();
+        *state.mutable_positions() = traj.points(t).positions();
+        TRAJOPT_ASSIGN_OR_RETURN(
+            Eigen::VectorXd row,
+            JointValues(state, group->dofs, model, what, Indexed("initial_trajectory.points", t)));
+        out.initial_trajectory.row(t) = row.transpose();
+      }
+      break;
+    }
+    case v1::INIT_STRATEGY_UNSPECIFIED:
+    case v1::INIT_STRATEGY_MULTI_INIT:
+      out.init = planning::InitKind::kMultiInit;
+      break;
+    default:
+      return InvalidField("init_strategy", "UNKNOWN_INIT_STRATEGY",
+                          fmt::format("init_strategy = {} is not a known value",
+                                      static_cast<int>(request.init_strategy())));
+  }
+  TRAJOPT_RETURN_IF_ERROR(ApplyScoOptions(request.sco(), &out.sco));
+  return out;
+}
+
+v1::Termination ToProto(sco::Termination termination) {
+  switch (termination) {
+    case sco::Termination::kConverged:
+      return v1::TERMINATION_CONVERGED;
+    case sco::Termination::kIterationLimit:
+      return v1::TERMINATION_ITERATION_LIMIT;
+    case sco::Termination::kPenaltyLimit:
+      return v1::TERMINATION_PENALTY_LIMIT;
+    case sco::Termination::kTimeLimit:
+      return v1::TERMINATION_TIME_LIMIT;
+    case sco::Termination::kQpFailure:
+      return v1::TERMINATION_QP_FAILURE;
+    case sco::Termination::kCancelled:
+      return v1::TERMINATION_CANCELLED;
+  }
+  return v1::TERMINATION_UNSPECIFIED;
+}
+
+void ToProto(const sco::IterationSummary& summary, v1::IterationProgress* progress) {
+  progress->set_iteration(summary.iteration);
+  progress->set_penalty_round(summary.penalty_round);
+  progress->set_penalty(summary.penalty);
+  progress->set_merit(summary.merit);
+  progress->set_max_violation(summary.max_violation);
+  progress->set_trust_region(summary.trust_region);
+  progress->set_accepted(summary.accepted);
+  SetDuration(summary.elapsed, progress->mutable_elapsed());
+}
+
+void ToProto(const planning::PlanResult& result, v1::PlanResult* out) {
+  v1::JointTrajectory* traj = out->mutable_trajectory();
+  for (const std::string& name : result.joint_names) traj->add_joint_names(name);
+  for (int t = 0; t < result.trajectory.rows(); ++t) {
+    v1::TrajectoryPoint* point = traj->add_points();
+    for (int k = 0; k < result.trajectory.cols(); ++k)
+      point->add_positions(result.trajectory(t, k));
+  }
+  out->set_success(result.success);
+  out->set_collision_free(result.collision_free);
+  out->set_within_limits(result.within_limits);
+  if (result.first_contact) {
+    v1::Contact* contact = out->mutable_first_contact();
+    contact->set_time(result.first_contact->time);
+    contact->set_link(result.first_contact->link);
+    contact->set_other(result.first_contact->other);
+    contact->set_depth_m(result.first_contact->depth_m);
+  }
+  out->set_goal_error(result.goal_error);
+  out->set_path_length_rad(result.path_length_rad);
+  out->set_termination(ToProto(result.termination));
+  out->set_message(result.message);
+  out->set_iteration_count(result.iterations);
+  out->set_qp_solve_count(result.qp_solves);
+  out->set_init_count(result.inits_tried);
+  for (const auto& [term, value] : result.violations) {
+    v1::Violation* violation = out->add_violations();
+    violation->set_term(term);
+    violation->set_value(value);
+  }
+  v1::Timings* timings = out->mutable_timings();
+  SetDuration(result.optimize_time, timings->mutable_optimize_time());
+  SetDuration(result.validate_time, timings->mutable_validate_time());
+  SetDuration(result.total_time, timings->mutable_total_time());
+}
+
+void Describe(const kinematics::RobotModel& model, v1::Robot* robot) {
+  robot->set_name(model.name());
+  robot->set_dof_count(model.num_dofs());
+  for (int dof = 0; dof < model.num_dofs(); ++dof) {
+    v1::JointInfo* joint = robot->add_joints();
+    joint->set_name(model.dof_name(dof));
+    joint->set_lower_limit(model.lower_limits()[dof]);
+    joint->set_upper_limit(model.upper_limits()[dof]);
+    joint->set_velocity_limit(model.velocity_limits()[dof]);
+  }
+  for (const kinematics::Group& group : model.groups()) {
+    v1::GroupInfo* info = robot->add_groups();
+    info->set_name(group.name);
+    for (int dof : group.dofs) info->add_joint_names(model.dof_name(dof));
+    info->set_tip_link(group.tip_link);
+  }
+  for (const kinematics::Link& link : model.links()) robot->add_link_names(link.name);
+}
+
+}  // namespace trajopt::server

@@ -1,0 +1,110 @@
+// trajopt-server: the planning service. Flags can also be given as
+// environment variables (TRAJOPT_LISTEN, TRAJOPT_WORKERS, ...); a flag on the
+// command line wins. SIGTERM or SIGINT drains and exits 0.
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "server/logging.h"
+#include "server/server.h"
+
+namespace {
+
+// The demo robot is installed beside the binary: <prefix>/bin/trajopt-server
+// and <prefix>/share/trajopt/models/ (the build tree has the same layout).
+std::string DefaultModelDir() {
+  std::error_code error;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (error) return "";
+  return (exe.parent_path().parent_path() / "share" / "trajopt" / "models").string();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  trajopt::server::ServerOptions options;
+  options.workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::string log_level = "info";
+  std::string log_format = "text";
+  std::vector<std::string> model_dirs;
+  double drain_grace_s = 10.0;
+
+  CLI::App app{"trajopt-server: TrajOpt motion planning over gRPC"};
+  app.add_option("--listen", options.listen, "gRPC address (host:port; port 0 picks one)")
+      ->envname("TRAJOPT_LISTEN")
+      ->capture_default_str();
+  app.add_option("--metrics-listen", options.metrics_listen,
+                 "Prometheus /metrics address (host:port); empty disables it")
+      ->envname("TRAJOPT_METRICS_LISTEN")
+      ->capture_default_str();
+  app.add_option("--workers", options.workers, "planning threads (default: cores)")
+      ->envname("TRAJOPT_WORKERS")
+      ->capture_default_str();
+  app.add_option("--queue-depth", options.queue_depth,
+                 "plans that may wait for a worker before RESOURCE_EXHAUSTED")
+      ->envname("TRAJOPT_QUEUE_DEPTH")
+      ->capture_default_str();
+  app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
+      ->envname("TRAJOPT_MAX_MESSAGE_BYTES")
+      ->capture_default_str();
+  app.add_option("--drain-grace-s", drain_grace_s,
+                 "on SIGTERM, how long running plans may finish before they are cancelled")
+      ->envname("TRAJOPT_DRAIN_GRACE_S")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
+      ->envname("TRAJOPT_LOG_LEVEL")
+      ->capture_default_str();
+  app.add_option("--log-format", log_format, "text or json (one object per line)")
+      ->envname("TRAJOPT_LOG_FORMAT")
+      ->check(CLI::IsMember({"text", "json"}))
+      ->capture_default_str();
+  app.add_option("--model-dir", model_dirs,
+                 "register every robot found here at start (repeatable; default: the demo "
+                 "robot in ../share/trajopt/models beside the binary)")
+      ->envname("TRAJOPT_MODEL_DIR");
+  CLI11_PARSE(app, argc, argv);
+
+  trajopt::Status logging = trajopt::server::ConfigureLogging(
+      log_level,
+      log_format == "json" ? trajopt::server::LogFormat::kJson : trajopt::server::LogFormat::kText);
+  if (!logging.ok()) {
+    std::cerr << "trajopt-server: " << logging.message() << "\n";
+    return 2;
+  }
+  options.drain_grace = std::chrono::milliseconds(static_cast<long long>(drain_grace_s * 1e3));
+  if (model_dirs.empty()) {
+    const std::string fallback = DefaultModelDir();
+    if (!fallback.empty() && std::filesystem::is_directory(fallback)) {
+      options.model_dirs.push_back(fallback);
+    } else {
+      trajopt::server::LogWarn("no_default_models", {{"looked_in", fallback}});
+    }
+  } else {
+    options.model_dirs = model_dirs;
+  }
+
+  // Block the signals before any thread starts, so that only sigwait below
+  // receives them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto server = trajopt::server::Server::Start(options);
+  if (!server.ok()) {
+    std::cerr << "trajopt-server: " << server.status().message() << " ["
+              << trajopt::ReasonOf(server.status()) << "]\n";
+    return 1;
+  }
+  int received = 0;
+  sigwait(&signals, &received);
+  trajopt::server::LogInfo("signal", {{"signal", received == SIGTERM ? "SIGTERM" : "SIGINT"}});
+  (*server)->Shutdown();
+  return 0;
+}

@@ -1,0 +1,68 @@
+#pragma once
+// Prometheus text exposition (format 0.0.4) written by hand: prometheus-cpp
+// is not packaged in Debian 12. Counters end in _total, every family has HELP
+// and TYPE lines, histogram buckets are cumulative with a +Inf bucket, and
+// label values are escaped. The HTTP side (cpp-httplib) is in server.cc.
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace trajopt::server {
+
+class Histogram {
+ public:
+  explicit Histogram(std::vector<double> upper_bounds);
+  void Observe(double value);
+  // Appends the _bucket, _sum and _count samples of family `name`.
+  void Write(const std::string& name, std::string* out) const;
+  double Mean() const;  // 0 before the first observation
+
+ private:
+  std::vector<double> upper_bounds_;  // ascending, +Inf implied
+  mutable std::mutex mu_;
+  std::vector<uint64_t> counts_;  // per bucket, not cumulative
+  double sum_ = 0;
+  uint64_t count_ = 0;
+};
+
+class Metrics {
+ public:
+  // Gauges read at scrape time (queue depth, busy workers, models loaded).
+  struct Gauges {
+    std::function<double()> queue_depth;
+    std::function<double()> busy_workers;
+    std::function<double()> workers;
+    std::function<double()> robots_loaded;
+    std::function<double()> scenes_loaded;
+  };
+
+  Metrics();
+  void SetGauges(Gauges gauges);
+
+  // One finished RPC: method is the short name ("Plan"), code the gRPC code
+  // name ("OK", "INVALID_ARGUMENT").
+  void CountRequest(const std::string& method, const std::string& code);
+  // One finished plan (any outcome the engine returned).
+  void ObservePlan(double duration_s, int iterations, const std::string& termination);
+
+  // The retry hint for RESOURCE_EXHAUSTED: the mean plan duration so far
+  // (a slot frees about that often per worker), within [50 ms, 10 s].
+  std::chrono::milliseconds RetryDelay() const;
+
+  std::string Exposition() const;
+
+ private:
+  mutable std::mutex mu_;
+  std::map<std::pair<std::string, std::string>, uint64_t> requests_;  // (method, code)
+  std::map<std::string, uint64_t> terminations_;
+  Gauges gauges_;
+  Histogram plan_duration_s_;
+  Histogram sco_iterations_;
+};
+
+}  // namespace trajopt::server

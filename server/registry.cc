@@ -1,0 +1,286 @@
+#include "server/registry.h"
+
+#include <openssl/evp.h>
+
+#include <fmt/format.h>
+
+#include <random>
+
+#include "engine/kinematics/kinematics_state.h"
+#include "server/convert.h"
+#include "server/status_mapping.h"
+
+namespace trajopt::server {
+namespace {
+
+// SHA-256 over length-prefixed fields, so that ("ab", "c") and ("a", "bc")
+// hash differently.
+class Sha256 {
+ public:
+  Sha256() : ctx_(EVP_MD_CTX_new()) { EVP_DigestInit_ex(ctx_, EVP_sha256(), nullptr); }
+  ~Sha256() { EVP_MD_CTX_free(ctx_); }
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
+
+  void Add(std::string_view bytes) {
+    const uint64_t size = bytes.size();
+    EVP_DigestUpdate(ctx_, &size, sizeof(size));
+    EVP_DigestUpdate(ctx_, bytes.data(), bytes.size());
+  }
+  std::string HexDigest() {
+    unsigned char digest[EVP_MAX_MD_SIZE];
+    unsigned int length = 0;
+    EVP_DigestFinal_ex(ctx_, digest, &length);
+    std::string hex;
+    for (unsigned int i = 0; i < length; ++i) hex += fmt::format("{:02x}", digest[i]);
+    return hex;
+  }
+
+ private:
+  EVP_MD_CTX* ctx_;
+};
+
+kinematics::BaseJoint ToBaseJoint(v1::BaseJointType type) {
+  switch (type) {
+    case v1::BASE_JOINT_TYPE_PLANAR:
+      return kinematics::BaseJoint::kPlanar;
+    case v1::BASE_JOINT_TYPE_FLOATING:
+      return kinematics::BaseJoint::kFloating;
+    default:
+      return kinematics::BaseJoint::kNone;
+  }
+}
+
+std::string RandomSceneId() {
+  std::random_device device;
+  std::uniform_int_distribution<uint64_t> dist;
+  return fmt::format("scene-{:016x}", dist(device));
+}
+
+}  // namespace
+
+Status RobotRegistry::CheckLimits(const v1::RegisterRobotRequest& request) const {
+  if (request.meshes_size() > limits_.max_mesh_count) {
+    return InvalidField("meshes", "TOO_MANY_MESHES",
+                        fmt::format("{} meshes; at most {} per robot", request.meshes_size(),
+                                    limits_.max_mesh_count));
+  }
+  int64_t total_bytes = static_cast<int64_t>(request.urdf().size() + request.srdf().size());
+  for (const auto& [uri, bytes] : request.meshes())
+    total_bytes += static_cast<int64_t>(bytes.size());
+  if (total_bytes > limits_.max_total_bytes) {
+    return InvalidField("meshes", "ROBOT_TOO_LARGE",
+                        fmt::format("URDF, SRDF and meshes are {} bytes; at most {} per robot",
+                                    total_bytes, limits_.max_total_bytes));
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<RobotRegistry::Registration> RobotRegistry::Register(const kinematics::RobotSource& source,
+                                                              v1::BaseJointType base_joint_type) {
+  if (!v1::BaseJointType_IsValid(base_joint_type)) {
+    return InvalidField("base_joint_type", "UNKNOWN_BASE_JOINT_TYPE",
+                        fmt::format("base_joint_type = {} is not a known value",
+                                    static_cast<int>(base_joint_type)));
+  }
+  // The meshes the loader actually reads are the ones the id covers.
+  std::map<std::string, std::string> read;
+  kinematics::RobotSource recording = source;
+  recording.read_mesh = [&](std::string_view uri) -> StatusOr<std::string> {
+    TRAJOPT_ASSIGN_OR_RETURN(std::string bytes, source.read_mesh(uri));
+    read[std::string(uri)] = bytes;
+    return bytes;
+  };
+  kinematics::LoadOptions options;
+  options.base = ToBaseJoint(base_joint_type);
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const kinematics::RobotModel> model,
+                           kinematics::RobotModel::Load(recording, options));
+
+  Sha256 hash;
+  hash.Add("trajopt.v1.robot");
+  hash.Add(std::to_string(static_cast<int>(options.base)));
+  hash.Add(source.urdf_xml);
+  hash.Add(source.srdf_xml);
+  for (const auto& [uri, bytes] : read) {
+    hash.Add(uri);
+    hash.Add(bytes);
+  }
+  auto robot = std::make_shared<RegisteredRobot>();
+  robot->model = std::move(model);
+  robot->info.set_robot_id("sha256:" + hash.HexDigest());
+  robot->info.set_base_joint_type(base_joint_type == v1::BASE_JOINT_TYPE_UNSPECIFIED
+                                      ? v1::BASE_JOINT_TYPE_FIXED
+                                      : base_joint_type);
+  robot->info.set_mesh_count(static_cast<int>(read.size()));
+  int64_t used_bytes = static_cast<int64_t>(source.urdf_xml.size() + source.srdf_xml.size());
+  for (const auto& [uri, bytes] : read) used_bytes += static_cast<int64_t>(bytes.size());
+  robot->info.set_total_size_bytes(used_bytes);
+  Describe(*robot->model, &robot->info);
+
+  std::lock_guard lock(mu_);
+  auto [it, inserted] = robots_.emplace(robot->info.robot_id(), robot);
+  return Registration{it->second, !inserted};
+}
+
+std::shared_ptr<const RegisteredRobot> RobotRegistry::Find(const std::string& robot_id) const {
+  std::lock_guard lock(mu_);
+  auto it = robots_.find(robot_id);
+  return it == robots_.end() ? nullptr : it->second;
+}
+
+StatusOr<std::shared_ptr<const RegisteredRobot>> RobotRegistry::Get(const std::string& robot_id,
+                                                                    std::string_view field) const {
+  auto robot = Find(robot_id);
+  if (robot == nullptr) {
+    return WithField(
+        NotFound("UNKNOWN_ROBOT", fmt::format("{}: no robot '{}' is registered", field, robot_id)),
+        field);
+  }
+  return robot;
+}
+
+std::vector<std::shared_ptr<const RegisteredRobot>> RobotRegistry::List() const {
+  std::lock_guard lock(mu_);
+  std::vector<std::shared_ptr<const RegisteredRobot>> out;
+  for (const auto& [id, robot] : robots_) out.push_back(robot);
+  return out;
+}
+
+bool RobotRegistry::Delete(const std::string& robot_id) {
+  std::lock_guard lock(mu_);
+  return robots_.erase(robot_id) > 0;
+}
+
+int RobotRegistry::size() const {
+  std::lock_guard lock(mu_);
+  return static_cast<int>(robots_.size());
+}
+
+StatusOr<collision::Scene> SceneRegistry::ToWorld(
+    const v1::SceneFrame& frame, const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
+    std::string_view field) const {
+  Eigen::Isometry3d X_WF = Eigen::Isometry3d::Identity();
+  const std::string frame_field = fmt::format("{}frame", field);
+  if (!frame.robot_id().empty()) {
+    TRAJOPT_ASSIGN_OR_RETURN(auto robot, robots_->Get(frame.robot_id(), frame_field + ".robot_id"));
+    const kinematics::RobotModel& model = *robot->model;
+    std::optional<int> link =
+        frame.link().empty() ? std::optional<int>(0) : model.FindLink(frame.link());
+    if (!link) {
+      return InvalidField(frame_field + ".link", "UNKNOWN_LINK",
+                          fmt::format("{}.link = '{}' is not a link of robot '{}'", frame_field,
+                                      frame.link(), model.name()));
+    }
+    // A frame that moves with the robot would make the obstacles move with
+    // the configuration; only links no DOF moves give a fixed world pose.
+    if (!model.supporting_dofs(*link).empty()) {
+      return InvalidField(
+          frame_field + ".link", "FRAME_NOT_FIXED",
+          fmt::format("{}.link = '{}' is moved by the robot's joints; a scene frame "
+                      "must be fixed in the world",
+                      frame_field, frame.link()));
+    }
+    kinematics::KinematicsState state(model);
+    kinematics::ForwardKinematics(model, model.default_configuration(), &state);
+    X_WF = state.X_WL(*link);
+  } else if (!frame.link().empty()) {
+    return InvalidField(
+        frame_field + ".robot_id", "MISSING_ROBOT",
+        fmt::format("{}.link = '{}' needs the robot_id it belongs to", frame_field, frame.link()));
+  }
+  collision::Scene scene;
+  for (int i = 0; i < objects.size(); ++i) {
+    TRAJOPT_ASSIGN_OR_RETURN(collision::SceneObject object,
+                             FromProto(objects[i], X_WF, fmt::format("{}objects[{}]", field, i)));
+    scene.objects.push_back(std::move(object));
+  }
+  Status valid = collision::ValidateScene(scene);
+  if (!valid.ok()) return WithField(valid, fmt::format("{}objects", field));
+  return scene;
+}
+
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene scene) {
+  auto stored = std::make_shared<StoredScene>();
+  TRAJOPT_ASSIGN_OR_RETURN(stored->world, ToWorld(scene.frame(), scene.objects(), "scene."));
+  if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
+  scene.set_version(1);
+  stored->scene = std::move(scene);
+  std::lock_guard lock(mu_);
+  auto [it, inserted] = scenes_.emplace(stored->scene.scene_id(), stored);
+  if (!inserted) {
+    return WithField(WithReason(absl::AlreadyExistsError(fmt::format(
+                                    "scene.scene_id: scene '{}' exists; update it instead",
+                                    stored->scene.scene_id())),
+                                "SCENE_EXISTS"),
+                     "scene.scene_id");
+  }
+  return stored;
+}
+
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
+    const v1::UpdateSceneRequest& request) {
+  auto stored = std::make_shared<StoredScene>();
+  TRAJOPT_ASSIGN_OR_RETURN(stored->world, ToWorld(request.frame(), request.objects(), ""));
+  std::lock_guard lock(mu_);
+  auto it = scenes_.find(request.scene_id());
+  if (it == scenes_.end()) {
+    return WithField(
+        NotFound("UNKNOWN_SCENE", fmt::format("scene_id: no scene '{}'", request.scene_id())),
+        "scene_id");
+  }
+  const int64_t current = it->second->scene.version();
+  if (request.expected_version() != current) {
+    return WithField(Aborted("SCENE_VERSION_STALE",
+                             fmt::format("expected_version = {}; scene '{}' is at version {}",
+                                         request.expected_version(), request.scene_id(), current)),
+                     "expected_version");
+  }
+  stored->scene.set_scene_id(request.scene_id());
+  stored->scene.set_version(current + 1);
+  *stored->scene.mutable_frame() = request.frame();
+  *stored->scene.mutable_objects() = request.objects();
+  it->second = stored;
+  return stored;
+}
+
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(const std::string& scene_id,
+                                                                int64_t version,
+                                                                std::string_view field) const {
+  std::shared_ptr<const StoredScene> stored;
+  {
+    std::lock_guard lock(mu_);
+    auto it = scenes_.find(scene_id);
+    if (it != scenes_.end()) stored = it->second;
+  }
+  if (stored == nullptr) {
+    const std::string f = fmt::format("{}scene_id", field);
+    return WithField(NotFound("UNKNOWN_SCENE", fmt::format("{}: no scene '{}'", f, scene_id)), f);
+  }
+  if (version != 0 && version != stored->scene.version()) {
+    const std::string f = fmt::format("{}version", field);
+    return WithField(
+        Aborted("SCENE_VERSION_STALE", fmt::format("{} = {}; scene '{}' is at version {}", f,
+                                                   version, scene_id, stored->scene.version())),
+        f);
+  }
+  return stored;
+}
+
+std::vector<std::shared_ptr<const StoredScene>> SceneRegistry::List() const {
+  std::lock_guard lock(mu_);
+  std::vector<std::shared_ptr<const StoredScene>> out;
+  for (const auto& [id, scene] : scenes_) out.push_back(scene);
+  return out;
+}
+
+bool SceneRegistry::Delete(const std::string& scene_id) {
+  std::lock_guard lock(mu_);
+  return scenes_.erase(scene_id) > 0;
+}
+
+int SceneRegistry::size() const {
+  std::lock_guard lock(mu_);
+  return static_cast<int>(scenes_.size());
+}
+
+}  // namespace trajopt::server

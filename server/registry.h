@@ -1,0 +1,103 @@
+#pragma once
+// The models the server keeps in memory. Robots are immutable and shared
+// (shared_ptr<const RobotModel>); scenes are replaced whole on update, so a
+// plan that looked one up keeps a consistent snapshot. The mutex guards the
+// maps only: it is held for lookups and inserts, never while loading a robot
+// or planning.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "engine/collision/scene.h"
+#include "engine/common/status.h"
+#include "engine/kinematics/robot_model.h"
+#include "trajopt/v1/trajopt.pb.h"
+
+namespace trajopt::server {
+
+struct RobotLimits {
+  int64_t max_total_bytes = 256ll << 20;  // URDF + SRDF + meshes
+  int max_mesh_count = 512;
+};
+
+struct RegisteredRobot {
+  std::shared_ptr<const kinematics::RobotModel> model;
+  v1::Robot info;  // what GetRobot returns
+};
+
+class RobotRegistry {
+ public:
+  explicit RobotRegistry(RobotLimits limits = {}) : limits_(limits) {}
+
+  // Loads the robot (outside the lock) and stores it under its content id:
+  // sha256 of the base joint type, URDF, SRDF and the meshes the loader read
+  // (so unreferenced extra meshes do not change the id, and a robot loaded
+  // from disk gets the id its files get over the wire). Returns the robot
+  // and whether that id was already registered.
+  struct Registration {
+    std::shared_ptr<const RegisteredRobot> robot;
+    bool already_registered = false;
+  };
+  StatusOr<Registration> Register(const kinematics::RobotSource& source,
+                                  v1::BaseJointType base_joint_type);
+
+  // Checks a RegisterRobot request against the limits (INVALID_ARGUMENT
+  // TOO_MANY_MESHES / ROBOT_TOO_LARGE).
+  Status CheckLimits(const v1::RegisterRobotRequest& request) const;
+
+  // nullptr when unknown.
+  std::shared_ptr<const RegisteredRobot> Find(const std::string& robot_id) const;
+  // NotFound (UNKNOWN_ROBOT) naming `field` when unknown.
+  StatusOr<std::shared_ptr<const RegisteredRobot>> Get(const std::string& robot_id,
+                                                       std::string_view field) const;
+  std::vector<std::shared_ptr<const RegisteredRobot>> List() const;
+  bool Delete(const std::string& robot_id);
+  int size() const;
+
+ private:
+  RobotLimits limits_;
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<const RegisteredRobot>> robots_;
+};
+
+struct StoredScene {
+  v1::Scene scene;         // as given (objects in the scene's frame), with id and version
+  collision::Scene world;  // objects posed in the world, ready for the planner
+};
+
+class SceneRegistry {
+ public:
+  explicit SceneRegistry(const RobotRegistry* robots) : robots_(robots) {}
+
+  // Stores `scene` at version 1; picks a random id when scene_id is empty.
+  // ALREADY_EXISTS (SCENE_EXISTS) when the id is taken.
+  StatusOr<std::shared_ptr<const StoredScene>> Create(v1::Scene scene);
+  // Replaces frame and objects when the scene is at `expected_version`;
+  // ABORTED (SCENE_VERSION_STALE) otherwise.
+  StatusOr<std::shared_ptr<const StoredScene>> Update(const v1::UpdateSceneRequest& request);
+  // NotFound (UNKNOWN_SCENE) naming `field` when unknown; ABORTED
+  // (SCENE_VERSION_STALE) when `version` is non-zero and not current.
+  StatusOr<std::shared_ptr<const StoredScene>> Get(const std::string& scene_id, int64_t version,
+                                                   std::string_view field) const;
+  std::vector<std::shared_ptr<const StoredScene>> List() const;
+  bool Delete(const std::string& scene_id);
+  int size() const;
+
+  // Checks and converts a scene's objects into the world frame (used for
+  // stored and inline scenes alike); `field` prefixes error fields.
+  StatusOr<collision::Scene> ToWorld(
+      const v1::SceneFrame& frame,
+      const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
+      std::string_view field) const;
+
+ private:
+  const RobotRegistry* robots_;
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<const StoredScene>> scenes_;
+};
+
+}  // namespace trajopt::server

@@ -1,0 +1,188 @@
+#include "server/server.h"
+
+#include <fmt/format.h>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "server/logging.h"
+#include "server/metrics.h"
+#include "server/services.h"
+#include "server/worker_pool.h"
+
+// Last: httplib.h leaves macros behind that break Eigen headers included
+// after it.
+#include <httplib.h>
+
+namespace trajopt::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+// "host:port" -> (host, port); the host may be an IPv6 literal in brackets.
+StatusOr<std::pair<std::string, int>> SplitHostPort(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  if (colon == std::string::npos || colon + 1 == address.size()) {
+    return InvalidArgument("INVALID_ADDRESS",
+                           fmt::format("--metrics-listen = '{}'; expected host:port", address));
+  }
+  std::string host = address.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  try {
+    return std::make_pair(host, std::stoi(address.substr(colon + 1)));
+  } catch (const std::exception&) {
+    return InvalidArgument(
+        "INVALID_ADDRESS",
+        fmt::format("--metrics-listen = '{}': the port is not a number", address));
+  }
+}
+
+}  // namespace
+
+Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
+  std::error_code error;
+  if (!fs::is_directory(dir, error)) {
+    return NotFound("MODEL_DIR_NOT_FOUND", fmt::format("--model-dir '{}' is not a directory", dir));
+  }
+  std::vector<fs::path> urdfs;
+  for (const auto& entry : fs::directory_iterator(dir, error)) {
+    if (entry.is_directory()) {
+      for (const auto& inner : fs::directory_iterator(entry.path(), error)) {
+        if (inner.path().extension() == ".urdf") urdfs.push_back(inner.path());
+      }
+    } else if (entry.path().extension() == ".urdf") {
+      urdfs.push_back(entry.path());
+    }
+  }
+  std::sort(urdfs.begin(), urdfs.end());
+  for (const fs::path& urdf : urdfs) {
+    fs::path srdf = urdf;
+    srdf.replace_extension(".srdf");
+    TRAJOPT_ASSIGN_OR_RETURN(
+        kinematics::RobotSource source,
+        kinematics::RobotSourceFromFiles(urdf.string(), fs::exists(srdf) ? srdf.string() : ""));
+    TRAJOPT_ASSIGN_OR_RETURN(auto registered, robots->Register(source, v1::BASE_JOINT_TYPE_FIXED));
+    LogInfo("robot_loaded", {{"robot_id", registered.robot->info.robot_id()},
+                             {"name", registered.robot->info.name()},
+                             {"urdf", urdf.string()}});
+  }
+  return absl::OkStatus();
+}
+
+Server::Server(const ServerOptions& options) : options_(options) {}
+
+StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
+  if (options.workers < 1) {
+    return InvalidArgument("INVALID_FLAG",
+                           fmt::format("--workers = {}; must be >= 1", options.workers));
+  }
+  if (options.queue_depth < 0) {
+    return InvalidArgument("INVALID_FLAG",
+                           fmt::format("--queue-depth = {}; must be >= 0", options.queue_depth));
+  }
+  if (options.max_message_bytes < 1024 || options.max_message_bytes > (1ll << 30)) {
+    return InvalidArgument("INVALID_FLAG",
+                           fmt::format("--max-message-bytes = {}; must be in [1 KiB, "
+                                       "1 GiB]",
+                                       options.max_message_bytes));
+  }
+  std::unique_ptr<Server> server(new Server(options));
+  server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
+  server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get());
+  for (const std::string& dir : options.model_dirs) {
+    TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
+  }
+  server->metrics_ = std::make_unique<Metrics>();
+  server->pool_ = std::make_unique<WorkerPool>(options.workers, options.queue_depth);
+  WorkerPool* pool = server->pool_.get();
+  RobotRegistry* robots = server->robots_.get();
+  SceneRegistry* scenes = server->scenes_.get();
+  server->metrics_->SetGauges({
+      .queue_depth = [pool] { return static_cast<double>(pool->queued()); },
+      .busy_workers = [pool] { return static_cast<double>(pool->busy()); },
+      .workers = [pool] { return static_cast<double>(pool->workers()); },
+      .robots_loaded = [robots] { return static_cast<double>(robots->size()); },
+      .scenes_loaded = [scenes] { return static_cast<double>(scenes->size()); },
+  });
+
+  ServiceContext context{robots, scenes, pool, server->metrics_.get(), options.max_message_bytes};
+  server->robot_service_ = std::make_unique<RobotServiceImpl>(context);
+  server->scene_service_ = std::make_unique<SceneServiceImpl>(context);
+  server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &server->grpc_port_);
+  // Twice the service's own limit, so that moderately oversized requests
+  // reach the handlers and get a reason (MESSAGE_TOO_LARGE).
+  const int transport_limit =
+      static_cast<int>(std::min<int64_t>(2 * options.max_message_bytes, INT32_MAX));
+  builder.SetMaxReceiveMessageSize(transport_limit);
+  builder.SetMaxSendMessageSize(transport_limit);
+  builder.RegisterService(server->robot_service_.get());
+  builder.RegisterService(server->scene_service_.get());
+  builder.RegisterService(server->planner_service_.get());
+  server->grpc_ = builder.BuildAndStart();
+  if (server->grpc_ == nullptr || server->grpc_port_ == 0) {
+    return WithReason(
+        absl::UnavailableError(fmt::format("cannot listen on --listen = '{}'", options.listen)),
+        "LISTEN_FAILED");
+  }
+  server->grpc_->GetHealthCheckService()->SetServingStatus(true);
+
+  if (!options.metrics_listen.empty()) {
+    TRAJOPT_ASSIGN_OR_RETURN(auto host_port, SplitHostPort(options.metrics_listen));
+    server->http_ = std::make_unique<httplib::Server>();
+    Metrics* metrics = server->metrics_.get();
+    server->http_->Get("/metrics", [metrics](const httplib::Request&, httplib::Response& response) {
+      response.set_content(metrics->Exposition(), "text/plain; version=0.0.4; charset=utf-8");
+    });
+    const auto& [host, port] = host_port;
+    server->metrics_port_ = port == 0 ? server->http_->bind_to_any_port(host)
+                                      : (server->http_->bind_to_port(host, port) ? port : -1);
+    if (server->metrics_port_ <= 0) {
+      return WithReason(absl::UnavailableError(fmt::format(
+                            "cannot listen on --metrics-listen = '{}'", options.metrics_listen)),
+                        "LISTEN_FAILED");
+    }
+    httplib::Server* http = server->http_.get();
+    server->http_thread_ = std::thread([http] { http->listen_after_bind(); });
+  }
+  LogInfo("listening", {{"grpc_port", std::to_string(server->grpc_port_)},
+                        {"metrics_port", std::to_string(server->metrics_port_)},
+                        {"workers", std::to_string(options.workers)},
+                        {"queue_depth", std::to_string(options.queue_depth)},
+                        {"robots", std::to_string(robots->size())}});
+  return server;
+}
+
+void Server::Shutdown() {
+  if (shut_down_) return;
+  shut_down_ = true;
+  if (grpc_ != nullptr) {
+    grpc_->GetHealthCheckService()->SetServingStatus(false);
+    LogInfo("draining", {{"grace_ms", std::to_string(options_.drain_grace.count())},
+                         {"busy_workers", std::to_string(pool_->busy())},
+                         {"queued", std::to_string(pool_->queued())}});
+    // New calls are refused from here on; calls still running at the
+    // deadline are cancelled, which stops their solves via the progress
+    // callback.
+    grpc_->Shutdown(std::chrono::system_clock::now() + options_.drain_grace);
+  }
+  if (pool_ != nullptr) pool_->Stop();
+  pool_.reset();
+  if (http_ != nullptr) {
+    http_->stop();
+    if (http_thread_.joinable()) http_thread_.join();
+  }
+  LogInfo("stopped");
+}
+
+Server::~Server() { Shutdown(); }
+
+}  // namespace trajopt::server

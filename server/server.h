@@ -1,0 +1,82 @@
+#pragma once
+// The trajopt-server process minus flag parsing: registries, worker pool,
+// gRPC services (with the standard health service and reflection) and the
+// Prometheus /metrics endpoint.
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "engine/common/status.h"
+#include "server/registry.h"
+
+namespace grpc {
+class Server;
+}
+namespace httplib {
+class Server;
+}
+
+namespace trajopt::server {
+
+class Metrics;
+class WorkerPool;
+class RobotServiceImpl;
+class SceneServiceImpl;
+class PlannerServiceImpl;
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1:50051";         // port 0 picks a free one
+  std::string metrics_listen = "127.0.0.1:9464";  // empty: no /metrics endpoint
+  int workers = 1;
+  // Plans that may wait for a worker; one more is RESOURCE_EXHAUSTED.
+  int queue_depth = 16;
+  int64_t max_message_bytes = 64 << 20;
+  // Every robot found here is registered at start: <dir>/*.urdf and
+  // <dir>/*/*.urdf, each with the .srdf of the same name when present.
+  std::vector<std::string> model_dirs;
+  // SIGTERM lets running plans finish for this long, then cancels them.
+  std::chrono::milliseconds drain_grace{10'000};
+  RobotLimits robot_limits;
+};
+
+// Registers the robots under `dir` (see ServerOptions::model_dirs); the
+// error names the file that failed to load.
+Status LoadModelDir(const std::string& dir, RobotRegistry* robots);
+
+class Server {
+ public:
+  static StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options);
+  ~Server();  // Shutdown()
+
+  int grpc_port() const { return grpc_port_; }
+  int metrics_port() const { return metrics_port_; }
+  RobotRegistry& robots() { return *robots_; }
+
+  // Reports NOT_SERVING, stops accepting calls, lets in-flight ones finish
+  // within drain_grace, then cancels the rest (their solves stop at the next
+  // iteration) and joins the workers. Idempotent.
+  void Shutdown();
+
+ private:
+  explicit Server(const ServerOptions& options);
+
+  ServerOptions options_;
+  std::unique_ptr<RobotRegistry> robots_;
+  std::unique_ptr<SceneRegistry> scenes_;
+  std::unique_ptr<Metrics> metrics_;
+  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<RobotServiceImpl> robot_service_;
+  std::unique_ptr<SceneServiceImpl> scene_service_;
+  std::unique_ptr<PlannerServiceImpl> planner_service_;
+  std::unique_ptr<grpc::Server> grpc_;
+  std::unique_ptr<httplib::Server> http_;
+  std::thread http_thread_;
+  int grpc_port_ = 0;
+  int metrics_port_ = 0;
+  bool shut_down_ = false;
+};
+
+}  // namespace trajopt::server

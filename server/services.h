@@ -1,0 +1,78 @@
+#pragma once
+// The gRPC services. Robot and scene calls are short lookups or one robot
+// load, served on gRPC's synchronous thread pool. Plans use the callback API:
+// the reactor validates the request, hands it to the worker pool and returns;
+// the worker finishes the call (and writes the stream's events), so no gRPC
+// thread ever waits for a solve.
+
+#include <atomic>
+#include <chrono>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "server/metrics.h"
+#include "server/registry.h"
+#include "server/worker_pool.h"
+#include "trajopt/v1/trajopt.grpc.pb.h"
+
+namespace trajopt::server {
+
+// What every service reads; owned by the Server, outlives the services.
+struct ServiceContext {
+  RobotRegistry* robots = nullptr;
+  SceneRegistry* scenes = nullptr;
+  WorkerPool* pool = nullptr;
+  Metrics* metrics = nullptr;
+  // Requests larger than this get RESOURCE_EXHAUSTED / MESSAGE_TOO_LARGE
+  // (gRPC itself rejects, without details, those over twice this size).
+  int64_t max_message_bytes = 64 << 20;
+};
+
+class RobotServiceImpl final : public v1::RobotService::Service {
+ public:
+  explicit RobotServiceImpl(ServiceContext context) : context_(context) {}
+  grpc::Status RegisterRobot(grpc::ServerContext* ctx, const v1::RegisterRobotRequest* request,
+                             v1::RegisterRobotResponse* response) override;
+  grpc::Status GetRobot(grpc::ServerContext* ctx, const v1::GetRobotRequest* request,
+                        v1::Robot* response) override;
+  grpc::Status ListRobots(grpc::ServerContext* ctx, const v1::ListRobotsRequest* request,
+                          v1::ListRobotsResponse* response) override;
+  grpc::Status DeleteRobot(grpc::ServerContext* ctx, const v1::DeleteRobotRequest* request,
+                           v1::DeleteRobotResponse* response) override;
+
+ private:
+  ServiceContext context_;
+};
+
+class SceneServiceImpl final : public v1::SceneService::Service {
+ public:
+  explicit SceneServiceImpl(ServiceContext context) : context_(context) {}
+  grpc::Status CreateScene(grpc::ServerContext* ctx, const v1::CreateSceneRequest* request,
+                           v1::Scene* response) override;
+  grpc::Status GetScene(grpc::ServerContext* ctx, const v1::GetSceneRequest* request,
+                        v1::Scene* response) override;
+  grpc::Status ListScenes(grpc::ServerContext* ctx, const v1::ListScenesRequest* request,
+                          v1::ListScenesResponse* response) override;
+  grpc::Status UpdateScene(grpc::ServerContext* ctx, const v1::UpdateSceneRequest* request,
+                           v1::Scene* response) override;
+  grpc::Status DeleteScene(grpc::ServerContext* ctx, const v1::DeleteSceneRequest* request,
+                           v1::DeleteSceneResponse* response) override;
+
+ private:
+  ServiceContext context_;
+};
+
+class PlannerServiceImpl final : public v1::PlannerService::CallbackService {
+ public:
+  explicit PlannerServiceImpl(ServiceContext context) : context_(context) {}
+  grpc::ServerUnaryReactor* Plan(grpc::CallbackServerContext* ctx, const v1::PlanRequest* request,
+                                 v1::PlanResponse* response) override;
+  grpc::ServerWriteReactor<v1::PlanEvent>* PlanStream(grpc::CallbackServerContext* ctx,
+                                                      const v1::PlanRequest* request) override;
+
+ private:
+  ServiceContext context_;
+};
+
+}  // namespace trajopt::server

@@ -1,0 +1,71 @@
+#pragma once
+// A bounded queue in front of a fixed set of worker threads. Each worker owns
+// its planners (one per robot it has planned for, each with its own
+// workspaces), so the planning path takes no shared lock; the queue's mutex
+// is held only to push and pop.
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "engine/kinematics/robot_model.h"
+#include "engine/planning/planner.h"
+
+namespace trajopt::server {
+
+// A worker's planners, most recently used first. Bounded, so that deleted
+// robots' models are released once other robots are planned for.
+class PlannerCache {
+ public:
+  static constexpr int kCapacity = 4;
+  planning::Planner& For(const std::shared_ptr<const kinematics::RobotModel>& model);
+
+ private:
+  struct Entry {
+    const kinematics::RobotModel* model;
+    std::unique_ptr<planning::Planner> planner;
+  };
+  std::list<Entry> entries_;
+};
+
+class WorkerPool {
+ public:
+  // A job runs on a worker with that worker's planners.
+  using Job = std::function<void(PlannerCache&)>;
+
+  WorkerPool(int workers, int queue_depth);
+  ~WorkerPool();  // Stop() and join
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  enum class SubmitResult { kAccepted, kQueueFull, kStopped };
+  // Never blocks: a full queue is the caller's RESOURCE_EXHAUSTED.
+  SubmitResult Submit(Job job);
+
+  // Stops accepting jobs; the workers finish what is queued and exit.
+  void Stop();
+
+  int workers() const { return static_cast<int>(threads_.size()); }
+  int queue_capacity() const { return queue_depth_; }
+  int queued() const;
+  int busy() const { return busy_.load(); }
+
+ private:
+  void Run();
+
+  const int queue_depth_;
+  mutable std::mutex mu_;
+  std::condition_variable ready_;
+  std::deque<Job> queue_;
+  bool stopped_ = false;
+  std::atomic<int> busy_{0};
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace trajopt::server
