@@ -12,3 +12,14 @@ endfunction()
 # One line per layer below; each owner edits only its own line.
 trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
 trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc DEPS trajopt_collision trajopt_test_support yaml-cpp)
+# The planning benchmark runner and its OMPL baseline. OMPL's pkg-config
+# file adds -std=c++14 and a bogus -L, so only its headers and library are used.
+add_library(trajopt_ompl_rrtconnect STATIC ompl_rrtconnect.cc)
+target_include_directories(trajopt_ompl_rrtconnect PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(trajopt_ompl_rrtconnect SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(trajopt_ompl_rrtconnect PUBLIC trajopt_planning trajopt_collision
+                      PRIVATE ${pkgcfg_lib_OMPL_ompl} trajopt_warnings)
+add_executable(trajopt-bench trajopt_bench.cc)
+target_compile_definitions(trajopt-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io CLI11::CLI11
+                      nlohmann_json::nlohmann_json trajopt_warnings)

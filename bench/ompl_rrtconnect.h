@@ -1,0 +1,65 @@
+#pragma once
+// The sampling-based baseline of the planning benchmark: OMPL's RRTConnect
+// (Debian libompl-dev 1.5) followed by OMPL's PathSimplifier, on the same
+// Bullet collision checker the optimizer uses (the boolean InCollision query,
+// world and self) and judged by the same FCL validator, so that the
+// benchmark compares planners, not checkers.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "engine/collision/robot_checker.h"
+#include "engine/collision/scene.h"
+#include "engine/collision/validator.h"
+#include "engine/common/status.h"
+#include "engine/kinematics/robot_model.h"
+#include "engine/planning/planner.h"
+
+namespace trajopt::bench {
+
+struct RrtConnectOptions {
+  // Budget of planning plus simplification; RRTConnect stops at whichever
+  // comes first, a solution or this.
+  double time_limit_s = 10.0;
+  // Edges are checked at states this far apart (joint-space L2, rad), which
+  // bounds every joint's step by the validator's default max_step.
+  double motion_resolution_rad = 0.005;
+};
+
+// Seeds OMPL's global RNG. Call once, before the first plan: later calls are
+// ignored (OMPL derives every planner's generator from the first seed, so a
+// run over the same problems repeats exactly).
+void SeedOmpl(std::uint32_t seed);
+
+struct RrtConnectResult {
+  // The same fields as the optimizer's result: trajectory (the simplified
+  // path's waypoints), success (exact solution, validator collision-free,
+  // within limits, start and goal exact), path length, times.
+  planning::PlanResult plan;
+  std::string status;  // OMPL's PlannerStatus, e.g. "Exact solution", "Timeout"
+};
+
+class RrtConnectPlanner {
+ public:
+  // Builds the robot's Bullet and FCL geometry once (the optimizer's Planner
+  // does the same on first use).
+  static StatusOr<std::unique_ptr<RrtConnectPlanner>> Create(
+      std::shared_ptr<const kinematics::RobotModel> model);
+
+  // Plans request.start -> the joint goal of `request` among the scene's
+  // obstacles; pose goals are an error. Other PlanRequest fields (costs,
+  // init, steps) have no meaning for a sampling planner and are ignored;
+  // collision.self_collision is honoured. Not finding a path is an OK result.
+  StatusOr<RrtConnectResult> Plan(const collision::Scene& scene,
+                                  const planning::PlanRequest& request,
+                                  const RrtConnectOptions& options = {}) const;
+
+ private:
+  RrtConnectPlanner() = default;
+  std::shared_ptr<const kinematics::RobotModel> model_;
+  std::shared_ptr<const collision::RobotCollisionModel> collision_model_;
+  std::shared_ptr<const collision::ValidatorRobot> validator_robot_;
+};
+
+}  // namespace trajopt::bench

@@ -1,0 +1,399 @@
+// trajopt-bench: plans every problem of one or more MotionBenchMaker folders
+// with each planner asked for and writes one JSON file (per-problem results
+// and per-scene summaries, paper Table I style). Problems run one after
+// another; --threads is how many threads one plan may use.
+//
+//   trajopt-bench --robot panda.urdf --srdf panda.srdf --group panda_arm
+//     --problems .../box_panda --planner trajopt-multi --planner ompl-rrtconnect
+//     --out results.json
+//
+// Progress goes to stderr; only the JSON goes to --out.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bench/ompl_rrtconnect.h"
+#include "engine/io/moveit_yaml.h"
+#include "engine/planning/planner.h"
+
+namespace trajopt::bench {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+constexpr char kTrajOpt[] = "trajopt";
+constexpr char kTrajOptMulti[] = "trajopt-multi";
+constexpr char kRrtConnect[] = "ompl-rrtconnect";
+
+struct Problem {
+  std::string scene;  // the folder's name
+  std::string id;     // "0001"
+  fs::path scene_file, request_file;
+};
+
+// One planner's answer to one problem.
+struct Outcome {
+  std::string scene, problem, planner;
+  bool success = false, collision_free = false;
+  double time_s = 0, path_length_rad = 0;
+  int iterations = 0;
+  std::string termination;
+  std::optional<std::string> error;
+  double goal_error = 0;
+  int inits_tried = 0;
+};
+
+// The sceneNNNN.yaml / requestNNNN.yaml pairs of `dir`, by id. A scene
+// without its request is still listed: it is reported as an error.
+std::vector<Problem> ListProblems(const fs::path& dir) {
+  std::vector<Problem> problems;
+  const std::regex scene_name(R"(scene(\d+)\.yaml)");
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    std::smatch match;
+    const std::string name = entry.path().filename().string();
+    if (!std::regex_match(name, match, scene_name)) continue;
+    problems.push_back(
+        {.scene = dir.filename().string(),
+         .id = match[1],
+         .scene_file = entry.path(),
+         .request_file = dir / fmt::format("request{}.yaml", std::string(match[1]))});
+  }
+  std::sort(problems.begin(), problems.end(),
+            [](const Problem& a, const Problem& b) { return a.id < b.id; });
+  return problems;
+}
+
+std::string CpuModel() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(line.find_first_not_of(' ', colon + 1));
+    }
+  }
+  return "unknown";
+}
+
+// `git rev-parse HEAD` of the source tree the binary was built from, with
+// "-dirty" when tracked files differ; "" when git or the tree is absent.
+std::string GitCommit() {
+  const auto run = [](const std::string& command) {
+    std::string out;
+    if (FILE* pipe = popen(command.c_str(), "r")) {
+      char buffer[256];
+      while (fgets(buffer, sizeof buffer, pipe) != nullptr) out += buffer;
+      if (pclose(pipe) != 0) return std::string();
+    }
+    while (!out.empty() && std::isspace(static_cast<unsigned char>(out.back()))) out.pop_back();
+    return out;
+  };
+  const std::string git = fmt::format("git -C '{}' ", TRAJOPT_SOURCE_DIR);
+  std::string sha = run(git + "rev-parse HEAD 2>/dev/null");
+  if (!sha.empty() && !run(git + "status --porcelain --untracked-files=no 2>/dev/null").empty()) {
+    sha += "-dirty";
+  }
+  return sha;
+}
+
+// Nearest-rank percentile of a non-empty sample.
+double Percentile(std::vector<double> values, double p) {
+  std::sort(values.begin(), values.end());
+  const size_t rank = static_cast<size_t>(std::ceil(p * values.size()));
+  return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
+}
+
+double Mean(const std::vector<double>& values) {
+  double sum = 0;
+  for (double v : values) sum += v;
+  return values.empty() ? 0 : sum / values.size();
+}
+
+json ToJson(const Outcome& o) {
+  json j = {{"scene", o.scene},
+            {"problem", o.problem},
+            {"planner", o.planner},
+            {"success", o.success},
+            {"collision_free", o.collision_free},
+            {"time_s", o.time_s},
+            {"path_length_rad", o.path_length_rad},
+            {"iterations", o.iterations},
+            {"termination", o.termination},
+            {"goal_error", o.goal_error},
+            {"inits_tried", o.inits_tried}};
+  if (o.error) j["error"] = *o.error;
+  return j;
+}
+
+// Summaries per (scene, planner) and per planner over all scenes ("all").
+// Times are over every problem planned without error (failures cost time
+// too); path lengths over the successful ones. The normalized length of a
+// success is its length over the shortest successful length any planner of
+// this run found for that problem (paper Table I).
+json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::string>& scenes,
+               const std::vector<std::string>& planners) {
+  std::map<std::pair<std::string, std::string>, double> shortest;
+  for (const Outcome& o : outcomes) {
+    if (!o.success) continue;
+    auto [it, inserted] = shortest.emplace(std::pair{o.scene, o.problem}, o.path_length_rad);
+    if (!inserted) it->second = std::min(it->second, o.path_length_rad);
+  }
+  json rows = json::array();
+  std::vector<std::string> all_scenes = scenes;
+  all_scenes.push_back("all");
+  for (const std::string& scene : all_scenes) {
+    for (const std::string& planner : planners) {
+      int count = 0, successes = 0;
+      std::vector<double> times, lengths, normalized;
+      for (const Outcome& o : outcomes) {
+        if (o.planner != planner || (scene != "all" && o.scene != scene)) continue;
+        ++count;
+        if (!o.error) times.push_back(o.time_s);
+        if (!o.success) continue;
+        ++successes;
+        lengths.push_back(o.path_length_rad);
+        const double best = shortest.at({o.scene, o.problem});
+        normalized.push_back(best > 0 ? o.path_length_rad / best : 1.0);
+      }
+      json row = {{"scene", scene},
+                  {"planner", planner},
+                  {"count", count},
+                  {"success_rate", count > 0 ? static_cast<double>(successes) / count : 0.0},
+                  {"mean_path_length_rad", Mean(lengths)},
+                  {"mean_normalized_length", Mean(normalized)}};
+      row["median_time_s"] = times.empty() ? 0.0 : Percentile(times, 0.5);
+      row["mean_time_s"] = Mean(times);
+      row["p95_time_s"] = times.empty() ? 0.0 : Percentile(times, 0.95);
+      rows.push_back(std::move(row));
+    }
+  }
+  return rows;
+}
+
+// Builds the optimizer's per-robot geometry (done lazily on the first plan)
+// before timing starts, with a trivial plan from the default configuration
+// to itself in an empty scene.
+Status WarmUp(planning::Planner& planner, const kinematics::RobotModel& model,
+              const std::string& group_name) {
+  const kinematics::Group* group = model.FindGroup(group_name);
+  if (group == nullptr) {
+    return InvalidArgument("UNKNOWN_GROUP", fmt::format("--group: robot '{}' has no group '{}'",
+                                                        model.name(), group_name));
+  }
+  planning::PlanRequest request;
+  request.group = group_name;
+  request.start.resize(group->dofs.size());
+  for (size_t k = 0; k < group->dofs.size(); ++k) {
+    request.start[k] = model.default_configuration()[group->dofs[k]];
+  }
+  request.goal = planning::JointGoal{request.start};
+  request.init = planning::InitKind::kStraightLine;
+  return planner.Plan(collision::Scene{}, request).status();
+}
+
+class Runner {
+ public:
+  Runner(std::shared_ptr<const kinematics::RobotModel> model, std::string group, int threads)
+      : model_(std::move(model)), group_(std::move(group)), threads_(threads), trajopt_(model_) {}
+
+  Status Init(const std::vector<std::string>& planners) {
+    if (std::find(planners.begin(), planners.end(), kRrtConnect) != planners.end()) {
+      SeedOmpl(1);
+      TRAJOPT_ASSIGN_OR_RETURN(rrt_connect_, RrtConnectPlanner::Create(model_));
+    }
+    return WarmUp(trajopt_, *model_, group_);
+  }
+
+  // Plans one problem with one planner; a problem that cannot be read or
+  // planned is an outcome with `error`, never a success.
+  Outcome Run(const Problem& p, const std::string& planner) {
+    Outcome o;
+    o.scene = p.scene;
+    o.problem = p.id;
+    o.planner = planner;
+    Status status = RunInto(p, planner, &o);
+    if (!status.ok()) {
+      o.success = false;
+      o.error = std::string(status.message());
+      o.termination = "error";
+    }
+    return o;
+  }
+
+ private:
+  Status RunInto(const Problem& p, const std::string& planner, Outcome* o) {
+    TRAJOPT_ASSIGN_OR_RETURN(collision::Scene scene,
+                             io::LoadPlanningSceneYaml(p.scene_file.string()));
+    TRAJOPT_ASSIGN_OR_RETURN(io::MotionPlanRequest mpr,
+                             io::LoadMotionPlanRequestYaml(p.request_file.string()));
+    if (mpr.group_name != group_) {
+      return InvalidArgument(
+          "GROUP_MISMATCH",
+          fmt::format("{}: group_name '{}' is not --group '{}'", p.request_file.filename().string(),
+                      mpr.group_name, group_));
+    }
+    TRAJOPT_ASSIGN_OR_RETURN(planning::PlanRequest request,
+                             io::ToPlanRequest(mpr, *model_, p.request_file.filename().string()));
+    request.threads = threads_;
+    if (planner == kRrtConnect) {
+      TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r, rrt_connect_->Plan(scene, request));
+      Fill(r.plan, o);
+      o->termination = r.status;
+      return Status();
+    }
+    request.init =
+        planner == kTrajOpt ? planning::InitKind::kStraightLine : planning::InitKind::kMultiInit;
+    TRAJOPT_ASSIGN_OR_RETURN(planning::PlanResult r, trajopt_.Plan(scene, request));
+    Fill(r, o);
+    o->termination = sco::ToString(r.termination);
+    return Status();
+  }
+
+  static void Fill(const planning::PlanResult& r, Outcome* o) {
+    o->success = r.success;
+    o->collision_free = r.collision_free;
+    o->time_s = r.total_time.count();
+    o->path_length_rad = r.path_length_rad;
+    o->iterations = r.iterations;
+    o->goal_error = r.goal_error;
+    o->inits_tried = r.inits_tried;
+  }
+
+  std::shared_ptr<const kinematics::RobotModel> model_;
+  std::string group_;
+  int threads_;
+  planning::Planner trajopt_;
+  std::unique_ptr<RrtConnectPlanner> rrt_connect_;
+};
+
+int Main(int argc, char** argv) {
+  CLI::App app{"Plans MotionBenchMaker problem folders and writes one results JSON."};
+  std::string urdf, srdf, group = "panda_arm", out_path, filter;
+  std::vector<std::string> dirs, planners;
+  int threads = 1, limit = 0;
+  app.add_option("--robot", urdf, "robot URDF")->required()->check(CLI::ExistingFile);
+  app.add_option("--srdf", srdf, "robot SRDF")->required()->check(CLI::ExistingFile);
+  app.add_option("--group", group, "planning group")->capture_default_str();
+  app.add_option("--problems", dirs, "an MBM problem folder (repeatable)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--planner", planners, "trajopt, trajopt-multi or ompl-rrtconnect (repeatable)")
+      ->required()
+      ->check(CLI::IsMember({kTrajOpt, kTrajOptMulti, kRrtConnect}));
+  app.add_option("--threads", threads, "threads one plan may use")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--limit", limit, "plan only the first N problems of each folder (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--filter", filter, "plan only problems whose '<scene>/<id>' matches this regex");
+  app.add_option("--out", out_path, "results JSON")->required();
+  CLI11_PARSE(app, argc, argv);
+
+  std::optional<std::regex> filter_regex;
+  try {
+    if (!filter.empty()) filter_regex.emplace(filter);
+  } catch (const std::regex_error& e) {
+    std::cerr << "trajopt-bench: --filter: " << e.what() << "\n";
+    return 2;
+  }
+
+  auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
+  if (!source.ok()) {
+    std::cerr << "trajopt-bench: " << source.status().message() << "\n";
+    return 1;
+  }
+  auto model = kinematics::RobotModel::Load(*source);
+  if (!model.ok()) {
+    std::cerr << "trajopt-bench: " << model.status().message() << "\n";
+    return 1;
+  }
+
+  std::vector<Problem> problems;
+  std::vector<std::string> scenes;
+  for (const std::string& dir : dirs) {
+    fs::path folder = fs::path(dir).lexically_normal();
+    if (folder.filename().empty()) folder = folder.parent_path();  // "dir/" names "dir"
+    std::vector<Problem> listed = ListProblems(folder);
+    int taken = 0;
+    for (Problem& p : listed) {
+      if (limit > 0 && taken >= limit) break;
+      if (filter_regex && !std::regex_search(p.scene + "/" + p.id, *filter_regex)) continue;
+      ++taken;
+      problems.push_back(std::move(p));
+    }
+    if (taken > 0) scenes.push_back(problems.back().scene);
+  }
+  if (problems.empty()) {
+    std::cerr << "trajopt-bench: no problems (sceneNNNN.yaml) found or selected\n";
+    return 1;
+  }
+
+  Runner runner(*model, group, threads);
+  if (Status status = runner.Init(planners); !status.ok()) {
+    std::cerr << "trajopt-bench: " << status.message() << "\n";
+    return 1;
+  }
+
+  std::vector<Outcome> outcomes;
+  std::map<std::string, int> successes;
+  for (size_t i = 0; i < problems.size(); ++i) {
+    for (const std::string& planner : planners) {
+      Outcome o = runner.Run(problems[i], planner);
+      successes[planner] += o.success;
+      std::cerr << fmt::format(
+          "[{}/{}] {}/{} {:<15} {} {:8.4f} s {:7.3f} rad  {} (success so far {:.3f})\n", i + 1,
+          problems.size(), o.scene, o.problem, planner, o.success ? "ok  " : "FAIL", o.time_s,
+          o.path_length_rad, o.error ? *o.error : o.termination,
+          static_cast<double>(successes[planner]) / (i + 1));
+      outcomes.push_back(std::move(o));
+    }
+  }
+
+  json results;
+  results["machine"] = {{"cpu_model", CpuModel()}, {"cores", std::thread::hardware_concurrency()}};
+  results["commit"] = GitCommit();
+  results["robot"] = urdf;
+  results["group"] = group;
+  results["threads_per_plan"] = threads;
+  results["problems"] = json::array();
+  for (const Outcome& o : outcomes) results["problems"].push_back(ToJson(o));
+  results["summary"] = Summaries(outcomes, scenes, planners);
+
+  std::ofstream out(out_path);
+  out << results.dump(2) << "\n";
+  if (!out) {
+    std::cerr << "trajopt-bench: cannot write " << out_path << "\n";
+    return 1;
+  }
+  for (const json& row : results["summary"]) {
+    std::cerr << fmt::format(
+        "{:<24} {:<15} n={:<4} success {:.3f}  median {:.4f} s  mean {:.4f} s  p95 {:.4f} s  "
+        "length {:.3f} rad  normalized {:.3f}\n",
+        row["scene"].get<std::string>(), row["planner"].get<std::string>(), row["count"].get<int>(),
+        row["success_rate"].get<double>(), row["median_time_s"].get<double>(),
+        row["mean_time_s"].get<double>(), row["p95_time_s"].get<double>(),
+        row["mean_path_length_rad"].get<double>(), row["mean_normalized_length"].get<double>());
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace trajopt::bench
+
+int main(int argc, char** argv) { return trajopt::bench::Main(argc, argv); }
