@@ -19,12 +19,12 @@
 //     primal/dual infeasibility certificates; rho adapts (refactorizing only
 //     when it changes by more than `adaptive_rho_tolerance`x).
 //   - Polish: once the residuals are below `polish_tolerance_factor` times
-//     the target, the active set is guessed from the duals and the equality
-//     constrained QP on it is solved directly (with iterative refinement);
-//     the polished point is accepted when its KKT residuals (including dual
-//     signs) meet the target. That makes solutions accurate to ~1e-9 instead
-//     of the ~1e-4 plain ADMM reaches cheaply, which the SCO merit ratio test
-//     needs.
+//     the target (and at iterations 25, 50, 100, ... regardless), the active
+//     set is guessed from the duals, the equality constrained QP on it is
+//     solved directly (with iterative refinement), and the guess is corrected
+//     by primal-dual active-set steps; the polished point is accepted when its
+//     KKT residuals (including dual signs) meet the target. That makes solutions accurate to ~1e-9
+//     instead of the ~1e-4 plain ADMM reaches cheaply, which the SCO merit ratio test needs.
 //   - Updates: UpdateBounds/UpdateLinearCost keep the factorization (only
 //     rho changes refactor); the last x, y, z warm-start the next Solve. Inside
 //     an SCO trust-region loop only bounds change, so no refactorization.
@@ -54,10 +54,12 @@ struct AdmmSettings {
   int check_interval = 5;                // residual/certificate check period, >= 1
   bool adaptive_rho = true;              // rebalance rho from residual ratios
   double adaptive_rho_tolerance = 5.0;   // refactor only if rho changes by > this factor
+  int adaptive_rho_interval = 25;        // iterations between rho adaptations, >= 1
   int scaling_iterations = 10;           // Ruiz equilibration passes, 0 = off
   bool polish = true;                    // active-set polishing (see above)
   double polish_tolerance_factor = 1e3;  // try polishing when residuals < factor * target
   double polish_delta = 1e-9;            // regularization of the polishing KKT system
+  int polish_active_set_rounds = 8;      // active-set corrections per polish attempt
   int polish_refine_iterations = 5;      // iterative refinement steps on the polishing KKT
 };
 

@@ -71,8 +71,8 @@ enum class Termination {
   kIterationLimit,  // max_iterations ConvexifyIterations used
   kPenaltyLimit,    // converged for the last mu but constraints still violated
   kTimeLimit,       // time_limit elapsed
-  kQpFailure,       // a subproblem was infeasible/unbounded/did not converge
-                    // (usually contradictory linear constraints or bounds)
+  kQpFailure,       // a subproblem was infeasible or unbounded (usually
+                    // contradictory linear constraints or bounds)
   kCancelled,       // the iteration callback returned false
 };
 const char* ToString(Termination termination);
@@ -121,6 +121,9 @@ struct ScoResult {
   std::vector<IterationSummary> iterations;
   int qp_solves = 0;
   int qp_iterations = 0;  // ADMM iterations over all solves
+  // QP solves that hit the ADMM iteration limit; their inexact steps were
+  // still tried (the ratio test guards them).
+  int qp_inaccurate_solves = 0;
   PhaseTimes times;
 };
 

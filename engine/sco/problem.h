@@ -183,12 +183,21 @@ class Problem {
  private:
   void Grow(int size);
 
+  struct SquaredCost {
+    double weight;
+    AffExpr expr;
+  };
+
+  // The first misuse of a builder method, reported by Validate().
+  std::string first_error_;
   int num_variables_ = 0;
   std::vector<VariableBlock> blocks_;
   Eigen::VectorXd lower_, upper_, q_;
   double cost_constant_ = 0.0;
   // Quadratic cost as triplets in insertion order (deterministic summation).
   std::vector<Eigen::Triplet<double>> p_triplets_;
+  std::vector<SquaredCost> squared_costs_;  // kept for Validate
+  std::vector<AffExpr> linear_costs_;       // kept for Validate
   std::vector<LinearConstraint> linear_constraints_;
   std::vector<std::unique_ptr<CostTerm>> costs_;
   std::vector<std::unique_ptr<ConstraintTerm>> constraints_;

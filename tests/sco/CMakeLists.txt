@@ -1,0 +1,1 @@
+trajopt_test(sco_test SOURCES optimizer_test.cc DEPS trajopt_sco)

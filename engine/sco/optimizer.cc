@@ -1,0 +1,561 @@
+#include "engine/sco/optimizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include <fmt/format.h>
+
+namespace trajopt::sco {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Eigen::VectorXd;
+using Triplet = Eigen::Triplet<double>;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double Violation(ConstraintType type, double value) {
+  return type == ConstraintType::kEquality ? std::abs(value) : std::max(value, 0.0);
+}
+
+double PieceValue(PieceKind kind, double e) {
+  switch (kind) {
+    case PieceKind::kLinear:
+      return e;
+    case PieceKind::kAbs:
+      return std::abs(e);
+    case PieceKind::kHinge:
+      return std::max(e, 0.0);
+    case PieceKind::kSquared:
+      return e * e;
+  }
+  return 0.0;
+}
+
+// The exact merit ingredients at one point.
+struct Evaluation {
+  double cost = 0.0;           // quadratic part + cost terms
+  double weighted_viol = 0.0;  // sum_j c_j viol_j (the merit adds mu times this)
+  double max_violation = 0.0;
+  std::vector<double> term_max_violation;  // per constraint term
+};
+
+// An l1-penalized convex piece of the QP model with its slack columns.
+struct ModelPiece {
+  double coefficient;  // mu * c for constraints
+  const AffExpr* expr;
+  PieceKind kind;
+};
+
+// One Optimize call: Algorithm 1 with its buffers, so that nothing that
+// does not change is rebuilt (the problem's exact parts are assembled once).
+class Sco {
+ public:
+  Sco(Problem& problem, const ScoOptions& options, const IterationCallback& callback)
+      : problem_(problem),
+        options_(options),
+        callback_(callback),
+        n_(problem.num_variables()),
+        start_(Clock::now()) {}
+
+  ScoResult Run(const VectorXd& x0);
+
+ private:
+  std::chrono::nanoseconds Elapsed() const { return Clock::now() - start_; }
+  bool TimeUp() const { return Elapsed() >= options_.time_limit; }
+  Evaluation Evaluate(const VectorXd& x);
+  double Merit(const Evaluation& e) const { return e.cost + mu_ * e.weighted_viol; }
+  void Convexify(const VectorXd& x);
+  void BuildQp(const VectorXd& x);
+  void TrustRegionBounds(const VectorXd& x, double s);
+  double ModelMerit(const VectorXd& delta) const;
+  VectorXd Step(const VectorXd& x, const VectorXd& delta) const;
+  void Finish(ScoResult* result, Termination termination, std::string message);
+
+  Problem& problem_;
+  const ScoOptions& options_;
+  const IterationCallback& callback_;
+  const int n_;
+  const Clock::time_point start_;
+  PhaseTimes times_;
+
+  // Exact parts, assembled once.
+  Eigen::SparseMatrix<double> P_;  // full symmetric
+  VectorXd q_;
+  std::vector<Triplet> p_triplets_;  // upper triangle of P_
+
+  double mu_ = 0.0;
+  // The convexification at the current x.
+  std::vector<std::vector<CostPiece>> cost_pieces_;
+  std::vector<std::vector<ConstraintPiece>> constraint_pieces_;
+  std::vector<ConstraintValue> value_buffer_;
+  std::vector<ModelPiece> model_pieces_;
+  VectorXd q_delta_;                      // exact linear cost in delta: q + P x
+  double model_at_zero_quadratic_ = 0.0;  // exact quadratic cost at x
+  int num_linear_rows_ = 0;
+  std::vector<double> linear_rhs_;  // -(a'x + b) per linear constraint
+  // The QP: columns [delta (n), slacks]; rows [identity over all columns,
+  // linear constraints, one row per hinge/abs piece].
+  qp::QpProblem qp_;
+  qp::AdmmSolver solver_;
+  double qp_rho_ = 0.0;
+  VectorXd slack_start_;
+};
+
+Evaluation Sco::Evaluate(const VectorXd& x) {
+  const auto t0 = Clock::now();
+  Evaluation e;
+  const VectorXd Px = P_ * x;
+  e.cost = 0.5 * x.dot(Px) + q_.dot(x) + problem_.cost_constant();
+  for (const auto& term : problem_.costs()) e.cost += term->Value(x);
+  const auto& constraints = problem_.constraints();
+  e.term_max_violation.assign(constraints.size(), 0.0);
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    value_buffer_.clear();
+    constraints[k]->Value(x, &value_buffer_);
+    const ConstraintType type = constraints[k]->type();
+    for (const ConstraintValue& v : value_buffer_) {
+      const double viol = Violation(type, v.value);
+      e.weighted_viol += v.coefficient * viol;
+      e.term_max_violation[k] = std::max(e.term_max_violation[k], viol);
+    }
+    e.max_violation = std::max(e.max_violation, e.term_max_violation[k]);
+  }
+  times_.evaluation += Clock::now() - t0;
+  return e;
+}
+
+void Sco::Convexify(const VectorXd& x) {
+  const auto t0 = Clock::now();
+  const auto& costs = problem_.costs();
+  const auto& constraints = problem_.constraints();
+  cost_pieces_.resize(costs.size());
+  constraint_pieces_.resize(constraints.size());
+  for (size_t k = 0; k < costs.size(); ++k) {
+    cost_pieces_[k].clear();
+    costs[k]->Convexify(x, &cost_pieces_[k]);
+  }
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    constraint_pieces_[k].clear();
+    constraints[k]->Convexify(x, &constraint_pieces_[k]);
+  }
+  BuildQp(x);
+  times_.convexify += Clock::now() - t0;
+}
+
+void Sco::BuildQp(const VectorXd& x) {
+  // Exact quadratic cost in delta: 0.5 (x+d)'P(x+d) + q'(x+d).
+  const VectorXd Px = P_ * x;
+  q_delta_ = q_ + Px;
+  model_at_zero_quadratic_ = 0.5 * x.dot(Px) + q_.dot(x) + problem_.cost_constant();
+
+  // Penalized pieces, in problem order (deterministic).
+  model_pieces_.clear();
+  std::vector<Triplet> p_extra;
+  VectorXd q_extra = VectorXd::Zero(n_);
+  for (const auto& pieces : cost_pieces_) {
+    for (const CostPiece& piece : pieces) {
+      const AffExpr& e = piece.expr;
+      switch (piece.kind) {
+        case PieceKind::kLinear:
+          for (size_t i = 0; i < e.indices.size(); ++i) {
+            q_extra[e.indices[i]] += piece.coefficient * e.coefficients[i];
+          }
+          break;
+        case PieceKind::kSquared:
+          // c (a'd + b)^2 = 0.5 d'(2c aa')d + 2cb a'd + const.
+          for (size_t i = 0; i < e.indices.size(); ++i) {
+            q_extra[e.indices[i]] += 2.0 * piece.coefficient * e.constant * e.coefficients[i];
+            for (size_t j = 0; j < e.indices.size(); ++j) {
+              p_extra.emplace_back(e.indices[i], e.indices[j],
+                                   2.0 * piece.coefficient * e.coefficients[i] * e.coefficients[j]);
+            }
+          }
+          break;
+        case PieceKind::kAbs:
+        case PieceKind::kHinge:
+          model_pieces_.push_back({piece.coefficient, &piece.expr, piece.kind});
+          break;
+      }
+    }
+  }
+  const auto& constraints = problem_.constraints();
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    const PieceKind kind =
+        constraints[k]->type() == ConstraintType::kEquality ? PieceKind::kAbs : PieceKind::kHinge;
+    for (const ConstraintPiece& piece : constraint_pieces_[k]) {
+      model_pieces_.push_back({mu_ * piece.coefficient, &piece.expr, kind});
+    }
+  }
+
+  // Columns: delta, then one slack per hinge piece and two per abs piece.
+  int num_slacks = 0;
+  for (const ModelPiece& p : model_pieces_) num_slacks += p.kind == PieceKind::kAbs ? 2 : 1;
+  const int nq = n_ + num_slacks;
+  const auto& linear = problem_.linear_constraints();
+  num_linear_rows_ = static_cast<int>(linear.size());
+  const int m = nq + num_linear_rows_ + static_cast<int>(model_pieces_.size());
+
+  // P (upper triangle suffices) and q.
+  std::vector<Triplet> triplets;
+  triplets.reserve(p_triplets_.size() + p_extra.size());
+  triplets.insert(triplets.end(), p_triplets_.begin(), p_triplets_.end());
+  for (const Triplet& t : p_extra) {
+    if (t.row() <= t.col()) triplets.push_back(t);
+  }
+  qp_.P.resize(nq, nq);
+  qp_.P.setFromTriplets(triplets.begin(), triplets.end());
+  qp_.q.setZero(nq);
+  qp_.q.head(n_) = q_delta_ + q_extra;
+
+  // A, l, u.
+  triplets.clear();
+  qp_.l.resize(m);
+  qp_.u.resize(m);
+  for (int j = 0; j < nq; ++j) triplets.emplace_back(j, j, 1.0);
+  qp_.l.tail(m - n_).setZero();  // slacks >= 0 (overwritten below for other rows)
+  qp_.u.tail(m - n_).setConstant(kInf);
+  linear_rhs_.resize(num_linear_rows_);
+  for (int k = 0; k < num_linear_rows_; ++k) {
+    const AffExpr& e = linear[k].expr;
+    const int row = nq + k;
+    for (size_t i = 0; i < e.indices.size(); ++i) {
+      triplets.emplace_back(row, e.indices[i], e.coefficients[i]);
+    }
+    // a'(x + d) + b {=, <=} 0  <=>  a'd {=, <=} -(a'x + b).
+    const double rhs = -e.Value(x);
+    linear_rhs_[k] = rhs;
+    qp_.l[row] = linear[k].type == ConstraintType::kEquality ? rhs : -kInf;
+    qp_.u[row] = rhs;
+  }
+  slack_start_.resize(num_slacks);
+  int slack = n_;
+  int row = nq + num_linear_rows_;
+  for (const ModelPiece& p : model_pieces_) {
+    const AffExpr& e = *p.expr;
+    for (size_t i = 0; i < e.indices.size(); ++i) {
+      triplets.emplace_back(row, e.indices[i], e.coefficients[i]);
+    }
+    if (p.kind == PieceKind::kHinge) {
+      // Eq. 3: 0 <= t, a'd + b <= t  <=>  a'd - t <= -b; cost c t.
+      triplets.emplace_back(row, slack, -1.0);
+      qp_.q[slack] = p.coefficient;
+      slack_start_[slack - n_] = std::max(e.constant, 0.0);
+      qp_.l[row] = -kInf;
+      qp_.u[row] = -e.constant;
+      slack += 1;
+    } else {
+      // Eq. 4: 0 <= s, 0 <= t, s - t = a'd + b  <=>  a'd - s + t = -b; cost c (s + t).
+      triplets.emplace_back(row, slack, -1.0);
+      triplets.emplace_back(row, slack + 1, 1.0);
+      qp_.q[slack] = p.coefficient;
+      qp_.q[slack + 1] = p.coefficient;
+      slack_start_[slack - n_] = std::max(e.constant, 0.0);
+      slack_start_[slack + 1 - n_] = std::max(-e.constant, 0.0);
+      qp_.l[row] = -e.constant;
+      qp_.u[row] = -e.constant;
+      slack += 2;
+    }
+    ++row;
+  }
+  qp_.A.resize(m, nq);
+  qp_.A.setFromTriplets(triplets.begin(), triplets.end());
+}
+
+void Sco::TrustRegionBounds(const VectorXd& x, double s) {
+  const VectorXd& lower = problem_.lower();
+  const VectorXd& upper = problem_.upper();
+  for (int j = 0; j < n_; ++j) {
+    qp_.l[j] = std::min(std::max(lower[j] - x[j], -s), 0.0);
+    qp_.u[j] = std::max(std::min(upper[j] - x[j], s), 0.0);
+  }
+}
+
+double Sco::ModelMerit(const VectorXd& delta) const {
+  // The convex model evaluated exactly from its pieces (not from the QP's
+  // slacks, so QP tolerances do not leak into the ratio test).
+  const VectorXd Pd = P_ * delta;
+  double value = model_at_zero_quadratic_ + q_delta_.dot(delta) + 0.5 * delta.dot(Pd);
+  for (const auto& pieces : cost_pieces_) {
+    for (const CostPiece& piece : pieces) {
+      value += piece.coefficient * PieceValue(piece.kind, piece.expr.Value(delta));
+    }
+  }
+  const auto& constraints = problem_.constraints();
+  for (size_t k = 0; k < constraints.size(); ++k) {
+    const ConstraintType type = constraints[k]->type();
+    for (const ConstraintPiece& piece : constraint_pieces_[k]) {
+      value += mu_ * piece.coefficient * Violation(type, piece.expr.Value(delta));
+    }
+  }
+  return value;
+}
+
+VectorXd Sco::Step(const VectorXd& x, const VectorXd& delta) const {
+  VectorXd next = (x + delta).cwiseMax(problem_.lower()).cwiseMin(problem_.upper());
+  for (const VariableBlock& block : problem_.blocks()) {
+    if (!block.retraction) continue;
+    block.retraction(x.segment(block.offset, block.size), delta.segment(block.offset, block.size),
+                     next.segment(block.offset, block.size));
+  }
+  return next;
+}
+
+ScoResult Sco::Run(const VectorXd& x0) {
+  ScoResult result;
+  P_ = problem_.quadratic_cost();
+  p_triplets_.clear();
+  for (int j = 0; j < P_.outerSize(); ++j) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(P_, j); it; ++it) {
+      if (it.row() <= it.col()) p_triplets_.emplace_back(it.row(), it.col(), it.value());
+    }
+  }
+  q_ = problem_.linear_cost();
+  mu_ = options_.initial_penalty;
+  qp_rho_ = options_.qp.rho;
+
+  VectorXd x = x0.cwiseMax(problem_.lower()).cwiseMin(problem_.upper());
+  Evaluation eval = Evaluate(x);
+  double merit = Merit(eval);
+  double s = options_.initial_trust_region;
+  int iteration = 0;
+  // True when the terms' last Value calls were at x (Convexify's contract).
+  bool values_at_x = true;
+
+  auto finish = [&](Termination termination, std::string message) {
+    result.x = x;
+    result.merit = merit;
+    result.cost = eval.cost;
+    result.max_violation = eval.max_violation;
+    result.penalty = mu_;
+    const auto& constraints = problem_.constraints();
+    for (size_t k = 0; k < constraints.size(); ++k) {
+      const std::string& name = constraints[k]->name();
+      auto it = std::find_if(result.violations.begin(), result.violations.end(),
+                             [&](const TermViolation& v) { return v.name == name; });
+      if (it == result.violations.end()) {
+        result.violations.push_back({name, eval.term_max_violation[k]});
+      } else {
+        it->max_violation = std::max(it->max_violation, eval.term_max_violation[k]);
+      }
+    }
+    Finish(&result, termination, std::move(message));
+    return result;
+  };
+
+  for (;;) {  // PenaltyIteration
+    std::string converged_reason;
+    for (;;) {  // ConvexifyIteration
+      if (iteration >= options_.max_iterations) {
+        return finish(Termination::kIterationLimit,
+                      fmt::format("iteration limit: {} convexify iterations", iteration));
+      }
+      if (TimeUp()) {
+        return finish(Termination::kTimeLimit,
+                      fmt::format("time limit of {} ms reached", options_.time_limit.count()));
+      }
+      ++iteration;
+      if (!values_at_x) {
+        eval = Evaluate(x);
+        values_at_x = true;
+      }
+      Convexify(x);
+      IterationSummary summary;
+      summary.iteration = iteration;
+      summary.penalty_round = result.penalty_increases;
+      summary.penalty = mu_;
+      bool qp_ready = false;
+      bool step_converged = false;
+      for (;;) {  // TrustRegionIteration
+        if (TimeUp()) {
+          return finish(Termination::kTimeLimit,
+                        fmt::format("time limit of {} ms reached", options_.time_limit.count()));
+        }
+        const auto tq = Clock::now();
+        TrustRegionBounds(x, s);
+        Status status;
+        if (!qp_ready) {
+          qp::AdmmSettings settings = options_.qp;
+          settings.rho = qp_rho_;
+          status = solver_.Setup(qp_, settings);
+          if (status.ok()) {
+            VectorXd start = VectorXd::Zero(qp_.num_variables());
+            start.tail(slack_start_.size()) = slack_start_;
+            status = solver_.WarmStart(start);
+          }
+          qp_ready = status.ok();
+        } else {
+          status = solver_.UpdateBounds(qp_.l, qp_.u);
+        }
+        if (!status.ok()) {
+          times_.qp += Clock::now() - tq;
+          return finish(Termination::kQpFailure,
+                        fmt::format("QP setup failed: {}", std::string(status.message())));
+        }
+        const qp::QpSolution& sol = solver_.Solve();
+        times_.qp += Clock::now() - tq;
+        ++result.qp_solves;
+        ++summary.qp_solves;
+        result.qp_iterations += sol.iterations;
+        qp_rho_ = sol.rho;
+        // An ADMM iteration limit still gives a usable (inexact) step: the
+        // ratio test below evaluates the model exactly, so a poor step is
+        // rejected rather than trusted. Infeasible or unbounded is fatal.
+        if (sol.status == qp::QpStatus::kIterationLimit) ++result.qp_inaccurate_solves;
+        if (sol.status == qp::QpStatus::kPrimalInfeasible ||
+            sol.status == qp::QpStatus::kDualInfeasible) {
+          return finish(Termination::kQpFailure,
+                        fmt::format("QP subproblem {} after {} ADMM iterations (iteration {})",
+                                    qp::ToString(sol.status), sol.iterations, iteration));
+        }
+        const VectorXd delta = sol.x.head(n_);
+        const double model_improve = merit - ModelMerit(delta);
+        const VectorXd x_new = Step(x, delta);
+        Evaluation eval_new = Evaluate(x_new);
+        values_at_x = false;
+        const double new_merit = Merit(eval_new);
+        const double true_improve = merit - new_merit;
+        summary.model_improve = model_improve;
+        summary.true_improve = true_improve;
+        if (model_improve < options_.min_model_improve ||
+            model_improve < options_.ftol * std::abs(merit)) {
+          converged_reason =
+              fmt::format("model improvement {:.3g} below ftol {:.3g} x |merit| {:.6g}",
+                          model_improve, options_.ftol, std::abs(merit));
+          step_converged = true;
+          break;
+        }
+        if (true_improve / model_improve > options_.improve_ratio_threshold) {
+          x = x_new;
+          eval = std::move(eval_new);
+          merit = new_merit;
+          values_at_x = true;
+          s *= options_.trust_expand;
+          summary.accepted = true;
+          const double step = delta.size() == 0 ? 0.0 : delta.lpNorm<Eigen::Infinity>();
+          if (step < options_.xtol) {
+            converged_reason = fmt::format("step {:.3g} below xtol {:.3g}", step, options_.xtol);
+            step_converged = true;
+          }
+          break;
+        }
+        s *= options_.trust_shrink;
+        if (s < options_.min_trust_region) {
+          converged_reason =
+              fmt::format("trust region {:.3g} below {:.3g}", s, options_.min_trust_region);
+          step_converged = true;
+          break;
+        }
+      }
+      summary.merit = merit;
+      summary.trust_region = s;
+      summary.max_violation = eval.max_violation;
+      summary.elapsed = Elapsed();
+      result.iterations.push_back(summary);
+      if (callback_ && !callback_(summary)) {
+        return finish(
+            Termination::kCancelled,
+            fmt::format("stopped by the iteration callback after iteration {}", iteration));
+      }
+      if (step_converged) break;
+    }
+    // Line 15: constraints satisfied to ctol?
+    if (eval.max_violation <= options_.constraint_tolerance) {
+      return finish(Termination::kConverged,
+                    fmt::format("converged ({}); max violation {:.3g} <= {:.3g}", converged_reason,
+                                eval.max_violation, options_.constraint_tolerance));
+    }
+    if (result.penalty_increases >= options_.max_penalty_increases) {
+      return finish(Termination::kPenaltyLimit,
+                    fmt::format("constraints violated by {:.3g} > {:.3g} after {} penalty "
+                                "increases (mu = {:.3g})",
+                                eval.max_violation, options_.constraint_tolerance,
+                                result.penalty_increases, mu_));
+    }
+    mu_ *= options_.penalty_increase_factor;
+    ++result.penalty_increases;
+    merit = Merit(eval);
+    s = std::max(s, 1.5 * options_.min_trust_region / options_.trust_shrink);
+  }
+}
+
+void Sco::Finish(ScoResult* result, Termination termination, std::string message) {
+  result->termination = termination;
+  result->message = std::move(message);
+  times_.total = Elapsed();
+  result->times = times_;
+}
+
+}  // namespace
+
+const char* ToString(Termination termination) {
+  switch (termination) {
+    case Termination::kConverged:
+      return "converged";
+    case Termination::kIterationLimit:
+      return "iteration limit";
+    case Termination::kPenaltyLimit:
+      return "penalty limit";
+    case Termination::kTimeLimit:
+      return "time limit";
+    case Termination::kQpFailure:
+      return "QP failure";
+    case Termination::kCancelled:
+      return "cancelled";
+  }
+  return "unknown";
+}
+
+Status Validate(const ScoOptions& o) {
+  auto bad = [](const char* field, auto value, const char* rule) {
+    return InvalidArgument("INVALID_SCO_OPTIONS",
+                           fmt::format("ScoOptions.{} = {}; must be {}", field, value, rule));
+  };
+  if (o.max_iterations < 0) return bad("max_iterations", o.max_iterations, ">= 0");
+  if (o.max_penalty_increases < 0) {
+    return bad("max_penalty_increases", o.max_penalty_increases, ">= 0");
+  }
+  if (!(o.initial_penalty > 0)) return bad("initial_penalty", o.initial_penalty, "> 0");
+  if (!(o.penalty_increase_factor > 1)) {
+    return bad("penalty_increase_factor", o.penalty_increase_factor, "> 1");
+  }
+  if (!(o.initial_trust_region > 0)) {
+    return bad("initial_trust_region", o.initial_trust_region, "> 0");
+  }
+  if (!(o.trust_expand >= 1)) return bad("trust_expand", o.trust_expand, ">= 1");
+  if (!(o.trust_shrink > 0 && o.trust_shrink < 1)) {
+    return bad("trust_shrink", o.trust_shrink, "in (0, 1)");
+  }
+  if (!(o.improve_ratio_threshold > 0 && o.improve_ratio_threshold < 1)) {
+    return bad("improve_ratio_threshold", o.improve_ratio_threshold, "in (0, 1)");
+  }
+  if (!(o.min_trust_region > 0)) return bad("min_trust_region", o.min_trust_region, "> 0");
+  if (!(o.ftol >= 0)) return bad("ftol", o.ftol, ">= 0");
+  if (!(o.min_model_improve >= 0)) return bad("min_model_improve", o.min_model_improve, ">= 0");
+  if (!(o.xtol >= 0)) return bad("xtol", o.xtol, ">= 0");
+  if (!(o.constraint_tolerance >= 0)) {
+    return bad("constraint_tolerance", o.constraint_tolerance, ">= 0");
+  }
+  if (o.time_limit.count() < 0) return bad("time_limit", o.time_limit.count(), ">= 0 ms");
+  return qp::Validate(o.qp);
+}
+
+StatusOr<ScoResult> Optimize(Problem& problem, const Eigen::VectorXd& x0, const ScoOptions& options,
+                             const IterationCallback& callback) {
+  TRAJOPT_RETURN_IF_ERROR(Validate(options));
+  TRAJOPT_RETURN_IF_ERROR(problem.Validate());
+  if (x0.size() != problem.num_variables()) {
+    return InvalidArgument("INVALID_SCO_PROBLEM",
+                           fmt::format("x0 has size {}; the problem has {} variables", x0.size(),
+                                       problem.num_variables()));
+  }
+  if (!x0.allFinite()) {
+    return InvalidArgument("INVALID_SCO_PROBLEM", "x0 has a non-finite entry");
+  }
+  Sco sco(problem, options, callback);
+  return sco.Run(x0);
+}
+
+}  // namespace trajopt::sco

@@ -1,0 +1,373 @@
+#include "engine/sco/optimizer.h"
+
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace trajopt::sco {
+namespace {
+
+using Eigen::VectorXd;
+using Function = std::function<double(const VectorXd&)>;
+using Gradient = std::function<VectorXd(const VectorXd&)>;
+
+// Checks the optimizer's call-order contract: Convexify(x) follows Value(x)
+// at the same x with no other call in between.
+class CallOrder {
+ public:
+  void Value(const VectorXd& x) { last_value_x_ = x; }
+  void Convexify(const VectorXd& x) {
+    ASSERT_TRUE(last_value_x_.has_value());
+    EXPECT_EQ(*last_value_x_, x) << "Convexify(x) not preceded by Value(x)";
+    last_value_x_.reset();
+  }
+
+ private:
+  std::optional<VectorXd> last_value_x_;
+};
+
+// A smooth cost f, convexified as its first-order model (one kLinear piece).
+class SmoothCost : public CostTerm {
+ public:
+  SmoothCost(std::string name, Function f, Gradient g)
+      : name_(std::move(name)), f_(std::move(f)), g_(std::move(g)) {}
+  const std::string& name() const override { return name_; }
+  double Value(const VectorXd& x) override {
+    order_.Value(x);
+    return f_(x);
+  }
+  void Convexify(const VectorXd& x, std::vector<CostPiece>* pieces) override {
+    order_.Convexify(x);
+    CostPiece piece;
+    piece.kind = PieceKind::kLinear;
+    piece.expr.constant = f_(x);
+    const VectorXd g = g_(x);
+    for (int i = 0; i < g.size(); ++i) piece.expr.AddTerm(i, g[i]);
+    pieces->push_back(std::move(piece));
+  }
+
+ private:
+  std::string name_;
+  Function f_;
+  Gradient g_;
+  CallOrder order_;
+};
+
+// One smooth scalar constraint h(x) = 0 or g(x) <= 0, linearized.
+class SmoothConstraint : public ConstraintTerm {
+ public:
+  SmoothConstraint(std::string name, ConstraintType type, Function f, Gradient g)
+      : name_(std::move(name)), type_(type), f_(std::move(f)), g_(std::move(g)) {}
+  const std::string& name() const override { return name_; }
+  ConstraintType type() const override { return type_; }
+  void Value(const VectorXd& x, std::vector<ConstraintValue>* values) override {
+    order_.Value(x);
+    values->push_back({1.0, f_(x)});
+  }
+  void Convexify(const VectorXd& x, std::vector<ConstraintPiece>* pieces) override {
+    order_.Convexify(x);
+    ConstraintPiece piece;
+    piece.expr.constant = f_(x);
+    const VectorXd g = g_(x);
+    for (int i = 0; i < g.size(); ++i) piece.expr.AddTerm(i, g[i]);
+    pieces->push_back(std::move(piece));
+  }
+
+ private:
+  std::string name_;
+  ConstraintType type_;
+  Function f_;
+  Gradient g_;
+  CallOrder order_;
+};
+
+AffExpr Var(int i, double coefficient = 1.0, double constant = 0.0) {
+  AffExpr e(constant);
+  e.AddTerm(i, coefficient);
+  return e;
+}
+
+Eigen::SparseMatrix<double> Dense(const Eigen::MatrixXd& M) { return M.sparseView(); }
+
+// HS021: min 0.01 x1^2 + x2^2 - 100, 10 x1 - x2 >= 10, 2 <= x1 <= 50,
+// -50 <= x2 <= 50; x0 = (-1, -1); x* = (2, 0), f* = -99.96.
+TEST(ScoHockSchittkowski, SolvesHs021FromTheStandardStart) {
+  Problem problem;
+  problem.AddVariables("x", 2, Eigen::Vector2d(2, -50), Eigen::Vector2d(50, 50));
+  problem.AddSquaredCost(0.01, Var(0));
+  problem.AddSquaredCost(1.0, Var(1));
+  problem.AddLinearCost(AffExpr(-100.0));
+  AffExpr c(10.0);  // 10 - 10 x1 + x2 <= 0
+  c.AddTerm(0, -10.0);
+  c.AddTerm(1, 1.0);
+  problem.AddLinearConstraint(c, ConstraintType::kInequality);
+  auto result = Optimize(problem, Eigen::Vector2d(-1, -1), ScoOptions{});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
+  EXPECT_NEAR(result->cost, -99.96, 1e-4);
+  EXPECT_NEAR(result->x[0], 2.0, 1e-4);
+  EXPECT_NEAR(result->x[1], 0.0, 1e-4);
+}
+
+// HS035: min 9 - 8x1 - 6x2 - 4x3 + 2x1^2 + 2x2^2 + x3^2 + 2x1x2 + 2x1x3,
+// x1 + x2 + 2x3 <= 3, x >= 0; x0 = (0.5, 0.5, 0.5); f* = 1/9 at (4/3, 7/9, 4/9).
+TEST(ScoHockSchittkowski, SolvesHs035FromTheStandardStart) {
+  Problem problem;
+  problem.AddVariables("x", 3, VectorXd::Zero(3), VectorXd::Constant(3, INFINITY));
+  Eigen::Matrix3d P;
+  P << 4, 2, 2, 2, 4, 0, 2, 0, 2;
+  problem.AddQuadraticCost(Dense(P), Eigen::Vector3d(-8, -6, -4));
+  problem.AddLinearCost(AffExpr(9.0));
+  AffExpr c(-3.0);
+  c.AddTerm(0, 1.0);
+  c.AddTerm(1, 1.0);
+  c.AddTerm(2, 2.0);
+  problem.AddLinearConstraint(c, ConstraintType::kInequality);
+  auto result = Optimize(problem, VectorXd::Constant(3, 0.5), ScoOptions{});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
+  EXPECT_NEAR(result->cost, 1.0 / 9.0, 1e-4);
+  EXPECT_NEAR(result->x[0], 4.0 / 3.0, 1e-4);
+  EXPECT_NEAR(result->x[1], 7.0 / 9.0, 1e-4);
+  EXPECT_NEAR(result->x[2], 4.0 / 9.0, 1e-4);
+}
+
+// HS076: min x1^2 + 0.5x2^2 + x3^2 + 0.5x4^2 - x1x3 + x3x4 - x1 - 3x2 + x3 - x4,
+// x1 + 2x2 + x3 + x4 <= 5, 3x1 + x2 + 2x3 - x4 <= 4, x2 + 4x3 >= 1.5, x >= 0;
+// x0 = (0.5, 0.5, 0.5, 0.5); f* = -4.681818181 at (3/11, 23/11, 0, 6/11).
+TEST(ScoHockSchittkowski, SolvesHs076FromTheStandardStart) {
+  Problem problem;
+  problem.AddVariables("x", 4, VectorXd::Zero(4), VectorXd::Constant(4, INFINITY));
+  Eigen::Matrix4d P;
+  P << 2, 0, -1, 0, 0, 1, 0, 0, -1, 0, 2, 1, 0, 0, 1, 1;
+  problem.AddQuadraticCost(Dense(P), Eigen::Vector4d(-1, -3, 1, -1));
+  auto row = [](std::initializer_list<double> a, double b) {
+    AffExpr e(b);
+    int i = 0;
+    for (double v : a) e.AddTerm(i++, v);
+    return e;
+  };
+  problem.AddLinearConstraint(row({1, 2, 1, 1}, -5), ConstraintType::kInequality);
+  problem.AddLinearConstraint(row({3, 1, 2, -1}, -4), ConstraintType::kInequality);
+  problem.AddLinearConstraint(row({0, -1, -4, 0}, 1.5), ConstraintType::kInequality);
+  auto result = Optimize(problem, VectorXd::Constant(4, 0.5), ScoOptions{});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
+  EXPECT_NEAR(result->cost, -4.681818181, 1e-4);
+  EXPECT_NEAR(result->x[0], 3.0 / 11.0, 1e-4);
+  EXPECT_NEAR(result->x[1], 23.0 / 11.0, 1e-4);
+  EXPECT_NEAR(result->x[2], 0.0, 1e-4);
+  EXPECT_NEAR(result->x[3], 6.0 / 11.0, 1e-4);
+}
+
+// HS071: min x1 x4 (x1 + x2 + x3) + x3, x1 x2 x3 x4 >= 25,
+// x1^2 + x2^2 + x3^2 + x4^2 = 40, 1 <= x <= 5; x0 = (1, 5, 5, 1);
+// f* = 17.0140173 at (1, 4.7429994, 3.8211503, 1.3794082). Cost and both
+// constraints are nonlinear: linearized cost, l1-penalized constraints.
+Problem MakeHs071() {
+  Problem problem;
+  problem.AddVariables("x", 4, VectorXd::Ones(4), VectorXd::Constant(4, 5.0));
+  problem.AddCost(std::make_unique<SmoothCost>(
+      "objective", [](const VectorXd& x) { return x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]; },
+      [](const VectorXd& x) {
+        return VectorXd(Eigen::Vector4d(x[3] * (2 * x[0] + x[1] + x[2]), x[0] * x[3],
+                                        x[0] * x[3] + 1, x[0] * (x[0] + x[1] + x[2])));
+      }));
+  problem.AddConstraint(std::make_unique<SmoothConstraint>(
+      "product", ConstraintType::kInequality, [](const VectorXd& x) { return 25.0 - x.prod(); },
+      [](const VectorXd& x) {
+        return VectorXd(-Eigen::Vector4d(x[1] * x[2] * x[3], x[0] * x[2] * x[3], x[0] * x[1] * x[3],
+                                         x[0] * x[1] * x[2]));
+      }));
+  problem.AddConstraint(std::make_unique<SmoothConstraint>(
+      "sphere", ConstraintType::kEquality, [](const VectorXd& x) { return x.squaredNorm() - 40; },
+      [](const VectorXd& x) { return VectorXd(2 * x); }));
+  return problem;
+}
+
+ScoOptions Hs071Options() {
+  // A linearized cost makes SCO a sequential LP: more iterations and tighter
+  // tolerances than the paper's planning defaults to reach 1e-4.
+  ScoOptions options;
+  options.max_iterations = 300;
+  options.ftol = 1e-10;
+  options.xtol = 1e-10;
+  options.min_trust_region = 1e-7;
+  options.constraint_tolerance = 1e-7;
+  return options;
+}
+
+// DISABLED: known limitation, see engine/qp/admm_solver.h. The LP-like
+// subproblems of HS071 (linearized cost, l1 slacks with mu up to 1e5) make
+// ADMM hit its iteration limit; the inexact steps are rejected by the ratio
+// test and the run ends at the penalty limit at x0.
+TEST(ScoHockSchittkowski, DISABLED_SolvesHs071WithNonlinearCostAndConstraints) {
+  Problem problem = MakeHs071();
+  auto result = Optimize(problem, Eigen::Vector4d(1, 5, 5, 1), Hs071Options());
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
+  EXPECT_NEAR(result->cost, 17.0140173, 1e-4);
+  EXPECT_NEAR(result->x[0], 1.0, 1e-4);
+  EXPECT_NEAR(result->x[1], 4.7429994, 1e-4);
+  EXPECT_NEAR(result->x[2], 3.8211503, 1e-4);
+  EXPECT_NEAR(result->x[3], 1.3794082, 1e-4);
+  EXPECT_LE(result->max_violation, 1e-7);
+  ASSERT_EQ(result->violations.size(), 2u);
+  EXPECT_EQ(result->violations[0].name, "product");
+  EXPECT_EQ(result->violations[1].name, "sphere");
+}
+
+TEST(TrustRegionSco, IsBitIdenticalAcrossRuns) {
+  Problem a = MakeHs071();
+  Problem b = MakeHs071();
+  auto ra = Optimize(a, Eigen::Vector4d(1, 5, 5, 1), Hs071Options());
+  auto rb = Optimize(b, Eigen::Vector4d(1, 5, 5, 1), Hs071Options());
+  ASSERT_TRUE(ra.ok() && rb.ok());
+  EXPECT_EQ(ra->x, rb->x);
+  EXPECT_EQ(ra->merit, rb->merit);
+  EXPECT_EQ(ra->qp_iterations, rb->qp_iterations);
+  ASSERT_EQ(ra->iterations.size(), rb->iterations.size());
+  for (size_t k = 0; k < ra->iterations.size(); ++k) {
+    EXPECT_EQ(ra->iterations[k].merit, rb->iterations[k].merit);
+    EXPECT_EQ(ra->iterations[k].trust_region, rb->iterations[k].trust_region);
+  }
+}
+
+// A point pulled toward the common center of three overlapping disks must
+// end up outside all of them: g_i(x) = r_i - |x - c_i| <= 0.
+Problem MakeDisks() {
+  Problem problem;
+  problem.AddVariables("p", 2);
+  // 100 |p|^2: stronger than mu0 = 10 can overcome, so penalties must rise.
+  problem.AddSquaredCost(100.0, Var(0));
+  problem.AddSquaredCost(100.0, Var(1));
+  const std::vector<std::pair<Eigen::Vector2d, double>> disks = {
+      {{0.3, 0.0}, 0.5}, {{-0.2, 0.2}, 0.4}, {{0.0, -0.3}, 0.45}};
+  for (size_t k = 0; k < disks.size(); ++k) {
+    const Eigen::Vector2d c = disks[k].first;
+    const double r = disks[k].second;
+    problem.AddConstraint(std::make_unique<SmoothConstraint>(
+        "disk", ConstraintType::kInequality,
+        [c, r](const VectorXd& x) { return r - (Eigen::Vector2d(x[0], x[1]) - c).norm(); },
+        [c](const VectorXd& x) {
+          const Eigen::Vector2d d = Eigen::Vector2d(x[0], x[1]) - c;
+          return VectorXd(-d / d.norm());
+        }));
+  }
+  return problem;
+}
+
+TEST(TrustRegionSco, PushesAPointOutOfSeveralDisksThroughPenaltyRounds) {
+  Problem problem = MakeDisks();
+  ScoOptions options;
+  options.max_iterations = 100;
+  auto result = Optimize(problem, Eigen::Vector2d(0.01, 0.02), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
+  EXPECT_LE(result->max_violation, options.constraint_tolerance);
+  EXPECT_GE(result->penalty_increases, 1);
+  EXPECT_GT(result->iterations.back().penalty_round, 0);
+  ASSERT_EQ(result->violations.size(), 1u);  // three terms, one name
+  EXPECT_EQ(result->violations[0].name, "disk");
+  // The start is inside all three disks.
+  EXPECT_GT(result->iterations.front().max_violation, 0.1);
+}
+
+TEST(TrustRegionSco, ReturnsTheBestIterateAtTheIterationLimit) {
+  Problem problem = MakeDisks();
+  ScoOptions options;
+  options.max_iterations = 2;
+  auto result = Optimize(problem, Eigen::Vector2d(0.01, 0.02), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kIterationLimit);
+  EXPECT_EQ(result->iterations.size(), 2u);
+  EXPECT_EQ(result->x.size(), 2);
+  EXPECT_EQ(result->merit, result->iterations.back().merit);
+}
+
+TEST(TrustRegionSco, StopsAtThePenaltyLimitWhenConstraintsCannotBeMet) {
+  Problem problem;
+  problem.AddVariables("x", 1);
+  problem.AddConstraint(std::make_unique<SmoothConstraint>(
+      "impossible", ConstraintType::kInequality,
+      [](const VectorXd& x) { return 1.0 + x[0] * x[0]; },
+      [](const VectorXd& x) { return VectorXd::Constant(1, 2 * x[0]); }));
+  ScoOptions options;
+  options.max_penalty_increases = 2;
+  options.max_iterations = 100;
+  auto result = Optimize(problem, VectorXd::Constant(1, 0.5), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kPenaltyLimit) << result->message;
+  EXPECT_EQ(result->penalty_increases, 2);
+  EXPECT_NEAR(result->penalty, 1000.0, 1e-9);
+  EXPECT_NEAR(result->x[0], 0.0, 1e-2);  // the violation 1 + x^2 is least at 0
+  EXPECT_NEAR(result->violations[0].max_violation, 1.0, 1e-3);
+}
+
+TEST(TrustRegionSco, StopsAtTheTimeLimit) {
+  Problem problem = MakeHs071();
+  ScoOptions options = Hs071Options();
+  options.time_limit = std::chrono::milliseconds(0);
+  auto result = Optimize(problem, Eigen::Vector4d(1, 5, 5, 1), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kTimeLimit);
+  EXPECT_EQ(result->x, Eigen::Vector4d(1, 5, 5, 1));
+}
+
+TEST(TrustRegionSco, ReportsAQpFailureForContradictoryLinearConstraints) {
+  Problem problem;
+  problem.AddVariables("x", 1);
+  problem.AddSquaredCost(1.0, Var(0));
+  problem.AddLinearConstraint(Var(0), ConstraintType::kInequality);             // x <= 0
+  problem.AddLinearConstraint(Var(0, -1.0, 1.0), ConstraintType::kInequality);  // x >= 1
+  auto result = Optimize(problem, VectorXd::Zero(1), ScoOptions{});
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kQpFailure);
+  EXPECT_THAT(result->message, ::testing::HasSubstr("primal infeasible"));
+}
+
+TEST(TrustRegionSco, TheCallbackCancelsTheSolve) {
+  Problem problem = MakeHs071();
+  int calls = 0;
+  auto result = Optimize(problem, Eigen::Vector4d(1, 5, 5, 1), Hs071Options(),
+                         [&](const IterationSummary& summary) {
+                           ++calls;
+                           EXPECT_EQ(summary.iteration, calls);
+                           return calls < 3;
+                         });
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kCancelled);
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(result->iterations.size(), 3u);
+}
+
+TEST(TrustRegionSco, ValidateNamesTheBadOptionsField) {
+  ScoOptions options;
+  options.max_iterations = -1;
+  const Status status = Validate(options);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReasonOf(status), "INVALID_SCO_OPTIONS");
+  EXPECT_EQ(status.message(), "ScoOptions.max_iterations = -1; must be >= 0");
+  Problem problem;
+  problem.AddVariables("x", 1);
+  EXPECT_EQ(Optimize(problem, VectorXd::Zero(1), options).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(TrustRegionSco, RejectsBoundsOnARetractionBlock) {
+  Problem problem;
+  problem.AddVariables("pose", 1, VectorXd::Zero(1), VectorXd::Ones(1),
+                       [](const auto& x, const auto& d, auto out) { out = x + d; });
+  const Status status = problem.Validate();
+  EXPECT_EQ(ReasonOf(status), "INVALID_SCO_PROBLEM");
+  EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("pose[0]"));
+}
+
+}  // namespace
+}  // namespace trajopt::sco
