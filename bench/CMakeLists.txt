@@ -23,3 +23,4 @@ add_executable(trajopt-bench trajopt_bench.cc)
 target_compile_definitions(trajopt-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io CLI11::CLI11
                       nlohmann_json::nlohmann_json trajopt_warnings)
+trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)

@@ -1,0 +1,68 @@
+// QP solves of trajectory-shaped SCO subproblems (tests/qp/trajectory_qp.h):
+// 7 joints, T steps, 10 hinge slacks per interior step. Cold: Setup + Solve.
+// Warm: bounds-only updates (trust region x0.5 / x2 alternately), keeping the
+// factorization and warm-starting from the previous solution. Counters report
+// the ADMM iterations and whether the solve reached kSolved.
+#include <benchmark/benchmark.h>
+
+#include "engine/qp/admm_solver.h"
+#include "tests/qp/trajectory_qp.h"
+
+namespace trajopt::qp {
+namespace {
+
+void BM_TrajectoryQpCold(benchmark::State& state) {
+  testing::TrajectoryQpShape shape;
+  shape.steps = static_cast<int>(state.range(0));
+  const QpProblem qp = testing::MakeTrajectoryQp(shape);
+  double iterations = 0, solved = 0;
+  for (auto _ : state) {
+    AdmmSolver solver;
+    if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
+    const QpSolution& sol = solver.Solve();
+    iterations += sol.iterations;
+    solved += sol.status == QpStatus::kSolved;
+  }
+  state.counters["admm_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+  state.counters["solved_fraction"] =
+      benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
+}
+
+void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
+  testing::TrajectoryQpShape shape;
+  shape.steps = static_cast<int>(state.range(0));
+  const QpProblem qp = testing::MakeTrajectoryQp(shape);
+  Eigen::VectorXd l_small = qp.l, u_small = qp.u;
+  testing::ScaleTrustRegion(shape, 0.5, &l_small, &u_small);
+  AdmmSolver solver;
+  if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
+  solver.Solve();
+  bool small = false;
+  double iterations = 0, solved = 0;
+  for (auto _ : state) {
+    small = !small;
+    if (!solver.UpdateBounds(small ? l_small : qp.l, small ? u_small : qp.u).ok()) {
+      state.SkipWithError("update failed");
+    }
+    const QpSolution& sol = solver.Solve();
+    iterations += sol.iterations;
+    solved += sol.status == QpStatus::kSolved;
+  }
+  state.counters["admm_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+  state.counters["solved_fraction"] =
+      benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
+}
+
+BENCHMARK(BM_TrajectoryQpCold)->Arg(11)->Arg(21)->Arg(41)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrajectoryQpWarmBoundsUpdate)
+    ->Arg(11)
+    ->Arg(21)
+    ->Arg(41)
+    ->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace trajopt::qp
+
+BENCHMARK_MAIN();
