@@ -102,8 +102,10 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   query.check_distance_m = 0;  // only penetration makes a state invalid
   query.self = request.collision.self_collision;
 
+  long long states_checked = 0;
   og::SimpleSetup setup(space);
   setup.setStateValidityChecker([&](const ob::State* s) {
+    ++states_checked;
     const auto* values = s->as<ob::RealVectorStateSpace::StateType>()->values;
     for (int k = 0; k < K; ++k) q[group->dofs[k]] = values[k];
     kinematics::ForwardKinematics(model, q, &state);
@@ -119,8 +121,10 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   setup.setStartAndGoalStates(start, goal);
   setup.setPlanner(std::make_shared<og::RRTConnect>(si));
 
+  const Clock::time_point solve_start = Clock::now();
   const ob::PlannerStatus status = setup.solve(options.time_limit_s);
   RrtConnectResult out;
+  out.solve_time = Clock::now() - solve_start;
   out.status = status.asString();
   planning::PlanResult& plan = out.plan;
   for (int k = 0; k < K; ++k) plan.joint_names.push_back(model.dof_name(group->dofs[k]));
@@ -128,7 +132,9 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   if (setup.haveSolutionPath()) {
     og::PathGeometric& path = setup.getSolutionPath();
     const double remaining = options.time_limit_s - Seconds(Clock::now() - start_time);
+    const Clock::time_point simplify_start = Clock::now();
     if (exact && remaining > 0) og::PathSimplifier(si).simplify(path, remaining);
+    out.simplify_time = Clock::now() - simplify_start;
     plan.trajectory.resize(static_cast<int>(path.getStateCount()), K);
     for (int t = 0; t < plan.trajectory.rows(); ++t) {
       const auto* values = path.getState(t)->as<ob::RealVectorStateSpace::StateType>()->values;
@@ -138,6 +144,7 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
     plan.trajectory = request.start.transpose();
   }
   plan.optimize_time = Clock::now() - start_time;
+  out.states_checked = states_checked;
 
   const Clock::time_point validate_start = Clock::now();
   std::vector<Eigen::VectorXd> full(plan.trajectory.rows(), q);
@@ -159,6 +166,8 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   plan.success =
       exact && plan.collision_free && plan.within_limits && start_exact && plan.goal_error <= 1e-3;
   plan.path_length_rad = planning::PathLength(plan.trajectory);
+  // RRTConnect ends at a solution or at the time limit; an invalid start or
+  // goal (which also ends it) is spelled out in `status`.
   plan.termination = exact ? sco::Termination::kConverged : sco::Termination::kTimeLimit;
   plan.message = out.status;
   plan.total_time = Clock::now() - start_time;

@@ -5,6 +5,7 @@
 // world and self) and judged by the same FCL validator, so that the
 // benchmark compares planners, not checkers.
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -38,6 +39,9 @@ struct RrtConnectResult {
   // within limits, start and goal exact), path length, times.
   planning::PlanResult plan;
   std::string status;  // OMPL's PlannerStatus, e.g. "Exact solution", "Timeout"
+  std::chrono::duration<double> solve_time{0};     // RRTConnect
+  std::chrono::duration<double> simplify_time{0};  // PathSimplifier
+  long long states_checked = 0;                    // InCollision queries (both phases)
 };
 
 class RrtConnectPlanner {

@@ -51,12 +51,13 @@ struct Problem {
 struct Outcome {
   std::string scene, problem, planner;
   bool success = false, collision_free = false;
-  double time_s = 0, path_length_rad = 0;
+  double time_s = 0, validate_time_s = 0, path_length_rad = 0;
   int iterations = 0;
   std::string termination;
   std::optional<std::string> error;
   double goal_error = 0;
   int inits_tried = 0;
+  json ompl;  // ompl-rrtconnect only: where its time went
 };
 
 // The sceneNNNN.yaml / requestNNNN.yaml pairs of `dir`, by id. A scene
@@ -132,12 +133,14 @@ json ToJson(const Outcome& o) {
             {"success", o.success},
             {"collision_free", o.collision_free},
             {"time_s", o.time_s},
+            {"validate_time_s", o.validate_time_s},
             {"path_length_rad", o.path_length_rad},
             {"iterations", o.iterations},
             {"termination", o.termination},
             {"goal_error", o.goal_error},
             {"inits_tried", o.inits_tried}};
   if (o.error) j["error"] = *o.error;
+  if (!o.ompl.is_null()) j["ompl"] = o.ompl;
   return j;
 }
 
@@ -209,8 +212,13 @@ Status WarmUp(planning::Planner& planner, const kinematics::RobotModel& model,
 
 class Runner {
  public:
-  Runner(std::shared_ptr<const kinematics::RobotModel> model, std::string group, int threads)
-      : model_(std::move(model)), group_(std::move(group)), threads_(threads), trajopt_(model_) {}
+  Runner(std::shared_ptr<const kinematics::RobotModel> model, std::string group, int threads,
+         const RrtConnectOptions& rrt_options)
+      : model_(std::move(model)),
+        group_(std::move(group)),
+        threads_(threads),
+        rrt_options_(rrt_options),
+        trajopt_(model_) {}
 
   Status Init(const std::vector<std::string>& planners) {
     if (std::find(planners.begin(), planners.end(), kRrtConnect) != planners.end()) {
@@ -252,9 +260,13 @@ class Runner {
                              io::ToPlanRequest(mpr, *model_, p.request_file.filename().string()));
     request.threads = threads_;
     if (planner == kRrtConnect) {
-      TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r, rrt_connect_->Plan(scene, request));
+      TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r,
+                               rrt_connect_->Plan(scene, request, rrt_options_));
       Fill(r.plan, o);
       o->termination = r.status;
+      o->ompl = json{{"solve_time_s", r.solve_time.count()},
+                     {"simplify_time_s", r.simplify_time.count()},
+                     {"states_checked", r.states_checked}};
       return Status();
     }
     request.init =
@@ -269,6 +281,7 @@ class Runner {
     o->success = r.success;
     o->collision_free = r.collision_free;
     o->time_s = r.total_time.count();
+    o->validate_time_s = r.validate_time.count();
     o->path_length_rad = r.path_length_rad;
     o->iterations = r.iterations;
     o->goal_error = r.goal_error;
@@ -278,6 +291,7 @@ class Runner {
   std::shared_ptr<const kinematics::RobotModel> model_;
   std::string group_;
   int threads_;
+  RrtConnectOptions rrt_options_;
   planning::Planner trajopt_;
   std::unique_ptr<RrtConnectPlanner> rrt_connect_;
 };
@@ -287,6 +301,7 @@ int Main(int argc, char** argv) {
   std::string urdf, srdf, group = "panda_arm", out_path, filter;
   std::vector<std::string> dirs, planners;
   int threads = 1, limit = 0;
+  RrtConnectOptions rrt_options;
   app.add_option("--robot", urdf, "robot URDF")->required()->check(CLI::ExistingFile);
   app.add_option("--srdf", srdf, "robot SRDF")->required()->check(CLI::ExistingFile);
   app.add_option("--group", group, "planning group")->capture_default_str();
@@ -303,6 +318,14 @@ int Main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--filter", filter, "plan only problems whose '<scene>/<id>' matches this regex");
   app.add_option("--out", out_path, "results JSON")->required();
+  app.add_option("--ompl-time-limit", rrt_options.time_limit_s,
+                 "ompl-rrtconnect: seconds for planning plus simplification")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--ompl-resolution", rrt_options.motion_resolution_rad,
+                 "ompl-rrtconnect: joint-space distance (rad) between states checked on an edge")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
   std::optional<std::regex> filter_regex;
@@ -344,7 +367,7 @@ int Main(int argc, char** argv) {
     return 1;
   }
 
-  Runner runner(*model, group, threads);
+  Runner runner(*model, group, threads, rrt_options);
   if (Status status = runner.Init(planners); !status.ok()) {
     std::cerr << "trajopt-bench: " << status.message() << "\n";
     return 1;
@@ -371,6 +394,8 @@ int Main(int argc, char** argv) {
   results["robot"] = urdf;
   results["group"] = group;
   results["threads_per_plan"] = threads;
+  results["ompl"] = {{"time_limit_s", rrt_options.time_limit_s},
+                     {"motion_resolution_rad", rrt_options.motion_resolution_rad}};
   results["problems"] = json::array();
   for (const Outcome& o : outcomes) results["problems"].push_back(ToJson(o));
   results["summary"] = Summaries(outcomes, scenes, planners);
