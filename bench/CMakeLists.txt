@@ -24,3 +24,4 @@ target_compile_definitions(trajopt-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_S
 target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io CLI11::CLI11
                       nlohmann_json::nlohmann_json trajopt_warnings)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
+trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib trajopt_client trajopt_io)

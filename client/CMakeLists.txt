@@ -1,0 +1,12 @@
+# The client library (proto stubs + file readers from engine/io and the
+# kinematics layer's mesh URI resolution) and the `trajopt` CLI. The CLI's
+# in-process `plan` runs the engine directly and prints results through the
+# service's conversion (server/convert.h), so both paths print the same JSON.
+trajopt_library(trajopt_client
+  SOURCES client.cc
+  DEPS trajopt_proto trajopt_io trajopt_kinematics gRPC::grpc++ tinyxml2::tinyxml2 fmt::fmt)
+
+add_executable(trajopt main.cc)
+target_link_libraries(trajopt PRIVATE trajopt_client trajopt_server_lib CLI11::CLI11
+                      nlohmann_json::nlohmann_json trajopt_warnings)
+install(TARGETS trajopt RUNTIME DESTINATION bin)

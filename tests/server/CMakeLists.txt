@@ -1,0 +1,18 @@
+# The service over loopback: real trajopt-server processes (found through
+# TRAJOPT_BIN_DIR), the C++ client, a Python client and the Prometheus tools.
+add_library(trajopt_server_test_support STATIC server_process.cc)
+target_link_libraries(trajopt_server_test_support PUBLIC trajopt_client trajopt_test_support
+                      PkgConfig::HTTPLIB PRIVATE trajopt_warnings)
+
+trajopt_test(service_test SOURCES service_test.cc DEPS trajopt_server_test_support trajopt_io)
+trajopt_test(metrics_test SOURCES metrics_test.cc
+             DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
+# The tests start the binaries; build them with the tests.
+add_dependencies(service_test trajopt-server)
+add_dependencies(metrics_test trajopt-server)
+
+# Debian's python3 (python3-grpcio, python3-grpc-tools), not whatever python3
+# comes first on PATH.
+add_test(NAME python_client_test
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
+                 ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/proto ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,397 @@
+#include "client/client.h"
+
+#include <fmt/format.h>
+#include <tinyxml2.h>
+
+#include "engine/io/moveit_yaml.h"
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+
+namespace trajopt::client {
+namespace {
+
+absl::string_view ToAbsl(std::string_view s) { return {s.data(), s.size()}; }
+
+void SetDuration(std::chrono::nanoseconds t, google::protobuf::Duration* d) {
+  d->set_seconds(t.count() / 1'000'000'000);
+  d->set_nanos(static_cast<int>(t.count() % 1'000'000'000));
+}
+
+void ToProto(const Eigen::Vector3d& v, v1::Vector3* out) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+void ToProto(const Eigen::Isometry3d& X, v1::Pose* out) {
+  ToProto(Eigen::Vector3d(X.translation()), out->mutable_position_m());
+  const Eigen::Quaterniond q(X.rotation());
+  out->mutable_orientation()->set_x(q.x());
+  out->mutable_orientation()->set_y(q.y());
+  out->mutable_orientation()->set_z(q.z());
+  out->mutable_orientation()->set_w(q.w());
+}
+
+void ToProto(const Shape& shape, v1::SceneObject* out) {
+  struct Visitor {
+    v1::SceneObject* out;
+    void operator()(const Box& box) const {
+      ToProto(box.size_m, out->mutable_box()->mutable_size_m());
+    }
+    void operator()(const Sphere& s) const { out->mutable_sphere()->set_radius_m(s.radius_m); }
+    void operator()(const Cylinder& c) const {
+      out->mutable_cylinder()->set_radius_m(c.radius_m);
+      out->mutable_cylinder()->set_length_m(c.length_m);
+    }
+    void operator()(const Capsule& c) const {
+      out->mutable_capsule()->set_radius_m(c.radius_m);
+      out->mutable_capsule()->set_length_m(c.length_m);
+    }
+    void operator()(const Mesh& mesh) const {
+      v1::TriangleMesh* wire = out->mutable_triangle_mesh();
+      for (const Eigen::Vector3d& v : mesh.triangles->vertices) {
+        for (int i = 0; i < 3; ++i) wire->add_vertices_m(v[i]);
+      }
+      for (const auto& triangle : mesh.triangles->triangles) {
+        for (int index : triangle) wire->add_triangle_vertex_indices(static_cast<uint32_t>(index));
+      }
+    }
+    void operator()(const ConvexMesh& mesh) const {
+      for (const Eigen::Vector3d& v : mesh.hull->vertices) {
+        for (int i = 0; i < 3; ++i) out->mutable_convex_mesh()->add_vertices_m(v[i]);
+      }
+    }
+  };
+  std::visit(Visitor{out}, shape);
+}
+
+void SetState(const std::vector<int>& dofs, const Eigen::VectorXd& values,
+              const kinematics::RobotModel& model, v1::JointState* out) {
+  for (size_t i = 0; i < dofs.size(); ++i) {
+    out->add_joint_names(model.dof_name(dofs[i]));
+    out->add_positions(values[static_cast<int>(i)]);
+  }
+}
+
+bool IsUnknownModel(const Status& status) {
+  const std::string reason = ReasonOf(status);
+  return status.code() == absl::StatusCode::kNotFound &&
+         (reason == "UNKNOWN_ROBOT" || reason == "UNKNOWN_SCENE");
+}
+
+}  // namespace
+
+StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(const std::string& urdf_path,
+                                                         const std::string& srdf_path,
+                                                         const std::string& model_root) {
+  TRAJOPT_ASSIGN_OR_RETURN(kinematics::RobotSource source,
+                           kinematics::RobotSourceFromFiles(urdf_path, srdf_path, model_root));
+  v1::RegisterRobotRequest request;
+  request.set_urdf(source.urdf_xml);
+  request.set_srdf(source.srdf_xml);
+  request.set_base_joint_type(v1::BASE_JOINT_TYPE_FIXED);
+  // The loader reads only collision meshes; visual ones stay home.
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(source.urdf_xml.data(), source.urdf_xml.size()) != tinyxml2::XML_SUCCESS) {
+    return InvalidArgument(
+        "URDF_PARSE_ERROR",
+        fmt::format("{}: {}", urdf_path, doc.ErrorStr() ? doc.ErrorStr() : "bad XML"));
+  }
+  const tinyxml2::XMLElement* robot = doc.FirstChildElement("robot");
+  if (robot == nullptr) {
+    return InvalidArgument("URDF_PARSE_ERROR", fmt::format("{}: no <robot> element", urdf_path));
+  }
+  for (auto* link = robot->FirstChildElement("link"); link;
+       link = link->NextSiblingElement("link")) {
+    for (auto* c = link->FirstChildElement("collision"); c;
+         c = c->NextSiblingElement("collision")) {
+      const tinyxml2::XMLElement* geometry = c->FirstChildElement("geometry");
+      const tinyxml2::XMLElement* mesh = geometry ? geometry->FirstChildElement("mesh") : nullptr;
+      const char* uri = mesh ? mesh->Attribute("filename") : nullptr;
+      if (uri == nullptr || request.meshes().contains(uri)) continue;
+      TRAJOPT_ASSIGN_OR_RETURN(std::string bytes, source.read_mesh(uri));
+      (*request.mutable_meshes())[uri] = std::move(bytes);
+    }
+  }
+  return request;
+}
+
+void ToProto(const collision::Scene& scene,
+             google::protobuf::RepeatedPtrField<v1::SceneObject>* out) {
+  for (const collision::SceneObject& object : scene.objects) {
+    v1::SceneObject* wire = out->Add();
+    wire->set_id(object.id);
+    ToProto(object.X_WO, wire->mutable_pose());
+    ToProto(object.shape, wire);
+  }
+}
+
+void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel& model,
+             v1::PlanRequest* out) {
+  const kinematics::Group* group = model.FindGroup(request.group);
+  out->set_group(request.group);
+  const std::vector<int> dofs = group ? group->dofs : std::vector<int>{};
+  if (group != nullptr && request.start.size() == static_cast<int>(dofs.size())) {
+    SetState(dofs, request.start, model, out->mutable_start());
+  } else {  // let the server report the mismatch
+    for (double v : request.start) out->mutable_start()->add_positions(v);
+  }
+  if (request.fixed_positions.size() == model.num_dofs()) {
+    for (int dof = 0; dof < model.num_dofs(); ++dof) {
+      if (std::find(dofs.begin(), dofs.end(), dof) != dofs.end()) continue;
+      out->mutable_fixed_joints()->add_joint_names(model.dof_name(dof));
+      out->mutable_fixed_joints()->add_positions(request.fixed_positions[dof]);
+    }
+  }
+  if (const auto* joint = std::get_if<planning::JointGoal>(&request.goal)) {
+    v1::JointState* state = out->mutable_goal()->mutable_joint()->mutable_state();
+    if (joint->positions.size() == static_cast<int>(dofs.size())) {
+      SetState(dofs, joint->positions, model, state);
+    } else {
+      for (double v : joint->positions) state->add_positions(v);
+    }
+  } else if (const auto* pose = std::get_if<planning::PoseGoal>(&request.goal)) {
+    v1::PoseGoal* wire = out->mutable_goal()->mutable_pose();
+    wire->set_link(pose->link);
+    ToProto(pose->X_WT, wire->mutable_target_pose());
+    ToProto(pose->position_weights, wire->mutable_position_weights());
+    ToProto(pose->rotation_weights, wire->mutable_rotation_weights());
+  }
+  out->set_num_steps(request.num_steps);
+  out->mutable_costs()->mutable_joint_velocity_coeff()->set_value(request.joint_velocity_coeff);
+  out->mutable_costs()->mutable_joint_acceleration_coeff()->set_value(
+      request.joint_acceleration_coeff);
+  if (request.max_step_time_s > 0) {
+    SetDuration(std::chrono::nanoseconds(static_cast<long long>(request.max_step_time_s * 1e9)),
+                out->mutable_costs()->mutable_max_step_time());
+  }
+  for (const planning::OrientationConstraint& c : request.orientation_constraints) {
+    v1::OrientationConstraint* wire = out->add_orientation_constraints();
+    wire->set_link(c.link);
+    ToProto(c.axis_L, wire->mutable_axis_l());
+    ToProto(c.direction_W, wire->mutable_direction_w());
+    wire->set_tolerance_rad(c.tolerance_rad);
+  }
+  for (const planning::CartesianVelocityLimit& limit : request.cartesian_velocity_limits) {
+    v1::CartesianVelocityLimit* wire = out->add_cartesian_velocity_limits();
+    wire->set_link(limit.link);
+    wire->set_max_step_m(limit.max_step_m);
+  }
+  v1::CollisionOptions* collision = out->mutable_collision();
+  collision->mutable_enabled()->set_value(request.collision.enabled);
+  collision->mutable_continuous()->set_value(request.collision.continuous);
+  collision->mutable_self_collision()->set_value(request.collision.self_collision);
+  collision->mutable_safety_margin_m()->set_value(request.collision.safety_margin_m);
+  collision->mutable_check_distance_m()->set_value(request.collision.check_distance_m);
+  collision->mutable_coeff()->set_value(request.collision.coeff);
+  for (const auto& [link, margin] : request.collision.link_safety_margins_m) {
+    (*collision->mutable_link_safety_margins_m())[link] = margin;
+  }
+  switch (request.init) {
+    case planning::InitKind::kStationary:
+      out->set_init_strategy(v1::INIT_STRATEGY_STATIONARY);
+      break;
+    case planning::InitKind::kStraightLine:
+      out->set_init_strategy(v1::INIT_STRATEGY_STRAIGHT_LINE);
+      break;
+    case planning::InitKind::kGiven:
+      out->set_init_strategy(v1::INIT_STRATEGY_GIVEN);
+      for (int dof : dofs) out->mutable_initial_trajectory()->add_joint_names(model.dof_name(dof));
+      for (int t = 0; t < request.initial_trajectory.rows(); ++t) {
+        auto* point = out->mutable_initial_trajectory()->add_points();
+        for (int k = 0; k < request.initial_trajectory.cols(); ++k) {
+          point->add_positions(request.initial_trajectory(t, k));
+        }
+      }
+      break;
+    case planning::InitKind::kMultiInit:
+      out->set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
+      break;
+  }
+  const sco::ScoOptions& sco = request.sco;
+  v1::ScoOptions* wire = out->mutable_sco();
+  wire->mutable_max_iterations()->set_value(sco.max_iterations);
+  wire->mutable_max_penalty_increases()->set_value(sco.max_penalty_increases);
+  wire->mutable_penalty_increase_factor()->set_value(sco.penalty_increase_factor);
+  wire->mutable_improve_ratio_threshold()->set_value(sco.improve_ratio_threshold);
+  wire->mutable_initial_trust_region()->set_value(sco.initial_trust_region);
+  wire->mutable_min_trust_region()->set_value(sco.min_trust_region);
+  wire->mutable_constraint_tolerance()->set_value(sco.constraint_tolerance);
+  wire->mutable_initial_penalty()->set_value(sco.initial_penalty);
+  wire->mutable_function_tolerance()->set_value(sco.ftol);
+  wire->mutable_step_tolerance()->set_value(sco.xtol);
+  SetDuration(sco.time_limit, wire->mutable_time_limit());
+}
+
+Status FromGrpc(const grpc::Status& status) {
+  if (status.ok()) return absl::OkStatus();
+  Status out(static_cast<absl::StatusCode>(status.error_code()), ToAbsl(status.error_message()));
+  google::rpc::Status details;
+  if (!status.error_details().empty() && details.ParseFromString(status.error_details())) {
+    for (const auto& any : details.details()) {
+      google::rpc::ErrorInfo info;
+      if (any.UnpackTo(&info)) return WithReason(out, info.reason());
+    }
+  }
+  return out;
+}
+
+Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel)
+    : options_(options),
+      channel_(std::move(channel)),
+      robots_(v1::RobotService::NewStub(channel_)),
+      scenes_(v1::SceneService::NewStub(channel_)),
+      planner_(v1::PlannerService::NewStub(channel_)) {}
+
+StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) {
+  if (options.addresses.empty()) {
+    return InvalidArgument("INVALID_ADDRESS", "no server address given (--server host:port)");
+  }
+  std::string target = options.addresses.front();
+  if (options.addresses.size() > 1) {
+    // The ipv4: resolver takes a comma-separated list; round_robin then
+    // spreads calls (not just connections) over all of them.
+    target = "ipv4:";
+    for (size_t i = 0; i < options.addresses.size(); ++i) {
+      target += (i ? "," : "") + options.addresses[i];
+    }
+  }
+  grpc::ChannelArguments args;
+  args.SetLoadBalancingPolicyName("round_robin");
+  args.SetMaxReceiveMessageSize(options.max_message_bytes);
+  args.SetMaxSendMessageSize(options.max_message_bytes);
+  auto channel = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  return std::unique_ptr<Client>(new Client(options, std::move(channel)));
+}
+
+std::unique_ptr<grpc::ClientContext> Client::NewContext() const {
+  auto context = std::make_unique<grpc::ClientContext>();
+  context->set_deadline(std::chrono::system_clock::now() + options_.timeout);
+  return context;
+}
+
+StatusOr<v1::Robot> Client::RegisterRobot(const v1::RegisterRobotRequest& request) {
+  v1::RegisterRobotResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(robots_->RegisterRobot(NewContext().get(), request, &response)));
+  std::lock_guard lock(mu_);
+  registered_robots_[response.robot().robot_id()] = request;
+  return response.robot();
+}
+
+StatusOr<v1::Robot> Client::GetRobot(const std::string& robot_id) {
+  v1::GetRobotRequest request;
+  request.set_robot_id(robot_id);
+  v1::Robot robot;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(robots_->GetRobot(NewContext().get(), request, &robot)));
+  return robot;
+}
+
+StatusOr<v1::Scene> Client::CreateScene(const v1::Scene& scene) {
+  v1::CreateSceneRequest request;
+  *request.mutable_scene() = scene;
+  v1::Scene created;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(scenes_->CreateScene(NewContext().get(), request, &created)));
+  std::lock_guard lock(mu_);
+  created_scenes_[created.scene_id()] = created;
+  return created;
+}
+
+StatusOr<v1::Scene> Client::PushScene(const std::string& yaml_path, const std::string& scene_id) {
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene scene, io::LoadPlanningSceneYaml(yaml_path));
+  v1::Scene wire;
+  wire.set_scene_id(scene_id);
+  ToProto(scene, wire.mutable_objects());
+  return CreateScene(wire);
+}
+
+StatusOr<v1::Scene> Client::UpdateScene(const v1::UpdateSceneRequest& request) {
+  v1::Scene updated;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(scenes_->UpdateScene(NewContext().get(), request, &updated)));
+  std::lock_guard lock(mu_);
+  created_scenes_[updated.scene_id()] = updated;
+  return updated;
+}
+
+bool Client::Reregister(const v1::PlanRequest& request) {
+  std::optional<v1::RegisterRobotRequest> robot;
+  std::optional<v1::Scene> scene;
+  {
+    std::lock_guard lock(mu_);
+    auto r = registered_robots_.find(request.robot_id());
+    if (r != registered_robots_.end()) robot = r->second;
+    auto s = created_scenes_.find(request.scene().scene_id());
+    if (request.has_scene() && s != created_scenes_.end()) scene = s->second;
+  }
+  if (!robot && !scene) return false;
+  if (robot) {
+    v1::RegisterRobotResponse response;
+    robots_->RegisterRobot(NewContext().get(), *robot, &response);
+  }
+  if (scene) {
+    v1::CreateSceneRequest create;
+    *create.mutable_scene() = *scene;
+    v1::Scene created;
+    scenes_->CreateScene(NewContext().get(), create, &created);  // ALREADY_EXISTS is fine
+  }
+  std::lock_guard lock(mu_);
+  ++reregistrations_;
+  return true;
+}
+
+StatusOr<v1::PlanResponse> Client::Plan(const v1::PlanRequest& request) {
+  v1::PlanResponse response;
+  Status status = FromGrpc(planner_->Plan(NewContext().get(), request, &response));
+  if (IsUnknownModel(status) && Reregister(request)) {
+    response.Clear();
+    status = FromGrpc(planner_->Plan(NewContext().get(), request, &response));
+  }
+  TRAJOPT_RETURN_IF_ERROR(status);
+  return response;
+}
+
+StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
+                                            const ProgressCallback& progress) {
+  auto attempt = [&]() -> StatusOr<v1::PlanResult> {
+    auto context = NewContext();
+    auto reader = planner_->PlanStream(context.get(), request);
+    v1::PlanEvent event;
+    std::optional<v1::PlanResult> result;
+    int results = 0;
+    while (reader->Read(&event)) {
+      if (event.has_progress()) {
+        if (progress && !progress(event.progress())) context->TryCancel();
+      } else if (event.has_result()) {
+        ++results;
+        result = std::move(*event.mutable_result());
+      }
+    }
+    TRAJOPT_RETURN_IF_ERROR(FromGrpc(reader->Finish()));
+    if (results != 1) {
+      return WithReason(absl::InternalError(fmt::format("the stream ended with {} results; "
+                                                        "expected exactly one",
+                                                        results)),
+                        "STREAM_PROTOCOL_ERROR");
+    }
+    return *std::move(result);
+  };
+  auto result = attempt();
+  if (!result.ok() && IsUnknownModel(result.status()) && Reregister(request)) result = attempt();
+  return result;
+}
+
+StatusOr<bool> Client::Health(const std::string& service) {
+  auto stub = grpc::health::v1::Health::NewStub(channel_);
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(stub->Check(NewContext().get(), request, &response)));
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+}
+
+int Client::reregistrations() const {
+  std::lock_guard lock(mu_);
+  return reregistrations_;
+}
+
+}  // namespace trajopt::client

@@ -1,0 +1,102 @@
+#pragma once
+// The C++ client of trajopt-service: register robots from URDF files (with
+// the meshes they reference), push MoveIt scenes, plan (unary or streamed)
+// and ask the standard health service.
+//
+// Errors come back as trajopt::Status with the gRPC code, the server's
+// message and the ErrorInfo reason attached (trajopt::ReasonOf).
+//
+// Scale-out: the client remembers what it registered. When a call names a
+// robot or scene the server does not know (NOT_FOUND, UNKNOWN_ROBOT /
+// UNKNOWN_SCENE: e.g. a replica started after the registration, or one behind
+// a load balancer that never saw it), it registers them again on that server
+// and retries once. Robot ids are content hashes, so the retry names the same
+// id. Several addresses are balanced per call with gRPC's round_robin policy.
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include "engine/collision/scene.h"
+#include "engine/common/status.h"
+#include "engine/kinematics/robot_model.h"
+#include "engine/planning/planner.h"
+#include "trajopt/v1/trajopt.grpc.pb.h"
+
+namespace trajopt::client {
+
+struct ClientOptions {
+  // host:port of one server, or several (one channel, round_robin over them).
+  std::vector<std::string> addresses;
+  std::chrono::milliseconds timeout{60'000};  // deadline of every call
+  int max_message_bytes = 64 << 20;
+};
+
+// The request a URDF needs: the XML, the SRDF, and every collision mesh it
+// names, read with the kinematics layer's URI resolution (package://,
+// file://, relative; nothing outside the model root).
+StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(const std::string& urdf_path,
+                                                         const std::string& srdf_path,
+                                                         const std::string& model_root = "");
+
+// Engine -> wire for what the client sends.
+void ToProto(const collision::Scene& scene,
+             google::protobuf::RepeatedPtrField<v1::SceneObject>* out);
+// Names every joint, so the server checks them against its model.
+void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel& model,
+             v1::PlanRequest* out);
+
+// A gRPC status as a trajopt::Status with the ErrorInfo reason attached.
+Status FromGrpc(const grpc::Status& status);
+
+class Client {
+ public:
+  static StatusOr<std::unique_ptr<Client>> Connect(const ClientOptions& options);
+
+  StatusOr<v1::Robot> RegisterRobot(const v1::RegisterRobotRequest& request);
+  StatusOr<v1::Robot> GetRobot(const std::string& robot_id);
+  StatusOr<v1::Scene> CreateScene(const v1::Scene& scene);
+  // Reads a MoveIt PlanningScene YAML (engine/io) and creates it, in the
+  // world frame.
+  StatusOr<v1::Scene> PushScene(const std::string& yaml_path, const std::string& scene_id = "");
+  StatusOr<v1::Scene> UpdateScene(const v1::UpdateSceneRequest& request);
+
+  StatusOr<v1::PlanResponse> Plan(const v1::PlanRequest& request);
+  // Calls `progress` for every iteration event as it arrives; returns the
+  // final result. Returning false from `progress` cancels the call.
+  using ProgressCallback = std::function<bool(const v1::IterationProgress&)>;
+  StatusOr<v1::PlanResult> PlanStream(const v1::PlanRequest& request,
+                                      const ProgressCallback& progress);
+
+  // True when the server reports SERVING for `service` ("" = the server).
+  StatusOr<bool> Health(const std::string& service = "");
+
+  // Calls that re-registered something after NOT_FOUND (for tests and logs).
+  int reregistrations() const;
+
+ private:
+  explicit Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel);
+  std::unique_ptr<grpc::ClientContext> NewContext() const;
+  // Re-sends the robot and scene `request` names when this client
+  // registered them; false when it knows neither.
+  bool Reregister(const v1::PlanRequest& request);
+
+  ClientOptions options_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::RobotService::Stub> robots_;
+  std::unique_ptr<v1::SceneService::Stub> scenes_;
+  std::unique_ptr<v1::PlannerService::Stub> planner_;
+
+  mutable std::mutex mu_;
+  std::map<std::string, v1::RegisterRobotRequest> registered_robots_;  // by robot id
+  std::map<std::string, v1::Scene> created_scenes_;                    // by scene id
+  int reregistrations_ = 0;
+};
+
+}  // namespace trajopt::client

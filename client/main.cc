@@ -1,0 +1,243 @@
+// trajopt: the command-line client.
+//
+//   trajopt --server ADDR robots add URDF [--srdf SRDF]
+//   trajopt --server ADDR scenes push SCENE.yaml
+//   trajopt [--server ADDR] plan --robot URDF --srdf SRDF --scene S.yaml --request R.yaml
+//           [--planner trajopt|trajopt-multi] [--json]
+//   trajopt --server ADDR health
+//
+// Without --server, `plan` runs the engine in-process. --server may be given
+// several times: calls are balanced over the servers (round_robin).
+// Exit codes: 0 done (for plan: success), 1 error (the status code and reason
+// are printed), 2 usage, 3 plan ran but did not succeed.
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "client/client.h"
+#include "engine/io/moveit_yaml.h"
+#include "engine/io/text_file.h"
+#include "server/convert.h"
+
+namespace {
+
+using trajopt::Status;
+using trajopt::StatusOr;
+namespace v1 = trajopt::v1;
+
+int Fail(const Status& status) {
+  std::string reason = trajopt::ReasonOf(status);
+  std::cerr << "trajopt: " << absl::StatusCodeToString(status.code())
+            << (reason.empty() ? "" : " [" + reason + "]") << ": " << status.message() << "\n";
+  return 1;
+}
+
+trajopt::sco::Termination FromProto(v1::Termination termination) {
+  using trajopt::sco::Termination;
+  switch (termination) {
+    case v1::TERMINATION_CONVERGED:
+      return Termination::kConverged;
+    case v1::TERMINATION_PENALTY_LIMIT:
+      return Termination::kPenaltyLimit;
+    case v1::TERMINATION_TIME_LIMIT:
+      return Termination::kTimeLimit;
+    case v1::TERMINATION_QP_FAILURE:
+      return Termination::kQpFailure;
+    case v1::TERMINATION_CANCELLED:
+      return Termination::kCancelled;
+    default:
+      return Termination::kIterationLimit;
+  }
+}
+
+std::string Stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
+
+struct PlanFlags {
+  std::string robot, srdf, scene, request, planner = "trajopt-multi";
+  bool json = false;
+};
+
+// The fields the benchmark runner writes per problem, plus the trajectory.
+nlohmann::json ToJson(const PlanFlags& flags, const v1::PlanResult& result) {
+  nlohmann::json out;
+  out["scene"] = Stem(flags.scene);
+  out["problem"] = Stem(flags.request);
+  out["planner"] = flags.planner;
+  out["success"] = result.success();
+  out["collision_free"] = result.collision_free();
+  const auto& total = result.timings().total_time();
+  out["time_s"] = total.seconds() + total.nanos() * 1e-9;
+  out["path_length_rad"] = result.path_length_rad();
+  out["iterations"] = result.iteration_count();
+  out["termination"] = trajopt::sco::ToString(FromProto(result.termination()));
+  out["joint_names"] = std::vector<std::string>(result.trajectory().joint_names().begin(),
+                                                result.trajectory().joint_names().end());
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& point : result.trajectory().points()) {
+    points.push_back(std::vector<double>(point.positions().begin(), point.positions().end()));
+  }
+  out["trajectory"] = std::move(points);
+  return out;
+}
+
+int Report(const PlanFlags& flags, const v1::PlanResult& result) {
+  nlohmann::json json = ToJson(flags, result);
+  if (flags.json) {
+    std::cout << json.dump() << "\n";
+  } else {
+    std::cout << "success: " << (result.success() ? "yes" : "no")
+              << "  collision_free: " << (result.collision_free() ? "yes" : "no")
+              << "  termination: " << json["termination"].get<std::string>()
+              << "  iterations: " << result.iteration_count()
+              << "  path_length_rad: " << result.path_length_rad()
+              << "  time_s: " << json["time_s"].get<double>() << "\n";
+    if (!result.message().empty()) std::cout << result.message() << "\n";
+  }
+  return result.success() ? 0 : 3;
+}
+
+StatusOr<trajopt::planning::PlanRequest> LoadProblem(const PlanFlags& flags,
+                                                     const trajopt::kinematics::RobotModel& model) {
+  TRAJOPT_ASSIGN_OR_RETURN(auto motion, trajopt::io::LoadMotionPlanRequestYaml(flags.request));
+  TRAJOPT_ASSIGN_OR_RETURN(auto request, trajopt::io::ToPlanRequest(
+                                             motion, model, trajopt::io::FileName(flags.request)));
+  request.init = flags.planner == "trajopt" ? trajopt::planning::InitKind::kStraightLine
+                                            : trajopt::planning::InitKind::kMultiInit;
+  return request;
+}
+
+StatusOr<std::shared_ptr<const trajopt::kinematics::RobotModel>> LoadRobot(const PlanFlags& flags) {
+  TRAJOPT_ASSIGN_OR_RETURN(auto source,
+                           trajopt::kinematics::RobotSourceFromFiles(flags.robot, flags.srdf));
+  return trajopt::kinematics::RobotModel::Load(source);
+}
+
+int PlanInProcess(const PlanFlags& flags) {
+  auto model = LoadRobot(flags);
+  if (!model.ok()) return Fail(model.status());
+  auto scene = trajopt::io::LoadPlanningSceneYaml(flags.scene);
+  if (!scene.ok()) return Fail(scene.status());
+  auto request = LoadProblem(flags, **model);
+  if (!request.ok()) return Fail(request.status());
+  trajopt::planning::Planner planner(*model);
+  auto result = planner.Plan(*scene, *request);
+  if (!result.ok()) return Fail(result.status());
+  // The same JSON as over the wire: through the service's own conversion.
+  v1::PlanResult wire;
+  trajopt::server::ToProto(*result, &wire);
+  return Report(flags, wire);
+}
+
+int PlanRemote(trajopt::client::Client& client, const PlanFlags& flags) {
+  auto model = LoadRobot(flags);  // to map the MoveIt request onto joint names
+  if (!model.ok()) return Fail(model.status());
+  auto robot_request = trajopt::client::RobotRequestFromFiles(flags.robot, flags.srdf);
+  if (!robot_request.ok()) return Fail(robot_request.status());
+  auto robot = client.RegisterRobot(*robot_request);
+  if (!robot.ok()) return Fail(robot.status());
+  auto scene = client.PushScene(flags.scene);
+  if (!scene.ok()) return Fail(scene.status());
+  auto problem = LoadProblem(flags, **model);
+  if (!problem.ok()) return Fail(problem.status());
+  v1::PlanRequest request;
+  trajopt::client::ToProto(*problem, **model, &request);
+  request.set_robot_id(robot->robot_id());
+  request.mutable_scene()->set_scene_id(scene->scene_id());
+  request.mutable_scene()->set_version(scene->version());
+  const bool live = isatty(STDERR_FILENO) != 0;
+  auto result = client.PlanStream(request, [live](const v1::IterationProgress& p) {
+    if (live) {
+      std::fprintf(stderr,
+                   "\r\033[Kiteration %3d  penalty round %d  merit %-12.6g  violation %-10.3g",
+                   p.iteration(), p.penalty_round(), p.merit(), p.max_violation());
+    }
+    return true;
+  });
+  if (live) std::fprintf(stderr, "\r\033[K");
+  if (!result.ok()) return Fail(result.status());
+  return Report(flags, *result);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"trajopt: plan robot trajectories (TrajOpt) in-process or on trajopt-server"};
+  app.require_subcommand(1);
+  std::vector<std::string> servers;
+  double timeout_s = 60;
+  app.add_option("--server", servers, "trajopt-server address host:port (repeatable)")
+      ->envname("TRAJOPT_SERVER");
+  app.add_option("--timeout-s", timeout_s, "deadline of each call")->capture_default_str();
+
+  auto* robots = app.add_subcommand("robots", "manage robots on the server");
+  robots->require_subcommand(1);
+  auto* robots_add = robots->add_subcommand("add", "register a URDF (with its meshes) and SRDF");
+  std::string urdf, srdf;
+  robots_add->add_option("URDF", urdf)->required()->check(CLI::ExistingFile);
+  robots_add->add_option("--srdf", srdf)->check(CLI::ExistingFile);
+
+  auto* scenes = app.add_subcommand("scenes", "manage scenes on the server");
+  scenes->require_subcommand(1);
+  auto* scenes_push =
+      scenes->add_subcommand("push", "create a scene from a MoveIt PlanningScene YAML");
+  std::string scene_yaml, scene_id;
+  scenes_push->add_option("SCENE", scene_yaml)->required()->check(CLI::ExistingFile);
+  scenes_push->add_option("--id", scene_id, "scene id (default: the server picks one)");
+
+  auto* plan = app.add_subcommand("plan", "plan one MoveIt problem");
+  PlanFlags flags;
+  plan->add_option("--robot", flags.robot, "URDF")->required()->check(CLI::ExistingFile);
+  plan->add_option("--srdf", flags.srdf, "SRDF")->required()->check(CLI::ExistingFile);
+  plan->add_option("--scene", flags.scene, "MoveIt PlanningScene YAML")
+      ->required()
+      ->check(CLI::ExistingFile);
+  plan->add_option("--request", flags.request, "MoveIt MotionPlanRequest YAML")
+      ->required()
+      ->check(CLI::ExistingFile);
+  plan->add_option("--planner", flags.planner, "trajopt (straight-line init) or trajopt-multi")
+      ->check(CLI::IsMember({"trajopt", "trajopt-multi"}))
+      ->capture_default_str();
+  plan->add_flag("--json", flags.json, "print the result as one JSON object");
+
+  auto* health = app.add_subcommand("health", "ask the server's gRPC health service");
+  CLI11_PARSE(app, argc, argv);
+
+  if (plan->parsed() && servers.empty()) return PlanInProcess(flags);
+  if (servers.empty()) {
+    std::cerr << "trajopt: this command needs --server ADDR\n";
+    return 2;
+  }
+  trajopt::client::ClientOptions options;
+  options.addresses = servers;
+  options.timeout = std::chrono::milliseconds(static_cast<long long>(timeout_s * 1e3));
+  auto client = trajopt::client::Client::Connect(options);
+  if (!client.ok()) return Fail(client.status());
+
+  if (robots_add->parsed()) {
+    auto request = trajopt::client::RobotRequestFromFiles(urdf, srdf);
+    if (!request.ok()) return Fail(request.status());
+    auto robot = (*client)->RegisterRobot(*request);
+    if (!robot.ok()) return Fail(robot.status());
+    std::cout << robot->robot_id() << "\n";
+    return 0;
+  }
+  if (scenes_push->parsed()) {
+    auto scene = (*client)->PushScene(scene_yaml, scene_id);
+    if (!scene.ok()) return Fail(scene.status());
+    std::cout << scene->scene_id() << " version " << scene->version() << "\n";
+    return 0;
+  }
+  if (plan->parsed()) return PlanRemote(**client, flags);
+  if (health->parsed()) {
+    auto serving = (*client)->Health();
+    if (!serving.ok()) return Fail(serving.status());
+    std::cout << (*serving ? "SERVING" : "NOT_SERVING") << "\n";
+    return *serving ? 0 : 1;
+  }
+  return 2;
+}

@@ -1,0 +1,128 @@
+// /metrics checked by the Prometheus tools themselves: promtool lints the
+// exposition, and a real Prometheus server scrapes it.
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/server/server_process.h"
+
+namespace trajopt::testing {
+namespace {
+
+std::string UrlEncode(const std::string& text) {
+  std::string out;
+  for (unsigned char c : text) {
+    if (std::isalnum(c) || c == '_' || c == '-' || c == '.') {
+      out += static_cast<char>(c);
+    } else {
+      out += fmt::format("%{:02X}", c);
+    }
+  }
+  return out;
+}
+
+class MetricsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<ServerProcess>(std::vector<std::string>{"--workers=1"});
+    ASSERT_TRUE(server_->ready()) << server_->logs();
+    client_ = server_->Connect();
+  }
+  std::unique_ptr<ServerProcess> server_;
+  std::unique_ptr<client::Client> client_;
+};
+
+TEST_F(MetricsTest, PromtoolAcceptsTheExpositionWithEveryFamily) {
+  ASSERT_TRUE(client_->Health().ok());
+  auto robot = client_->GetRobot("sha256:unknown");
+  ASSERT_FALSE(robot.ok());
+  const std::string metrics = HttpGet(server_->metrics_port(), "/metrics");
+  ASSERT_FALSE(metrics.empty());
+  for (const char* family :
+       {"trajopt_requests_total{method=\"GetRobot\",code=\"NOT_FOUND\"} 1",
+        "# TYPE trajopt_plan_duration_seconds histogram",
+        "trajopt_plan_duration_seconds_bucket{le=\"+Inf\"} 0",
+        "# TYPE trajopt_sco_iterations histogram", "trajopt_queue_depth 0",
+        "trajopt_busy_workers 0", "trajopt_workers 1", "trajopt_robots_loaded 1",
+        "trajopt_scenes_loaded 0", "process_resident_memory_bytes", "process_cpu_seconds_total",
+        "process_start_time_seconds"}) {
+    EXPECT_NE(metrics.find(family), std::string::npos) << family << "\n" << metrics;
+  }
+  const std::string path = ::testing::TempDir() + "/trajopt-metrics-" + std::to_string(getpid());
+  std::ofstream(path) << metrics;
+  auto [code, output] = RunCommand("promtool check metrics < " + path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(code, 0) << output;
+}
+
+// A Prometheus server with a generated config scrapes the service every
+// second; the test asks its HTTP API (bounded waits).
+TEST_F(MetricsTest, PrometheusScrapesTheTargetAsUpAndSeesTheRequestCounterMove) {
+  const std::string dir = ::testing::TempDir() + "/trajopt-prometheus-" + std::to_string(getpid());
+  std::filesystem::create_directories(dir + "/data");
+  std::ofstream(dir + "/prometheus.yml")
+      << "global:\n  scrape_interval: 1s\n  evaluation_interval: 1s\n"
+      << "scrape_configs:\n  - job_name: trajopt\n    static_configs:\n      - targets: "
+         "['127.0.0.1:"
+      << server_->metrics_port() << "']\n";
+  const int port = FreePort();
+  const std::string log = dir + "/prometheus.log";
+  const std::vector<std::string> args = {"/usr/bin/prometheus",
+                                         "--config.file=" + dir + "/prometheus.yml",
+                                         "--storage.tsdb.path=" + dir + "/data",
+                                         "--web.listen-address=127.0.0.1:" + std::to_string(port)};
+  const pid_t prometheus = fork();
+  if (prometheus == 0) {
+    freopen(log.c_str(), "w", stdout);
+    freopen(log.c_str(), "a", stderr);
+    std::vector<char*> argv;
+    for (const std::string& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  // The first sample of `promql`, or NaN while there is none.
+  auto query = [&](const std::string& promql) {
+    const std::string body = HttpGet(port, "/api/v1/query?query=" + UrlEncode(promql));
+    auto json = nlohmann::json::parse(body, nullptr, false);
+    if (json.is_discarded() || json["status"] != "success" || json["data"]["result"].empty()) {
+      return std::numeric_limits<double>::quiet_NaN();
+    }
+    return std::stod(json["data"]["result"][0]["value"][1].get<std::string>());
+  };
+  auto wait_for = [&](const std::function<bool()>& condition) {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < give_up) {
+      if (condition()) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    return false;
+  };
+
+  const std::string list = "sum(trajopt_requests_total{method=\"GetRobot\"})";
+  ASSERT_FALSE(client_->GetRobot("sha256:unknown").ok());
+  EXPECT_TRUE(wait_for([&] { return query("up{job=\"trajopt\"}") == 1; }));
+  EXPECT_TRUE(wait_for([&] { return query(list) == 1; }));
+  for (int i = 0; i < 3; ++i) ASSERT_FALSE(client_->GetRobot("sha256:unknown").ok());
+  EXPECT_TRUE(wait_for([&] { return query(list) == 4; }));
+
+  kill(prometheus, SIGTERM);
+  waitpid(prometheus, nullptr, 0);
+  if (HasFailure()) {
+    std::ifstream file(log);
+    std::cerr << "prometheus log:\n" << file.rdbuf();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace trajopt::testing

@@ -1,0 +1,147 @@
+#include "tests/server/server_process.h"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "tests/support/shared_data.h"
+
+// Last: httplib.h leaves macros behind that break Eigen headers.
+#include <httplib.h>
+
+namespace trajopt::testing {
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+  socklen_t length = sizeof(address);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
+  close(fd);
+  return ntohs(address.sin_port);
+}
+
+std::string BinDir() {
+  const char* dir = std::getenv("TRAJOPT_BIN_DIR");
+  return dir != nullptr ? dir : "";
+}
+
+DemoFiles Demo() {
+  const std::string dir = SourceDir() + "/models/demo_arm/";
+  return {dir + "demo_arm.urdf", dir + "demo_arm.srdf", dir + "scene.yaml", dir + "request.yaml"};
+}
+
+ServerProcess::ServerProcess(std::vector<std::string> flags) {
+  grpc_port_ = FreePort();
+  metrics_port_ = FreePort();
+  char log_template[] = "/tmp/trajopt-server-log-XXXXXX";
+  const int log_fd = mkstemp(log_template);
+  log_path_ = log_template;
+
+  std::vector<std::string> args = {BinDir() + "/trajopt-server",
+                                   "--listen=127.0.0.1:" + std::to_string(grpc_port_),
+                                   "--metrics-listen=127.0.0.1:" + std::to_string(metrics_port_)};
+  args.insert(args.end(), flags.begin(), flags.end());
+  pid_ = fork();
+  if (pid_ == 0) {
+    dup2(log_fd, STDOUT_FILENO);
+    dup2(log_fd, STDERR_FILENO);
+    std::vector<char*> argv;
+    for (std::string& arg : args) argv.push_back(arg.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  close(log_fd);
+
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < give_up) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return;  // exited during start: ready_ stays false, logs say why
+    }
+    // A fresh channel each time: one that failed to connect backs off for
+    // a second or more before it tries again.
+    auto serving = Connect(std::chrono::seconds(1))->Health();
+    if (serving.ok() && *serving) {
+      ready_ = true;
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+ServerProcess::~ServerProcess() {
+  if (pid_ > 0) {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  std::filesystem::remove(log_path_);
+}
+
+std::string ServerProcess::address() const { return "127.0.0.1:" + std::to_string(grpc_port_); }
+
+std::string ServerProcess::logs() const {
+  std::ifstream file(log_path_);
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+int ServerProcess::SignalAndWait(int signal, std::chrono::milliseconds timeout) {
+  if (pid_ <= 0) return -1;
+  kill(pid_, signal);
+  const auto give_up = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < give_up) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
+
+std::unique_ptr<client::Client> ServerProcess::Connect(std::chrono::milliseconds timeout) const {
+  client::ClientOptions options;
+  options.addresses = {address()};
+  options.timeout = timeout;
+  return *client::Client::Connect(options);
+}
+
+std::string HttpGet(int port, const std::string& path) {
+  httplib::Client http("127.0.0.1", port);
+  http.set_connection_timeout(5);
+  http.set_read_timeout(10);
+  auto response = http.Get(path.c_str());
+  if (!response || response->status != 200) return "";
+  return response->body;
+}
+
+std::pair<int, std::string> RunCommand(const std::string& command) {
+  std::string output;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return {-1, ""};
+  char buffer[4096];
+  while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output.append(buffer, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+}  // namespace trajopt::testing

@@ -1,0 +1,66 @@
+#pragma once
+// Starts trajopt-server ($TRAJOPT_BIN_DIR/trajopt-server) as a real process
+// on free loopback ports, waits (bounded) until its health service reports
+// SERVING, and kills it when destroyed. Logs go to a temp file that is
+// printed when a test fails.
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "client/client.h"
+
+namespace trajopt::testing {
+
+// A TCP port on 127.0.0.1 that was free a moment ago.
+int FreePort();
+
+// $TRAJOPT_BIN_DIR (set by tests/CMakeLists.txt for every test).
+std::string BinDir();
+
+// The demo robot, scene and request in the source tree (models/demo_arm).
+struct DemoFiles {
+  std::string urdf, srdf, scene, request;
+};
+DemoFiles Demo();
+
+class ServerProcess {
+ public:
+  // `flags` are added after --listen/--metrics-listen.
+  explicit ServerProcess(std::vector<std::string> flags = {});
+  ~ServerProcess();  // SIGKILL if still running
+  ServerProcess(const ServerProcess&) = delete;
+  ServerProcess& operator=(const ServerProcess&) = delete;
+
+  // True once the health service said SERVING (within 30 s).
+  bool ready() const { return ready_; }
+  std::string address() const;
+  int grpc_port() const { return grpc_port_; }
+  int metrics_port() const { return metrics_port_; }
+  pid_t pid() const { return pid_; }
+  std::string logs() const;
+
+  // Sends `signal` and waits (bounded) for the exit; the exit status, or
+  // -1 when it did not exit within `timeout`.
+  int SignalAndWait(int signal, std::chrono::milliseconds timeout);
+
+  std::unique_ptr<client::Client> Connect(
+      std::chrono::milliseconds timeout = std::chrono::seconds(60)) const;
+
+ private:
+  int grpc_port_ = 0;
+  int metrics_port_ = 0;
+  pid_t pid_ = -1;
+  bool ready_ = false;
+  std::string log_path_;
+};
+
+// GET http://127.0.0.1:port/path; "" on failure.
+std::string HttpGet(int port, const std::string& path);
+
+// Runs a shell command, returns (exit status, stdout+stderr).
+std::pair<int, std::string> RunCommand(const std::string& command);
+
+}  // namespace trajopt::testing

@@ -1,0 +1,411 @@
+// The service end to end: real trajopt-server processes over loopback,
+// driven by the C++ client library.
+
+#include <signal.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <future>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "client/client.h"
+#include "engine/io/moveit_yaml.h"
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
+#include "tests/server/server_process.h"
+#include "tests/support/shared_data.h"
+
+namespace trajopt::testing {
+namespace {
+
+using ::trajopt::client::Client;
+namespace v1 = ::trajopt::v1;
+
+// The robot, scene and plan request of one problem, registered on a server.
+struct Problem {
+  v1::Robot robot;
+  v1::Scene scene;
+  v1::PlanRequest request;
+};
+
+Problem Register(Client& client, const std::string& urdf, const std::string& srdf,
+                 const std::string& scene_yaml, const std::string& request_yaml) {
+  Problem problem;
+  auto robot_request = client::RobotRequestFromFiles(urdf, srdf);
+  EXPECT_TRUE(robot_request.ok()) << robot_request.status();
+  auto robot = client.RegisterRobot(*robot_request);
+  EXPECT_TRUE(robot.ok()) << robot.status();
+  problem.robot = *robot;
+  auto scene = client.PushScene(scene_yaml);
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  problem.scene = *scene;
+
+  // Map the MoveIt request onto the model as the CLI does.
+  auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
+  auto model = kinematics::RobotModel::Load(*source);
+  auto motion = io::LoadMotionPlanRequestYaml(request_yaml);
+  auto plan = io::ToPlanRequest(*motion, **model, request_yaml);
+  EXPECT_TRUE(plan.ok()) << plan.status();
+  client::ToProto(*plan, **model, &problem.request);
+  problem.request.set_robot_id(problem.robot.robot_id());
+  problem.request.mutable_scene()->set_scene_id(problem.scene.scene_id());
+  return problem;
+}
+
+Problem RegisterDemo(Client& client) {
+  const DemoFiles demo = Demo();
+  return Register(client, demo.urdf, demo.srdf, demo.scene, demo.request);
+}
+
+// A plan that keeps a worker busy for a while: many waypoints and a
+// tolerance it cannot reach early.
+v1::PlanRequest Slow(v1::PlanRequest request) {
+  request.set_num_steps(400);
+  request.set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
+  request.mutable_sco()->mutable_max_iterations()->set_value(1000);
+  request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
+  request.mutable_sco()->mutable_step_tolerance()->set_value(1e-12);
+  request.mutable_sco()->mutable_time_limit()->set_seconds(120);
+  return request;
+}
+
+// The (code, reason) a failed call carries.
+std::pair<absl::StatusCode, std::string> CodeAndReason(const Status& status) {
+  return {status.code(), ReasonOf(status)};
+}
+
+// Waits (bounded) until `condition` holds.
+bool Eventually(const std::function<bool()>& condition,
+                std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
+  const auto give_up = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < give_up) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return condition();
+}
+
+double MetricValue(const std::string& exposition, const std::string& sample) {
+  std::istringstream lines(exposition);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind(sample + " ", 0) == 0) return std::stod(line.substr(sample.size() + 1));
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    if (HasFailure() && server_ != nullptr) std::cerr << "server log:\n" << server_->logs();
+  }
+  void Start(std::vector<std::string> flags = {}) {
+    server_ = std::make_unique<ServerProcess>(std::move(flags));
+    ASSERT_TRUE(server_->ready()) << server_->logs();
+    client_ = server_->Connect();
+  }
+  std::unique_ptr<ServerProcess> server_;
+  std::unique_ptr<Client> client_;
+};
+
+TEST_F(ServiceTest, LoadsTheDemoRobotAtStartAndRegistrationIsIdempotent) {
+  Start({"--workers=1"});
+  const DemoFiles demo = Demo();
+  auto request = client::RobotRequestFromFiles(demo.urdf, demo.srdf);
+  ASSERT_TRUE(request.ok()) << request.status();
+  auto first = client_->RegisterRobot(*request);
+  auto second = client_->RegisterRobot(*request);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_EQ(first->robot_id(), second->robot_id());
+  EXPECT_EQ(first->robot_id().rfind("sha256:", 0), 0u);
+  // The default --model-dir loaded the same files: same content id.
+  auto loaded = client_->GetRobot(first->robot_id());
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->name(), "demo_arm");
+  EXPECT_GT(loaded->dof_count(), 0);
+}
+
+TEST_F(ServiceTest, PlansTheDemoProblemCollisionFree) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  auto response = client_->Plan(problem.request);
+  ASSERT_TRUE(response.ok()) << response.status();
+  const v1::PlanResult& result = response->result();
+  EXPECT_TRUE(result.collision_free()) << result.message();
+  EXPECT_EQ(result.trajectory().points_size(), problem.request.num_steps());
+  EXPECT_EQ(result.trajectory().joint_names_size(), problem.request.start().joint_names_size());
+  EXPECT_GT(result.iteration_count(), 0);
+  EXPECT_NE(result.termination(), v1::TERMINATION_UNSPECIFIED);
+  EXPECT_FALSE(response->request_id().empty());
+}
+
+TEST_F(ServiceTest, PlansAPandaMotionBenchMakerProblemCollisionFree) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(mbm, "benchmarks/mbm_panda/bookshelf_small_panda");
+  Start({"--workers=1"});
+  Problem problem = Register(*client_, panda + "/panda.urdf", panda + "/panda.srdf",
+                             mbm + "/scene0001.yaml", mbm + "/request0001.yaml");
+  auto result = client_->PlanStream(problem.request, {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->collision_free()) << result->message();
+}
+
+TEST_F(ServiceTest, StreamSendsIncreasingIterationsThenExactlyOneResult) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  std::vector<int> iterations;
+  auto result = client_->PlanStream(problem.request, [&](const v1::IterationProgress& p) {
+    iterations.push_back(p.iteration());
+    return true;
+  });
+  // PlanStream itself fails unless exactly one result event arrived.
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(iterations.empty());
+  for (size_t i = 1; i < iterations.size(); ++i) EXPECT_GT(iterations[i], iterations[i - 1]);
+  EXPECT_EQ(static_cast<int>(iterations.size()), result->iteration_count());
+}
+
+TEST_F(ServiceTest, CancellingMidSolveFreesTheWorker) {
+  Start({"--workers=1", "--queue-depth=0"});
+  Problem problem = RegisterDemo(*client_);
+  const auto start = std::chrono::steady_clock::now();
+  int events = 0;
+  auto cancelled = client_->PlanStream(Slow(problem.request), [&](const v1::IterationProgress&) {
+    return ++events < 2;  // cancel at the second iteration
+  });
+  EXPECT_EQ(CodeAndReason(cancelled.status()),
+            std::make_pair(absl::StatusCode::kCancelled, std::string()));
+  // The single worker takes the next plan: the cancelled solve let go.
+  EXPECT_TRUE(Eventually([&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 0;
+  }));
+  auto next = client_->Plan(problem.request);
+  EXPECT_TRUE(next.ok()) << next.status();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));
+}
+
+TEST_F(ServiceTest, ShortDeadlineGivesDeadlineExceededAndFreesTheWorker) {
+  Start({"--workers=1", "--queue-depth=0"});
+  Problem problem = RegisterDemo(*client_);
+  client::ClientOptions options;
+  options.addresses = {server_->address()};
+  options.timeout = std::chrono::milliseconds(300);
+  auto hurried = *Client::Connect(options);
+  auto late = hurried->Plan(Slow(problem.request));
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kDeadlineExceeded) << late.status();
+  EXPECT_TRUE(Eventually([&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 0;
+  }));
+  auto next = client_->Plan(problem.request);
+  EXPECT_TRUE(next.ok()) << next.status();
+  // The server finished the call with DEADLINE_EXCEEDED itself.
+  EXPECT_TRUE(Eventually(
+      [&] { return server_->logs().find("code=DEADLINE_EXCEEDED") != std::string::npos; }));
+}
+
+TEST_F(ServiceTest, FullQueueGivesResourceExhaustedWithARetryHint) {
+  Start({"--workers=1", "--queue-depth=0"});
+  Problem problem = RegisterDemo(*client_);
+  std::promise<void> started;
+  std::atomic<bool> stop{false};
+  auto running = std::async(std::launch::async, [&] {
+    bool first = true;
+    return client_->PlanStream(Slow(problem.request), [&](const v1::IterationProgress&) {
+      if (first) started.set_value();
+      first = false;
+      return !stop.load();
+    });
+  });
+  ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
+
+  // Raw stub: the details must carry ErrorInfo and RetryInfo.
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::PlannerService::NewStub(channel);
+  grpc::ClientContext context;
+  v1::PlanResponse response;
+  const grpc::Status status = stub->Plan(&context, problem.request, &response);
+  stop = true;
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  google::rpc::Status details;
+  ASSERT_TRUE(details.ParseFromString(status.error_details()));
+  bool has_reason = false, has_retry = false;
+  for (const auto& any : details.details()) {
+    google::rpc::ErrorInfo info;
+    google::rpc::RetryInfo retry;
+    if (any.UnpackTo(&info))
+      has_reason = info.reason() == "QUEUE_FULL" && info.domain() == "trajopt.dev";
+    if (any.UnpackTo(&retry))
+      has_retry = retry.retry_delay().seconds() > 0 || retry.retry_delay().nanos() > 0;
+  }
+  EXPECT_TRUE(has_reason);
+  EXPECT_TRUE(has_retry);
+  EXPECT_EQ(running.get().status().code(), absl::StatusCode::kCancelled);
+}
+
+TEST_F(ServiceTest, SigtermLetsTheRunningPlanFinishAndExitsZero) {
+  Start({"--workers=1", "--drain-grace-s=60"});
+  Problem problem = RegisterDemo(*client_);
+  std::promise<void> started;
+  auto running = std::async(std::launch::async, [&] {
+    bool first = true;
+    return client_->PlanStream(problem.request, [&](const v1::IterationProgress&) {
+      if (first) started.set_value();
+      first = false;
+      return true;
+    });
+  });
+  ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  EXPECT_EQ(server_->SignalAndWait(SIGTERM, std::chrono::seconds(60)), 0) << server_->logs();
+  auto result = running.get();
+  EXPECT_TRUE(result.ok()) << result.status();
+  EXPECT_NE(server_->logs().find("draining"), std::string::npos);
+}
+
+TEST_F(ServiceTest, SigtermCancelsPlansStillRunningAfterTheGracePeriod) {
+  Start({"--workers=1", "--drain-grace-s=0.2"});
+  Problem problem = RegisterDemo(*client_);
+  std::promise<void> started;
+  auto running = std::async(std::launch::async, [&] {
+    bool first = true;
+    return client_->PlanStream(Slow(problem.request), [&](const v1::IterationProgress&) {
+      if (first) started.set_value();
+      first = false;
+      return true;
+    });
+  });
+  ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  EXPECT_EQ(server_->SignalAndWait(SIGTERM, std::chrono::seconds(60)), 0) << server_->logs();
+  EXPECT_FALSE(running.get().ok());
+}
+
+// ------------------------------------------------------------ bad input
+
+class BadInputTest : public ServiceTest {
+ protected:
+  void SetUp() override {
+    Start({"--workers=1", "--max-message-bytes=200000"});
+    problem_ = RegisterDemo(*client_);
+  }
+  std::pair<absl::StatusCode, std::string> PlanError(const v1::PlanRequest& request) {
+    auto response = client_->Plan(request);
+    EXPECT_FALSE(response.ok());
+    return CodeAndReason(response.status());
+  }
+  Problem problem_;
+};
+
+const auto kInvalid = absl::StatusCode::kInvalidArgument;
+
+TEST_F(BadInputTest, UnknownRobotIsNotFound) {
+  v1::PlanRequest request = problem_.request;
+  request.set_robot_id("sha256:0000");
+  EXPECT_EQ(PlanError(request),
+            std::make_pair(absl::StatusCode::kNotFound, std::string("UNKNOWN_ROBOT")));
+}
+
+TEST_F(BadInputTest, UnknownSceneIsNotFound) {
+  v1::PlanRequest request = problem_.request;
+  request.mutable_scene()->set_scene_id("no-such-scene");
+  EXPECT_EQ(PlanError(request),
+            std::make_pair(absl::StatusCode::kNotFound, std::string("UNKNOWN_SCENE")));
+}
+
+TEST_F(BadInputTest, MalformedUrdfIsInvalidArgument) {
+  v1::RegisterRobotRequest request;
+  request.set_urdf("<robot name='broken'><link name='a'>");
+  auto robot = client_->RegisterRobot(request);
+  EXPECT_EQ(CodeAndReason(robot.status()),
+            std::make_pair(kInvalid, std::string("URDF_PARSE_ERROR")));
+}
+
+TEST_F(BadInputTest, MeshTheBundleDoesNotCarryIsInvalidArgument) {
+  v1::RegisterRobotRequest request;
+  request.set_urdf(
+      "<robot name='r'><link name='base'><collision><geometry>"
+      "<mesh filename='package://../../etc/passwd'/></geometry></collision></link></robot>");
+  auto robot = client_->RegisterRobot(request);
+  EXPECT_EQ(CodeAndReason(robot.status()),
+            std::make_pair(kInvalid, std::string("MESH_NOT_IN_BUNDLE")));
+}
+
+TEST_F(BadInputTest, NonFiniteStartIsInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.mutable_start()->set_positions(0, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("NON_FINITE_VALUE")));
+}
+
+TEST_F(BadInputTest, InfiniteObstaclePoseIsInvalidArgument) {
+  v1::Scene scene;
+  v1::SceneObject* box = scene.add_objects();
+  box->set_id("box");
+  box->mutable_box()->mutable_size_m()->set_x(1);
+  box->mutable_box()->mutable_size_m()->set_y(1);
+  box->mutable_box()->mutable_size_m()->set_z(1);
+  box->mutable_pose()->mutable_position_m()->set_x(std::numeric_limits<double>::infinity());
+  auto created = client_->CreateScene(scene);
+  EXPECT_EQ(CodeAndReason(created.status()),
+            std::make_pair(kInvalid, std::string("NON_FINITE_VALUE")));
+}
+
+TEST_F(BadInputTest, WrongJointCountIsInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.mutable_start()->clear_joint_names();
+  request.mutable_start()->mutable_positions()->RemoveLast();
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("JOINT_COUNT_MISMATCH")));
+}
+
+TEST_F(BadInputTest, UnknownJointIsInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.mutable_goal()->mutable_joint()->mutable_state()->set_joint_names(0, "no_such_joint");
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("UNKNOWN_JOINT")));
+}
+
+TEST_F(BadInputTest, UnknownGroupIsInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.set_group("no_such_group");
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("UNKNOWN_GROUP")));
+}
+
+TEST_F(BadInputTest, ZeroOrHugeNumStepsIsInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.set_num_steps(0);
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("NUM_STEPS_OUT_OF_RANGE")));
+  request.set_num_steps(1'000'000);
+  EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("NUM_STEPS_OUT_OF_RANGE")));
+}
+
+TEST_F(BadInputTest, StaleSceneVersionIsAborted) {
+  v1::UpdateSceneRequest update;
+  update.set_scene_id(problem_.scene.scene_id());
+  update.set_expected_version(problem_.scene.version());
+  *update.mutable_objects() = problem_.scene.objects();
+  auto updated = client_->UpdateScene(update);
+  ASSERT_TRUE(updated.ok()) << updated.status();
+  EXPECT_EQ(updated->version(), problem_.scene.version() + 1);
+  // The same update again names a version that is no longer current.
+  auto stale = client_->UpdateScene(update);
+  EXPECT_EQ(CodeAndReason(stale.status()),
+            std::make_pair(absl::StatusCode::kAborted, std::string("SCENE_VERSION_STALE")));
+  v1::PlanRequest request = problem_.request;
+  request.mutable_scene()->set_version(problem_.scene.version());
+  EXPECT_EQ(PlanError(request),
+            std::make_pair(absl::StatusCode::kAborted, std::string("SCENE_VERSION_STALE")));
+}
+
+TEST_F(BadInputTest, OversizedMessageIsResourceExhausted) {
+  v1::Scene scene;
+  v1::SceneObject* mesh = scene.add_objects();
+  mesh->set_id("big");
+  for (int i = 0; i < 30'000; ++i) mesh->mutable_convex_mesh()->add_vertices_m(i * 1e-3);
+  auto created = client_->CreateScene(scene);
+  EXPECT_EQ(CodeAndReason(created.status()),
+            std::make_pair(absl::StatusCode::kResourceExhausted, std::string("MESSAGE_TOO_LARGE")));
+}
+
+}  // namespace
+}  // namespace trajopt::testing
