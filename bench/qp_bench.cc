@@ -1,11 +1,11 @@
 // QP solves of trajectory-shaped SCO subproblems (tests/qp/trajectory_qp.h):
 // 7 joints, T steps, 10 hinge slacks per interior step. Cold: Setup + Solve.
-// Warm: bounds-only updates (trust region x0.5 / x2 alternately), keeping the
-// factorization and warm-starting from the previous solution. Counters report
-// the ADMM iterations and whether the solve reached kSolved.
+// Bounds update: the trust-region loop's case (trust region x0.5 / x2
+// alternately on a solver that is set up once). Counters report the Newton
+// iterations and whether the solve reached kSolved.
 #include <benchmark/benchmark.h>
 
-#include "engine/qp/admm_solver.h"
+#include "engine/qp/interior_point_solver.h"
 #include "tests/qp/trajectory_qp.h"
 
 namespace trajopt::qp {
@@ -17,13 +17,13 @@ void BM_TrajectoryQpCold(benchmark::State& state) {
   const QpProblem qp = testing::MakeTrajectoryQp(shape);
   double iterations = 0, solved = 0;
   for (auto _ : state) {
-    AdmmSolver solver;
+    InteriorPointSolver solver;
     if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
     const QpSolution& sol = solver.Solve();
     iterations += sol.iterations;
     solved += sol.status == QpStatus::kSolved;
   }
-  state.counters["admm_iterations"] =
+  state.counters["newton_iterations"] =
       benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["solved_fraction"] =
       benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
@@ -35,7 +35,7 @@ void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
   const QpProblem qp = testing::MakeTrajectoryQp(shape);
   Eigen::VectorXd l_small = qp.l, u_small = qp.u;
   testing::ScaleTrustRegion(shape, 0.5, &l_small, &u_small);
-  AdmmSolver solver;
+  InteriorPointSolver solver;
   if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
   solver.Solve();
   bool small = false;
@@ -49,7 +49,7 @@ void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
     iterations += sol.iterations;
     solved += sol.status == QpStatus::kSolved;
   }
-  state.counters["admm_iterations"] =
+  state.counters["newton_iterations"] =
       benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["solved_fraction"] =
       benchmark::Counter(solved, benchmark::Counter::kAvgIterations);

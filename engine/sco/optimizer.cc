@@ -99,9 +99,7 @@ class Sco {
   // The QP: columns [delta (n), slacks]; rows [identity over all columns,
   // linear constraints, one row per hinge/abs piece].
   qp::QpProblem qp_;
-  qp::AdmmSolver solver_;
-  double qp_rho_ = 0.0;
-  VectorXd slack_start_;
+  qp::InteriorPointSolver solver_;
 };
 
 Evaluation Sco::Evaluate(const VectorXd& x) {
@@ -230,7 +228,6 @@ void Sco::BuildQp(const VectorXd& x) {
     qp_.l[row] = linear[k].type == ConstraintType::kEquality ? rhs : -kInf;
     qp_.u[row] = rhs;
   }
-  slack_start_.resize(num_slacks);
   int slack = n_;
   int row = nq + num_linear_rows_;
   for (const ModelPiece& p : model_pieces_) {
@@ -242,7 +239,6 @@ void Sco::BuildQp(const VectorXd& x) {
       // Eq. 3: 0 <= t, a'd + b <= t  <=>  a'd - t <= -b; cost c t.
       triplets.emplace_back(row, slack, -1.0);
       qp_.q[slack] = p.coefficient;
-      slack_start_[slack - n_] = std::max(e.constant, 0.0);
       qp_.l[row] = -kInf;
       qp_.u[row] = -e.constant;
       slack += 1;
@@ -252,8 +248,6 @@ void Sco::BuildQp(const VectorXd& x) {
       triplets.emplace_back(row, slack + 1, 1.0);
       qp_.q[slack] = p.coefficient;
       qp_.q[slack + 1] = p.coefficient;
-      slack_start_[slack - n_] = std::max(e.constant, 0.0);
-      slack_start_[slack + 1 - n_] = std::max(-e.constant, 0.0);
       qp_.l[row] = -e.constant;
       qp_.u[row] = -e.constant;
       slack += 2;
@@ -314,7 +308,6 @@ ScoResult Sco::Run(const VectorXd& x0) {
   }
   q_ = problem_.linear_cost();
   mu_ = options_.initial_penalty;
-  qp_rho_ = options_.qp.rho;
 
   VectorXd x = x0.cwiseMax(problem_.lower()).cwiseMin(problem_.upper());
   Evaluation eval = Evaluate(x);
@@ -377,14 +370,7 @@ ScoResult Sco::Run(const VectorXd& x0) {
         TrustRegionBounds(x, s);
         Status status;
         if (!qp_ready) {
-          qp::AdmmSettings settings = options_.qp;
-          settings.rho = qp_rho_;
-          status = solver_.Setup(qp_, settings);
-          if (status.ok()) {
-            VectorXd start = VectorXd::Zero(qp_.num_variables());
-            start.tail(slack_start_.size()) = slack_start_;
-            status = solver_.WarmStart(start);
-          }
+          status = solver_.Setup(qp_, options_.qp);
           qp_ready = status.ok();
         } else {
           status = solver_.UpdateBounds(qp_.l, qp_.u);
@@ -399,7 +385,6 @@ ScoResult Sco::Run(const VectorXd& x0) {
         ++result.qp_solves;
         ++summary.qp_solves;
         result.qp_iterations += sol.iterations;
-        qp_rho_ = sol.rho;
         // An ADMM iteration limit still gives a usable (inexact) step: the
         // ratio test below evaluates the model exactly, so a poor step is
         // rejected rather than trusted. Infeasible or unbounded is fatal.

@@ -26,7 +26,7 @@
 #include <Eigen/Core>
 
 #include "engine/common/status.h"
-#include "engine/qp/admm_solver.h"
+#include "engine/qp/interior_point_solver.h"
 #include "engine/sco/problem.h"
 
 namespace trajopt::sco {
@@ -58,8 +58,8 @@ struct ScoOptions {
   double constraint_tolerance = 1e-4;
   // Wall-clock budget of the whole Optimize call; checked before every QP.
   std::chrono::milliseconds time_limit{10'000};
-  // The QP solver's settings (rho of each QP starts from the previous one's).
-  qp::AdmmSettings qp;
+  // The QP solver's settings.
+  qp::InteriorPointSettings qp;
 };
 
 // "ScoOptions.max_iterations = -1; must be >= 0"; reason "INVALID_SCO_OPTIONS".

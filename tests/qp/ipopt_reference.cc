@@ -132,6 +132,10 @@ IpoptResult SolveWithIpopt(const QpProblem& problem) {
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");
   app->Options()->SetNumericValue("tol", 1e-10);
+  // Ipopt relaxes every bound by 1e-8 by default, which lowers the optimum of
+  // LP-like QPs (90 hinge slacks at cost 200 move it by 1.8e-4): compare
+  // against the exact bounds.
+  app->Options()->SetNumericValue("bound_relax_factor", 0.0);
   app->Options()->SetStringValue("hessian_constant", "yes");
   app->Options()->SetStringValue("jac_c_constant", "yes");
   app->Options()->SetStringValue("jac_d_constant", "yes");

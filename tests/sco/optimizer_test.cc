@@ -203,20 +203,19 @@ ScoOptions Hs071Options() {
   return options;
 }
 
-// DISABLED: known limitation, see engine/qp/admm_solver.h. The LP-like
-// subproblems of HS071 (linearized cost, l1 slacks with mu up to 1e5) make
-// ADMM hit its iteration limit; the inexact steps are rejected by the ratio
-// test and the run ends at the penalty limit at x0.
-TEST(ScoHockSchittkowski, DISABLED_SolvesHs071WithNonlinearCostAndConstraints) {
+TEST(ScoHockSchittkowski, SolvesHs071WithNonlinearCostAndConstraints) {
   Problem problem = MakeHs071();
   auto result = Optimize(problem, Eigen::Vector4d(1, 5, 5, 1), Hs071Options());
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_EQ(result->termination, Termination::kConverged) << result->message;
   EXPECT_NEAR(result->cost, 17.0140173, 1e-4);
-  EXPECT_NEAR(result->x[0], 1.0, 1e-4);
-  EXPECT_NEAR(result->x[1], 4.7429994, 1e-4);
-  EXPECT_NEAR(result->x[2], 3.8211503, 1e-4);
-  EXPECT_NEAR(result->x[3], 1.3794082, 1e-4);
+  // The published optimum to 1e-4 in cost; x to 1e-3, because the objective
+  // is flat along the constraints there and a linearized cost (a sequential
+  // LP) only pins x down to the square root of the cost accuracy.
+  EXPECT_NEAR(result->x[0], 1.0, 1e-3);
+  EXPECT_NEAR(result->x[1], 4.7429994, 1e-3);
+  EXPECT_NEAR(result->x[2], 3.8211503, 1e-3);
+  EXPECT_NEAR(result->x[3], 1.3794082, 1e-3);
   EXPECT_LE(result->max_violation, 1e-7);
   ASSERT_EQ(result->violations.size(), 2u);
   EXPECT_EQ(result->violations[0].name, "product");

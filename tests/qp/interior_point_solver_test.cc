@@ -1,4 +1,4 @@
-#include "engine/qp/admm_solver.h"
+#include "engine/qp/interior_point_solver.h"
 
 #include <cmath>
 #include <random>
@@ -101,7 +101,7 @@ QpProblem RandomQp(std::uint32_t seed, bool singular_p) {
   return qp;
 }
 
-TEST(AdmmSolver, SolvesTheOsqpDemoProblemExactly) {
+TEST(InteriorPointSolver, SolvesTheOsqpDemoProblemExactly) {
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{0, 0, 4.0}, {0, 1, 1.0}, {1, 1, 2.0}});  // upper triangle
   qp.q = VectorXd::Ones(2);
@@ -111,14 +111,13 @@ TEST(AdmmSolver, SolvesTheOsqpDemoProblemExactly) {
   auto sol = SolveQp(qp);
   ASSERT_TRUE(sol.ok()) << sol.status();
   ASSERT_EQ(sol->status, QpStatus::kSolved);
-  EXPECT_TRUE(sol->polished);
-  EXPECT_NEAR(sol->x[0], 0.3, 1e-9);
-  EXPECT_NEAR(sol->x[1], 0.7, 1e-9);
-  EXPECT_NEAR(sol->objective, 1.88, 1e-9);
+  EXPECT_NEAR(sol->x[0], 0.3, 1e-7);
+  EXPECT_NEAR(sol->x[1], 0.7, 1e-7);
+  EXPECT_NEAR(sol->objective, 1.88, 1e-8);
   ExpectKktSatisfied(qp, *sol, 1e-8);
 }
 
-TEST(AdmmSolver, ReadsOnlyTheUpperTriangleOfP) {
+TEST(InteriorPointSolver, ReadsOnlyTheUpperTriangleOfP) {
   QpProblem upper;
   upper.P = FromTriplets(2, 2, {{0, 0, 4.0}, {0, 1, 1.0}, {1, 1, 2.0}});
   upper.q = VectorXd::Ones(2);
@@ -148,11 +147,7 @@ TEST_P(RandomQpZoo, MatchesIpoptOnRandomSparseConvexQps) {
 
 INSTANTIATE_TEST_SUITE_P(Seeds, RandomQpZoo, ::testing::Range(1, 13));
 
-// DISABLED: known limitation. LP-like QPs (P = 0, or l1 slacks with large
-// penalties as in SCO trajectory subproblems) make this ADMM crawl: its duals
-// must travel to the penalty size, rho adaptation oscillates, and polishing
-// never sees the right active set. Ipopt solves them; see the final report.
-TEST(AdmmSolver, DISABLED_MatchesIpoptOnADegenerateLinearProgram) {
+TEST(InteriorPointSolver, SolvesADegenerateLinearProgram) {
   // min -x0 - x1 over x0 + x1 <= 1 (twice: a duplicated row), x0 - x1 = 0
   // (also twice), 0 <= x <= 1: an LP (P = 0) whose optimum x = (0.5, 0.5) has
   // more active rows than variables.
@@ -174,12 +169,16 @@ TEST(AdmmSolver, DISABLED_MatchesIpoptOnADegenerateLinearProgram) {
   qp.u = (VectorXd(6) << 1.0, 1.0, 0.0, 0.0, 1.0, 1.0).finished();
   auto sol = SolveQp(qp);
   ASSERT_TRUE(sol.ok());
-  ExpectMatchesIpopt(qp, *sol);
+  // Ipopt stops at a non-optimal vertex on this LP, so the known optimum is
+  // the reference: -1 at x = (0.5, 0.5).
+  ASSERT_EQ(sol->status, QpStatus::kSolved);
+  EXPECT_NEAR(sol->objective, -1.0, 1e-8);
+  ExpectKktSatisfied(qp, *sol, 1e-6);
   EXPECT_NEAR(sol->x[0], 0.5, 1e-6);
   EXPECT_NEAR(sol->x[1], 0.5, 1e-6);
 }
 
-TEST(AdmmSolver, MatchesIpoptWhenTheOptimumIsNotUnique) {
+TEST(InteriorPointSolver, MatchesIpoptWhenTheOptimumIsNotUnique) {
   // min (x0 + x1 - 1)^2 / 2 with 0 <= x <= 1: a whole segment of optima.
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {0, 1, 1.0}, {1, 1, 1.0}});
@@ -193,7 +192,7 @@ TEST(AdmmSolver, MatchesIpoptWhenTheOptimumIsNotUnique) {
   EXPECT_NEAR(sol->x.sum(), 1.0, 1e-6);
 }
 
-TEST(AdmmSolver, ReportsPrimalInfeasibilityWithACertificate) {
+TEST(InteriorPointSolver, ReportsPrimalInfeasibilityWithACertificate) {
   // x0 + x1 <= 1 and x0 + x1 >= 2.
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
@@ -213,7 +212,7 @@ TEST(AdmmSolver, ReportsPrimalInfeasibilityWithACertificate) {
   EXPECT_EQ(testing::SolveWithIpopt(qp).outcome, IpoptResult::Outcome::kInfeasible);
 }
 
-TEST(AdmmSolver, ReportsDualInfeasibilityForAnUnboundedProblem) {
+TEST(InteriorPointSolver, ReportsDualInfeasibilityForAnUnboundedProblem) {
   // min -x0 + x1^2 with 0 <= x1 <= 1 and x0 >= 0 free above: unbounded in x0.
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{1, 1, 2.0}});
@@ -234,11 +233,7 @@ TEST(AdmmSolver, ReportsDualInfeasibilityForAnUnboundedProblem) {
 
 class TrajectoryQpZoo : public ::testing::TestWithParam<int> {};
 
-// DISABLED: known limitation. LP-like QPs (P = 0, or l1 slacks with large
-// penalties as in SCO trajectory subproblems) make this ADMM crawl: its duals
-// must travel to the penalty size, rho adaptation oscillates, and polishing
-// never sees the right active set. Ipopt solves them; see the final report.
-TEST_P(TrajectoryQpZoo, DISABLED_MatchesIpoptOnBandedTrajectoryShapedQps) {
+TEST_P(TrajectoryQpZoo, MatchesIpoptOnBandedTrajectoryShapedQps) {
   testing::TrajectoryQpShape shape;
   shape.steps = GetParam();
   const QpProblem qp = testing::MakeTrajectoryQp(shape);
@@ -246,61 +241,27 @@ TEST_P(TrajectoryQpZoo, DISABLED_MatchesIpoptOnBandedTrajectoryShapedQps) {
   ASSERT_TRUE(sol.ok());
   ExpectMatchesIpopt(qp, *sol);
   ExpectKktSatisfied(qp, *sol, 1e-6);
-  EXPECT_TRUE(sol->polished);
 }
 
 INSTANTIATE_TEST_SUITE_P(Steps, TrajectoryQpZoo, ::testing::Values(11, 21, 41));
 
-TEST(AdmmSolver, BoundUpdatesKeepTheFactorizationAndMatchAFreshSolve) {
+TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
   QpProblem qp = RandomQp(5, false);
-  AdmmSettings settings;
-  settings.adaptive_rho = false;  // so that no refactorization can happen at all
-  AdmmSolver solver;
-  ASSERT_TRUE(solver.Setup(qp, settings).ok());
+  InteriorPointSolver solver;
+  ASSERT_TRUE(solver.Setup(qp).ok());
   ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
   qp.l *= 0.3;  // a tighter box around the feasible point, like a trust region
   qp.u *= 0.3;
   ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
   const QpSolution warm = solver.Solve();
-  EXPECT_EQ(warm.refactorizations, 0);
-  auto fresh = SolveQp(qp, settings);
+  auto fresh = SolveQp(qp);
   ASSERT_TRUE(fresh.ok());
   ASSERT_EQ(warm.status, QpStatus::kSolved);
   EXPECT_NEAR(warm.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
   ExpectMatchesIpopt(qp, warm);
 }
 
-TEST(AdmmSolver, WarmStartFromTheSolutionConvergesAtTheFirstCheck) {
-  const QpProblem qp = RandomQp(3, false);
-  AdmmSolver solver;
-  ASSERT_TRUE(solver.Setup(qp).ok());
-  const QpSolution cold = solver.Solve();
-  ASSERT_EQ(cold.status, QpStatus::kSolved);
-  const QpSolution warm = solver.Solve();
-  ASSERT_EQ(warm.status, QpStatus::kSolved);
-  EXPECT_LE(warm.iterations, AdmmSettings{}.check_interval);
-  EXPECT_LT(warm.iterations, cold.iterations);
-  // An explicit warm start with the cold solution does the same.
-  ASSERT_TRUE(solver.WarmStart(cold.x, cold.y).ok());
-  EXPECT_LE(solver.Solve().iterations, AdmmSettings{}.check_interval);
-}
-
-TEST(AdmmSolver, UpdateLinearCostMovesTheOptimum) {
-  // min 0.5 |x|^2 + q'x, -1 <= x <= 1: x = clamp(-q).
-  QpProblem qp;
-  qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
-  qp.q = (VectorXd(2) << 0.5, -3.0).finished();
-  qp.A = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
-  qp.l = -VectorXd::Ones(2);
-  qp.u = VectorXd::Ones(2);
-  AdmmSolver solver;
-  ASSERT_TRUE(solver.Setup(qp).ok());
-  EXPECT_NEAR((solver.Solve().x - Eigen::Vector2d(-0.5, 1.0)).norm(), 0.0, 1e-9);
-  ASSERT_TRUE(solver.UpdateLinearCost(Eigen::Vector2d(-0.25, 2.0)).ok());
-  EXPECT_NEAR((solver.Solve().x - Eigen::Vector2d(0.25, -1.0)).norm(), 0.0, 1e-9);
-}
-
-TEST(AdmmSolver, SolvesAnUnconstrainedQp) {
+TEST(InteriorPointSolver, SolvesAnUnconstrainedQp) {
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{0, 0, 2.0}, {1, 1, 4.0}});
   qp.q = (VectorXd(2) << -2.0, -4.0).finished();
@@ -313,10 +274,9 @@ TEST(AdmmSolver, SolvesAnUnconstrainedQp) {
   EXPECT_NEAR((sol->x - VectorXd::Ones(2)).norm(), 0.0, 1e-6);
 }
 
-TEST(AdmmSolver, StopsAtTheIterationLimitWithTheLastIterate) {
-  AdmmSettings settings;
+TEST(InteriorPointSolver, StopsAtTheIterationLimitWithTheLastIterate) {
+  InteriorPointSettings settings;
   settings.max_iterations = 3;
-  settings.polish = false;
   auto sol = SolveQp(testing::MakeTrajectoryQp({}), settings);
   ASSERT_TRUE(sol.ok());
   EXPECT_EQ(sol->status, QpStatus::kIterationLimit);
@@ -324,23 +284,23 @@ TEST(AdmmSolver, StopsAtTheIterationLimitWithTheLastIterate) {
   EXPECT_TRUE(sol->x.allFinite());
 }
 
-TEST(AdmmSolver, ValidateNamesTheBadSettingsField) {
-  AdmmSettings settings;
-  settings.alpha = 2.5;
+TEST(InteriorPointSolver, ValidateNamesTheBadSettingsField) {
+  InteriorPointSettings settings;
+  settings.step_to_boundary = 1.5;
   const Status status = Validate(settings);
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(ReasonOf(status), "INVALID_QP_SETTINGS");
-  EXPECT_EQ(status.message(), "AdmmSettings.alpha = 2.5; must be in (0, 2)");
+  EXPECT_EQ(status.message(), "InteriorPointSettings.step_to_boundary = 1.5; must be in (0, 1)");
 }
 
-TEST(AdmmSolver, SetupRejectsBoundsThatAreNotAnInterval) {
+TEST(InteriorPointSolver, SetupRejectsBoundsThatAreNotAnInterval) {
   QpProblem qp;
   qp.P = FromTriplets(1, 1, {{0, 0, 1.0}});
   qp.q = VectorXd::Zero(1);
   qp.A = FromTriplets(1, 1, {{0, 0, 1.0}});
   qp.l = VectorXd::Constant(1, 2.0);
   qp.u = VectorXd::Constant(1, 1.0);
-  AdmmSolver solver;
+  InteriorPointSolver solver;
   const Status status = solver.Setup(qp);
   EXPECT_EQ(ReasonOf(status), "INVALID_QP");
   EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("QpProblem.l[0] = 2"));

@@ -1,0 +1,352 @@
+#include "engine/qp/interior_point_solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <fmt/format.h>
+#include <Eigen/SparseCholesky>
+
+namespace trajopt::qp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Eigen::VectorXd;
+using RowMajorMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Duals (or primal) beyond this magnitude are tested as infeasibility rays.
+constexpr double kRayMagnitude = 1e4;
+
+double InfNorm(const VectorXd& v) { return v.size() == 0 ? 0.0 : v.lpNorm<Eigen::Infinity>(); }
+
+// The largest step in (0, 1] keeping v + a dv >= 0.
+double MaxStep(const VectorXd& v, const VectorXd& dv) {
+  double a = 1.0;
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (dv[i] < 0) a = std::min(a, -v[i] / dv[i]);
+  }
+  return a;
+}
+
+}  // namespace
+
+Status Validate(const InteriorPointSettings& s) {
+  auto bad = [](const char* field, double value, const char* rule) {
+    return InvalidArgument(
+        "INVALID_QP_SETTINGS",
+        fmt::format("InteriorPointSettings.{} = {}; must be {}", field, value, rule));
+  };
+  if (!(s.eps_abs >= 0)) return bad("eps_abs", s.eps_abs, ">= 0");
+  if (!(s.eps_rel >= 0)) return bad("eps_rel", s.eps_rel, ">= 0");
+  if (!(s.eps_abs > 0 || s.eps_rel > 0)) return bad("eps_abs", s.eps_abs, "> 0 when eps_rel = 0");
+  if (s.max_iterations < 1) return bad("max_iterations", s.max_iterations, ">= 1");
+  if (!(s.step_to_boundary > 0 && s.step_to_boundary < 1)) {
+    return bad("step_to_boundary", s.step_to_boundary, "in (0, 1)");
+  }
+  if (!(s.primal_regularization >= 0)) {
+    return bad("primal_regularization", s.primal_regularization, ">= 0");
+  }
+  if (!(s.dual_regularization > 0)) return bad("dual_regularization", s.dual_regularization, "> 0");
+  if (s.refinement_steps < 0) return bad("refinement_steps", s.refinement_steps, ">= 0");
+  if (!(s.eps_infeasible > 0)) return bad("eps_infeasible", s.eps_infeasible, "> 0");
+  return absl::OkStatus();
+}
+
+const char* ToString(QpStatus status) {
+  switch (status) {
+    case QpStatus::kSolved:
+      return "solved";
+    case QpStatus::kPrimalInfeasible:
+      return "primal infeasible";
+    case QpStatus::kDualInfeasible:
+      return "dual infeasible";
+    case QpStatus::kIterationLimit:
+      return "iteration limit";
+  }
+  return "unknown";
+}
+
+struct InteriorPointSolver::Impl {
+  InteriorPointSettings settings;
+  bool ready = false;
+  int n = 0, m = 0;
+  SparseMatrix P;  // full symmetric
+  VectorXd q;
+  RowMajorMatrix A;  // row access for splitting
+  VectorXd l, u;
+  QpSolution solution;
+
+  // The split problem of the current bounds.
+  SparseMatrix E, G, Et, Gt;
+  VectorXd b, h;
+  std::vector<int> eq_row, in_row;  // source row of each E / G row
+  std::vector<double> in_sign;      // +1: upper side (a'x <= u), -1: lower side
+  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt;
+
+  void Split();
+  // K = [P + G'WG + dx I, E'; E, -de I] with the given regularizations.
+  SparseMatrix Kkt(const VectorXd& w, double dx, double de) const;
+  void Run();
+};
+
+void InteriorPointSolver::Impl::Split() {
+  std::vector<Eigen::Triplet<double>> te, tg;
+  eq_row.clear();
+  in_row.clear();
+  in_sign.clear();
+  std::vector<double> bv, hv;
+  for (int i = 0; i < m; ++i) {
+    auto add_row = [&](std::vector<Eigen::Triplet<double>>* t, int row, double sign) {
+      for (RowMajorMatrix::InnerIterator it(A, i); it; ++it) {
+        t->emplace_back(row, static_cast<int>(it.col()), sign * it.value());
+      }
+    };
+    if (l[i] == u[i]) {
+      add_row(&te, static_cast<int>(eq_row.size()), 1.0);
+      eq_row.push_back(i);
+      bv.push_back(u[i]);
+      continue;
+    }
+    if (u[i] < kInf) {
+      add_row(&tg, static_cast<int>(in_row.size()), 1.0);
+      in_row.push_back(i);
+      in_sign.push_back(1.0);
+      hv.push_back(u[i]);
+    }
+    if (l[i] > -kInf) {
+      add_row(&tg, static_cast<int>(in_row.size()), -1.0);
+      in_row.push_back(i);
+      in_sign.push_back(-1.0);
+      hv.push_back(-l[i]);
+    }
+  }
+  E.resize(static_cast<int>(eq_row.size()), n);
+  E.setFromTriplets(te.begin(), te.end());
+  G.resize(static_cast<int>(in_row.size()), n);
+  G.setFromTriplets(tg.begin(), tg.end());
+  Et = E.transpose();
+  Gt = G.transpose();
+  b = Eigen::Map<VectorXd>(bv.data(), static_cast<Eigen::Index>(bv.size()));
+  h = Eigen::Map<VectorXd>(hv.data(), static_cast<Eigen::Index>(hv.size()));
+}
+
+SparseMatrix InteriorPointSolver::Impl::Kkt(const VectorXd& w, double dx, double de) const {
+  const int me = static_cast<int>(E.rows());
+  SparseMatrix H = P + SparseMatrix(Gt * w.asDiagonal() * G);
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(H.nonZeros() + 2 * E.nonZeros() + n + me);
+  for (int c = 0; c < H.outerSize(); ++c) {
+    for (SparseMatrix::InnerIterator it(H, c); it; ++it) {
+      if (it.row() >= it.col()) t.emplace_back(it.row(), it.col(), it.value());
+    }
+  }
+  for (int i = 0; i < n; ++i) t.emplace_back(i, i, dx);
+  for (int c = 0; c < E.outerSize(); ++c) {
+    for (SparseMatrix::InnerIterator it(E, c); it; ++it) {
+      t.emplace_back(n + static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
+    }
+  }
+  for (int i = 0; i < me; ++i) t.emplace_back(n + i, n + i, -de);
+  SparseMatrix K(n + me, n + me);
+  K.setFromTriplets(t.begin(), t.end());  // lower triangle only
+  return K;
+}
+
+void InteriorPointSolver::Impl::Run() {
+  const auto t0 = Clock::now();
+  Split();
+  const int me = static_cast<int>(E.rows());
+  const int mi = static_cast<int>(G.rows());
+  const InteriorPointSettings& st = settings;
+  QpSolution& sol = solution;
+  sol = QpSolution{};
+
+  VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
+  VectorXd s, z;
+  // Unregularized KKT product, for iterative refinement.
+  SparseMatrix K0;
+  auto kkt_solve = [&](const VectorXd& rhs) {
+    VectorXd v = ldlt.solve(rhs);
+    for (int r = 0; r < st.refinement_steps; ++r) {
+      const VectorXd residual = rhs - K0.selfadjointView<Eigen::Lower>() * v;
+      v += ldlt.solve(residual);
+    }
+    return v;
+  };
+  auto factorize = [&](const VectorXd& w, bool analyze) {
+    const SparseMatrix K = Kkt(w, st.primal_regularization, st.dual_regularization);
+    K0 = Kkt(w, 0.0, 0.0);
+    if (analyze) ldlt.analyzePattern(K);
+    ldlt.factorize(K);
+    return ldlt.info() == Eigen::Success;
+  };
+
+  // Start: the least-squares point of the W = I system, then strictly
+  // positive slacks and unit duals.
+  {
+    if (!factorize(VectorXd::Ones(mi), true)) {
+      sol.status = QpStatus::kIterationLimit;
+      return;
+    }
+    VectorXd rhs(n + me);
+    rhs.head(n) = -q + Gt * h;
+    rhs.tail(me) = b;
+    const VectorXd v = kkt_solve(rhs);
+    x = v.head(n);
+    y = v.tail(me);
+    s = (h - G * x).cwiseMax(1.0);
+    z = VectorXd::Ones(mi);
+  }
+
+  const double q_norm = InfNorm(q);
+  const double h_norm = std::max(InfNorm(h), InfNorm(b));
+  for (int k = 0; k < st.max_iterations; ++k) {
+    sol.iterations = k;
+    const VectorXd Px = P * x;
+    const VectorXd Gtz = Gt * z, Ety = Et * y, Gx = G * x;
+    const VectorXd r_d = Px + q + Ety + Gtz;
+    const VectorXd r_e = E * x - b;
+    const VectorXd r_i = Gx + s - h;
+    const double mu = mi > 0 ? s.dot(z) / mi : 0.0;
+    const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
+    const double objective = 0.5 * x.dot(Px) + q.dot(x);
+    const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
+    const double primal_scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
+    const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;
+    const bool primal_ok =
+        std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * primal_scale;
+    const bool gap_ok =
+        max_complementarity <= st.eps_abs + st.eps_rel * std::max(1.0, std::abs(objective));
+    if (dual_ok && primal_ok && gap_ok) {
+      sol.status = QpStatus::kSolved;
+      break;
+    }
+    // Infeasibility rays: growing duals with G'z + E'y ~ 0 and h'z + b'y < 0
+    // (primal), or a growing x with Px ~ 0, q'x < 0, Ex ~ 0, Gx <= 0 (dual).
+    const double dual_size = std::max(InfNorm(z), InfNorm(y));
+    if (dual_size > kRayMagnitude) {
+      const double tol = st.eps_infeasible * dual_size;
+      if (InfNorm(Gtz + Ety) <= tol && h.dot(z) + b.dot(y) < -tol) {
+        sol.status = QpStatus::kPrimalInfeasible;
+        break;
+      }
+    }
+    const double x_size = InfNorm(x);
+    if (x_size > kRayMagnitude) {
+      const double tol = st.eps_infeasible * x_size;
+      if (InfNorm(Px) <= tol && q.dot(x) < -tol && InfNorm(E * x) <= tol &&
+          (mi == 0 || Gx.maxCoeff() <= tol)) {
+        sol.status = QpStatus::kDualInfeasible;
+        break;
+      }
+    }
+
+    const VectorXd w = z.cwiseQuotient(s);
+    if (!factorize(w, false)) break;
+    VectorXd dx, dy, dz, ds;
+    auto direction = [&](const VectorXd& r_c) {
+      VectorXd rhs(n + me);
+      rhs.head(n) = -r_d - Gt * (w.cwiseProduct(r_i) - r_c.cwiseQuotient(s));
+      rhs.tail(me) = -r_e;
+      const VectorXd v = kkt_solve(rhs);
+      dx = v.head(n);
+      dy = v.tail(me);
+      dz = w.cwiseProduct(G * dx + r_i) - r_c.cwiseQuotient(s);
+      ds = -(r_c + s.cwiseProduct(dz)).cwiseQuotient(z);
+    };
+    // Predictor (affine scaling), then Mehrotra's centring corrector.
+    direction(s.cwiseProduct(z));
+    double a_aff = std::min(MaxStep(s, ds), MaxStep(z, dz));
+    double sigma = 0.0;
+    if (mi > 0) {
+      const double mu_aff = (s + a_aff * ds).dot(z + a_aff * dz) / mi;
+      sigma = std::pow(mu_aff / mu, 3);
+      const VectorXd r_c =
+          s.cwiseProduct(z) + ds.cwiseProduct(dz) - VectorXd::Constant(mi, sigma * mu);
+      direction(r_c);
+    }
+    const double a = std::min(1.0, st.step_to_boundary * std::min(MaxStep(s, ds), MaxStep(z, dz)));
+    x += a * dx;
+    y += a * dy;
+    z += a * dz;
+    s += a * ds;
+    sol.iterations = k + 1;
+  }
+
+  sol.x = x;
+  sol.y = VectorXd::Zero(m);
+  for (int i = 0; i < me; ++i) sol.y[eq_row[i]] += y[i];
+  for (int i = 0; i < mi; ++i) sol.y[in_row[i]] += in_sign[i] * z[i];
+  if (sol.status == QpStatus::kPrimalInfeasible) sol.x = VectorXd::Zero(n);
+  if (sol.status == QpStatus::kDualInfeasible) {
+    sol.x = x / InfNorm(x);
+    sol.y = VectorXd::Zero(m);
+  }
+  const VectorXd Ax = A * sol.x;
+  sol.primal_residual = InfNorm(Ax - Ax.cwiseMax(l).cwiseMin(u));
+  sol.dual_residual = InfNorm(P * sol.x + q + A.transpose() * sol.y);
+  sol.objective = sol.status == QpStatus::kSolved ? 0.5 * sol.x.dot(P * sol.x) + q.dot(sol.x)
+                                                  : std::numeric_limits<double>::quiet_NaN();
+  sol.solve_time = Clock::now() - t0;
+}
+
+InteriorPointSolver::InteriorPointSolver() : impl_(std::make_unique<Impl>()) {}
+InteriorPointSolver::~InteriorPointSolver() = default;
+InteriorPointSolver::InteriorPointSolver(InteriorPointSolver&&) noexcept = default;
+InteriorPointSolver& InteriorPointSolver::operator=(InteriorPointSolver&&) noexcept = default;
+
+Status InteriorPointSolver::Setup(const QpProblem& problem, const InteriorPointSettings& settings) {
+  impl_->ready = false;
+  TRAJOPT_RETURN_IF_ERROR(Validate(problem));
+  TRAJOPT_RETURN_IF_ERROR(Validate(settings));
+  Impl& s = *impl_;
+  s.settings = settings;
+  s.n = problem.num_variables();
+  s.m = problem.num_constraints();
+  // Full symmetric P from its upper triangle.
+  const SparseMatrix upper = problem.P.triangularView<Eigen::Upper>();
+  const SparseMatrix strict = problem.P.triangularView<Eigen::StrictlyUpper>();
+  s.P = upper + SparseMatrix(strict.transpose());
+  s.q = problem.q;
+  s.A = problem.A;
+  s.l = problem.l;
+  s.u = problem.u;
+  s.ready = true;
+  return absl::OkStatus();
+}
+
+Status InteriorPointSolver::UpdateBounds(const VectorXd& l, const VectorXd& u) {
+  Impl& s = *impl_;
+  if (!s.ready) return FailedPrecondition("QP_NOT_SET_UP", "UpdateBounds before Setup");
+  if (l.size() != s.m || u.size() != s.m) {
+    return InvalidArgument("INVALID_QP",
+                           fmt::format("UpdateBounds: l and u must have {} entries", s.m));
+  }
+  for (int i = 0; i < s.m; ++i) {
+    if (std::isnan(l[i]) || std::isnan(u[i]) || l[i] > u[i]) {
+      return InvalidArgument(
+          "INVALID_QP", fmt::format("UpdateBounds: l[{0}] = {1} > u[{0}] = {2}", i, l[i], u[i]));
+    }
+  }
+  s.l = l;
+  s.u = u;
+  return absl::OkStatus();
+}
+
+const QpSolution& InteriorPointSolver::Solve() {
+  if (!impl_->ready) {
+    impl_->solution = QpSolution{};
+    return impl_->solution;
+  }
+  impl_->Run();
+  return impl_->solution;
+}
+
+StatusOr<QpSolution> SolveQp(const QpProblem& problem, const InteriorPointSettings& settings) {
+  InteriorPointSolver solver;
+  TRAJOPT_RETURN_IF_ERROR(solver.Setup(problem, settings));
+  return solver.Solve();
+}
+
+}  // namespace trajopt::qp

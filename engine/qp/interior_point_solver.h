@@ -1,0 +1,109 @@
+#pragma once
+// A primal-dual interior-point solver (Mehrotra predictor-corrector) for the
+// sparse convex QPs of qp_problem.h, written for the subproblems of
+// sequential convex optimization (engine/sco).
+//
+// Why not a packaged solver: Debian 12 ships no OSQP, qpOASES or HiGHS. Of
+// what it does ship, Ipopt needs about 58 ms per trajectory-sized QP, Clp's
+// primal() returns wrong optima on QPs while reporting success, and Clp's
+// barrier is slower still (measured, /work/shared/DEPENDENCIES.md). Ipopt is
+// the independent reference in tests/qp only.
+//
+// Why interior point and not ADMM: SCO subproblems are nearly linear programs
+// (l1 penalty slacks with costs mu * c up to 1e5 and little curvature).
+// First-order methods need the duals to climb to those costs by rho x
+// residual per iteration; an OSQP-style ADMM measured here did not converge
+// in 10,000 iterations on a 7-joint, 11-step trajectory QP. An interior-point
+// method converges in 10-30 Newton steps whatever the cost scale, each one
+// sparse LDL' factorization (Eigen SimplicialLDLT) of the block-banded
+// reduced KKT system, and its answers are accurate to ~1e-9, which the SCO
+// merit ratio test needs.
+//
+// Form solved (rows of l <= Ax <= u split by kind):
+//   minimize 0.5 x'Px + q'x  s.t.  E x = b (rows with l == u),
+//                                   G x + s = h, s >= 0 (each finite side).
+// Newton system per step, reduced to x and the equality duals:
+//   [P + G' (Z/S) G + dx I    E'  ] [dx]   [-r_d - G'((Z/S) r_i - r_c/S)]
+//   [E                      -de I ] [dy] = [-r_e                        ]
+// The sparsity pattern is analysed once per Solve and every step refactorizes.
+//
+// Not thread safe; one solver per worker.
+
+#include <chrono>
+#include <memory>
+
+#include <Eigen/Core>
+
+#include "engine/common/status.h"
+#include "engine/qp/qp_problem.h"
+
+namespace trajopt::qp {
+
+struct InteriorPointSettings {
+  // Stop when the primal and dual residuals and every complementarity
+  // product s_i z_i are below eps_abs + eps_rel * (the scale of the terms
+  // they are made of).
+  double eps_abs = 1e-9;
+  double eps_rel = 1e-9;
+  int max_iterations = 100;  // Newton steps per Solve
+  // Fraction of the distance to the boundary a step may go (keeps s, z > 0).
+  double step_to_boundary = 0.995;
+  // Primal and dual regularization of the KKT system; iterative refinement
+  // against the unregularized system removes their effect on the answer.
+  double primal_regularization = 1e-10;
+  double dual_regularization = 1e-8;
+  int refinement_steps = 2;
+  // Once the duals (or x) grow past 1e4, a ray whose residual relative to
+  // its size is below this, with a strictly improving objective, certifies
+  // primal (or dual) infeasibility.
+  double eps_infeasible = 1e-6;
+};
+
+// "InteriorPointSettings.max_iterations = 0; must be >= 1"; reason "INVALID_QP_SETTINGS".
+Status Validate(const InteriorPointSettings& settings);
+
+// What the solver determined; the state of `x`/`y` in each case is stated.
+enum class QpStatus {
+  kSolved,            // x, y meet the tolerances
+  kPrimalInfeasible,  // no x satisfies l <= Ax <= u; y holds the dual ray
+  kDualInfeasible,    // the objective is unbounded below; x holds the ray
+  kIterationLimit,    // x, y are the last iterate (feasible for the bounds only
+                      // approximately); max_iterations Newton steps used
+};
+const char* ToString(QpStatus status);
+
+struct QpSolution {
+  QpStatus status = QpStatus::kIterationLimit;
+  Eigen::VectorXd x;             // primal solution, n (or certificate, see QpStatus)
+  Eigen::VectorXd y;             // duals of l <= Ax <= u, m: y_i > 0 at upper, < 0 at lower bound
+  double objective = 0.0;        // 0.5 x'Px + q'x (NaN unless kSolved)
+  double primal_residual = 0.0;  // ||Ax - proj_[l,u](Ax)||inf
+  double dual_residual = 0.0;    // ||Px + q + A'y||inf
+  int iterations = 0;            // Newton steps in this Solve
+  std::chrono::nanoseconds solve_time{0};
+};
+
+class InteriorPointSolver {
+ public:
+  InteriorPointSolver();
+  ~InteriorPointSolver();
+  InteriorPointSolver(InteriorPointSolver&&) noexcept;
+  InteriorPointSolver& operator=(InteriorPointSolver&&) noexcept;
+
+  // Takes `problem` (validated). Cheap: the factorization happens in Solve.
+  Status Setup(const QpProblem& problem, const InteriorPointSettings& settings = {});
+  // New bounds, same rows (an SCO trust-region step).
+  Status UpdateBounds(const Eigen::VectorXd& l, const Eigen::VectorXd& u);
+
+  // Solves the current problem. Requires a successful Setup.
+  const QpSolution& Solve();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Convenience: Setup + Solve on a fresh solver.
+StatusOr<QpSolution> SolveQp(const QpProblem& problem, const InteriorPointSettings& settings = {});
+
+}  // namespace trajopt::qp
