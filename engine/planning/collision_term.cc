@@ -1,6 +1,8 @@
 #include "engine/planning/collision_term.h"
 
 #include <algorithm>
+#include <cmath>
+#include <deque>
 #include <string>
 
 namespace trajopt::planning {
@@ -10,19 +12,19 @@ class CollisionConstraint final : public sco::ConstraintTerm {
  public:
   CollisionConstraint(const kinematics::RobotModel& model, const TrajectoryLayout& layout,
                       collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-                      std::vector<double> safety_margins_m)
+                      std::vector<double> safety_margins_m, double max_substep)
       : kin_(model, layout),
         checker_(checker),
         options_(options),
         margins_(std::move(safety_margins_m)),
+        max_substep_(max_substep),
         J_(3, model.num_dofs()),
-        gradient_(model.num_dofs()) {
+        gradient_(model.num_dofs()),
+        q_(model.num_dofs()) {
     const double max_margin = *std::max_element(margins_.begin(), margins_.end());
     query_.check_distance_m = max_margin + options.check_distance_m;
     query_.self = options.self_collision;
-    const int T = layout.num_steps();
-    discrete_.resize(T);
-    swept_.resize(T > 0 ? T - 1 : 0);
+    discrete_.resize(layout.num_steps());
   }
 
   const std::string& name() const override { return name_; }
@@ -56,21 +58,82 @@ class CollisionConstraint final : public sco::ConstraintTerm {
     kin_.Update(x);
     const int T = kin_.layout().num_steps();
     if (options_.continuous) {
-      for (int t = 0; t + 1 < T; ++t) {
-        checker_->SweptContacts(kin_.state(t), kin_.state(t + 1), query_, &swept_[t]);
-      }
+      QuerySwept(x);
     } else {
       // The start is fixed: its contacts cannot change.
       for (int t = 1; t < T; ++t) checker_->DiscreteContacts(kin_.state(t), query_, &discrete_[t]);
     }
   }
 
-  // Adds -n' J dq at waypoint t for the point p_W on `link` (scaled by w).
-  void AddPointGradient(int t, int link, const Eigen::Vector3d& p_W, const Eigen::Vector3d& n_W,
-                        double w, sco::AffExpr* expr) {
-    kinematics::PointJacobian(kin_.model(), kin_.state(t), link, p_W, J_);
+  // The state at fraction f of segment t (the waypoints themselves at 0, 1).
+  struct SubState {
+    int t = 0;
+    double f = 0;
+    const kinematics::KinematicsState* state = nullptr;
+  };
+  // One swept query between two consecutive sub-states.
+  struct SweptSample {
+    SubState from, to;
+    std::vector<collision::SweptContact> contacts;
+  };
+
+  // Splits each segment into equal sub-segments no DOF of which moves more
+  // than max_substep_ (one sub-segment when max_substep_ is infinite), so
+  // that the swept hulls of straight sub-segments track the joint-space arc.
+  void QuerySwept(const Eigen::VectorXd& x) {
+    const TrajectoryLayout& layout = kin_.layout();
+    const int T = layout.num_steps();
+    const int K = layout.num_group_dofs();
+    int num_samples = 0, num_inner = 0;
+    for (int t = 0; t + 1 < T; ++t) {
+      double max_step = 0;
+      for (int k = 0; k < K; ++k) {
+        max_step = std::max(max_step, std::abs(x(layout.var(t + 1, k)) - x(layout.var(t, k))));
+      }
+      const int pieces = std::isfinite(max_substep_)
+                             ? std::max(1, static_cast<int>(std::ceil(max_step / max_substep_)))
+                             : 1;
+      SubState from{t, 0.0, &kin_.state(t)};
+      for (int p = 1; p <= pieces; ++p) {
+        SubState to{t, static_cast<double>(p) / pieces, nullptr};
+        if (p == pieces) {
+          to.state = &kin_.state(t + 1);
+        } else {
+          // Interpolated configurations live in inner_ (grown, never shrunk).
+          if (num_inner == static_cast<int>(inner_.size())) {
+            inner_.emplace_back(kin_.model());
+          }
+          kinematics::KinematicsState& s = inner_[num_inner++];
+          q_ = kin_.state(t).q();
+          for (int k = 0; k < K; ++k) {
+            const double a = x(layout.var(t, k)), b = x(layout.var(t + 1, k));
+            q_(layout.group_dofs()[k]) = a + to.f * (b - a);
+          }
+          kinematics::ForwardKinematics(kin_.model(), q_, &s);
+          to.state = &s;
+        }
+        if (num_samples == static_cast<int>(swept_.size())) swept_.emplace_back();
+        SweptSample& sample = swept_[num_samples++];
+        sample.from = from;
+        sample.to = to;
+        checker_->SweptContacts(*from.state, *to.state, query_, &sample.contacts);
+        from = to;
+      }
+    }
+    num_samples_ = num_samples;
+  }
+
+  // Adds -w n' J dq for the point p_W on `link` at sub-state `s`; the
+  // sub-state's configuration is (1 - f) q_t + f q_t+1, so the gradient splits
+  // between the two waypoints.
+  void AddPointGradient(const SubState& s, int link, const Eigen::Vector3d& p_W,
+                        const Eigen::Vector3d& n_W, double w, sco::AffExpr* expr) {
+    if (w == 0.0) return;
+    kinematics::PointJacobian(kin_.model(), *s.state, link, p_W, J_);
     gradient_.noalias() = -w * n_W.transpose() * J_;
-    kin_.layout().AddGradient(t, gradient_, expr);
+    // The start is fixed (a bound), so its columns carry no information.
+    if (s.f < 1.0 && s.t > 0) kin_.layout().AddGradient(s.t, (1.0 - s.f) * gradient_, expr);
+    if (s.f > 0.0) kin_.layout().AddGradient(s.t + 1, s.f * gradient_, expr);
   }
 
   // Calls visit(violation, add_gradient) per contact, where violation is
@@ -79,19 +142,20 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   void ForEachContact(Visit&& visit) {
     const int T = kin_.layout().num_steps();
     if (options_.continuous) {
-      for (int t = 0; t + 1 < T; ++t) {
-        for (const collision::SweptContact& c : swept_[t]) {
+      for (int i = 0; i < num_samples_; ++i) {
+        const SweptSample& sample = swept_[i];
+        for (const collision::SweptContact& c : sample.contacts) {
           const double violation = Margin(c.link, c.other_link) + c.arc_correction_m - c.distance_m;
-          visit(violation, [&, t](sco::AffExpr* expr) {
-            // sd(q_t, q_t+1) ~ sd + alpha n' J(p0) dq_t + (1 - alpha) n' J(p1) dq_t+1 (Eq. 26);
+          visit(violation, [&](sco::AffExpr* expr) {
+            // sd ~ sd + alpha n' J(p0) dq_from + (1 - alpha) n' J(p1) dq_to (Eq. 26);
             // for a self pair B moves too, along -n.
             const double alpha = c.a.world.alpha;
-            if (t > 0) AddPointGradient(t, c.link, c.a.world.p0_W, c.n_W, alpha, expr);
-            AddPointGradient(t + 1, c.link, c.a.world.p1_W, c.n_W, 1 - alpha, expr);
+            AddPointGradient(sample.from, c.link, c.a.world.p0_W, c.n_W, alpha, expr);
+            AddPointGradient(sample.to, c.link, c.a.world.p1_W, c.n_W, 1 - alpha, expr);
             if (c.other_link >= 0) {
               const double beta = c.b.world.alpha;
-              if (t > 0) AddPointGradient(t, c.other_link, c.b.world.p0_W, -c.n_W, beta, expr);
-              AddPointGradient(t + 1, c.other_link, c.b.world.p1_W, -c.n_W, 1 - beta, expr);
+              AddPointGradient(sample.from, c.other_link, c.b.world.p0_W, -c.n_W, beta, expr);
+              AddPointGradient(sample.to, c.other_link, c.b.world.p1_W, -c.n_W, 1 - beta, expr);
             }
           });
         }
@@ -100,9 +164,10 @@ class CollisionConstraint final : public sco::ConstraintTerm {
       for (int t = 1; t < T; ++t) {
         for (const collision::Contact& c : discrete_[t]) {
           const double violation = Margin(c.link, c.other_link) - c.distance_m;
-          visit(violation, [&, t](sco::AffExpr* expr) {
-            AddPointGradient(t, c.link, c.p_WA, c.n_W, 1.0, expr);
-            if (c.other_link >= 0) AddPointGradient(t, c.other_link, c.p_WB, -c.n_W, 1.0, expr);
+          const SubState at{t - 1, 1.0, &kin_.state(t)};
+          visit(violation, [&](sco::AffExpr* expr) {
+            AddPointGradient(at, c.link, c.p_WA, c.n_W, 1.0, expr);
+            if (c.other_link >= 0) AddPointGradient(at, c.other_link, c.p_WB, -c.n_W, 1.0, expr);
           });
         }
       }
@@ -114,12 +179,16 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   collision::RobotCollisionChecker* checker_;
   CollisionOptions options_;
   std::vector<double> margins_;
+  double max_substep_;
   collision::ContactQuery query_;
   Eigen::VectorXd queried_x_;
   std::vector<std::vector<collision::Contact>> discrete_;
-  std::vector<std::vector<collision::SweptContact>> swept_;
+  std::vector<SweptSample> swept_;  // the first num_samples_ are current
+  int num_samples_ = 0;
+  std::deque<kinematics::KinematicsState> inner_;  // deque: stable addresses as it grows
   Eigen::MatrixXd J_;
   Eigen::RowVectorXd gradient_;
+  Eigen::VectorXd q_;
 };
 
 }  // namespace
@@ -127,9 +196,9 @@ class CollisionConstraint final : public sco::ConstraintTerm {
 std::unique_ptr<sco::ConstraintTerm> MakeCollisionConstraint(
     const kinematics::RobotModel& model, const TrajectoryLayout& layout,
     collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-    std::vector<double> safety_margins_m) {
+    std::vector<double> safety_margins_m, double max_substep) {
   return std::make_unique<CollisionConstraint>(model, layout, checker, options,
-                                               std::move(safety_margins_m));
+                                               std::move(safety_margins_m), max_substep);
 }
 
 }  // namespace trajopt::planning

@@ -16,9 +16,15 @@
 namespace trajopt::planning {
 
 // `checker` must outlive the term; `safety_margins_m` has one d_safe per link.
+// In continuous mode each segment is split into sub-segments on which no DOF
+// moves more than `max_substep` (rad or m; infinity: the paper's one swept
+// hull per segment). The hull of a link's two end poses misses the bulge of
+// a long rotation (Eq. 27 bounds it by r phi^2 / 8 with r the distance to the
+// axis, which for a base joint is the whole arm), so the planner re-plans
+// with sub-segments when the validator finds a contact between waypoints.
 std::unique_ptr<sco::ConstraintTerm> MakeCollisionConstraint(
     const kinematics::RobotModel& model, const TrajectoryLayout& layout,
     collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-    std::vector<double> safety_margins_m);
+    std::vector<double> safety_margins_m, double max_substep);
 
 }  // namespace trajopt::planning

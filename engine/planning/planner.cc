@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -23,6 +24,10 @@ using Clock = std::chrono::steady_clock;
 constexpr double kGoalTolerance = 1e-3;
 // Waypoint inits the multi-init portfolio tries after the straight line.
 constexpr int kMaxWaypointInits = 8;
+// When the optimizer's swept hulls say a trajectory is clear but the
+// validator finds a contact between waypoints, the trajectory is re-optimized
+// from there with swept sub-segments no longer than these (rad), in turn.
+constexpr double kRefinementSubsteps[] = {0.1, 0.03};
 constexpr int kMaxSteps = 1000;
 
 // The request after validation, in model terms.
@@ -181,7 +186,7 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
 // goal) as bounds, everything else as penalized constraint terms.
 sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest& request,
                           const Resolved& r, const TrajectoryLayout& layout,
-                          collision::RobotCollisionChecker* checker) {
+                          collision::RobotCollisionChecker* checker, double max_substep) {
   const int T = layout.num_steps();
   const int K = layout.num_group_dofs();
   sco::Problem problem;
@@ -223,7 +228,7 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
   }
   if (request.collision.enabled) {
     problem.AddConstraint(
-        MakeCollisionConstraint(model, layout, checker, request.collision, r.margins));
+        MakeCollisionConstraint(model, layout, checker, request.collision, r.margins, max_substep));
   }
   if (r.pose_link >= 0) {
     problem.AddConstraint(
@@ -261,7 +266,9 @@ double GoalError(const kinematics::RobotModel& model, const PlanRequest& request
 // One optimization from one initial trajectory, validated.
 struct Attempt {
   sco::ScoResult sco;
-  PlanResult result;  // trajectory and checks; timing filled by the caller
+  PlanResult result;   // trajectory and checks; timing filled by the caller
+  int iterations = 0;  // over the optimization and its refinements
+  int qp_solves = 0;
 };
 
 }  // namespace
@@ -334,10 +341,10 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   bool cancelled = false;
   long long narrowphase_calls = 0;
 
-  auto run = [&](const Eigen::MatrixXd& init) -> StatusOr<Attempt> {
+  auto optimize = [&](const Eigen::MatrixXd& init, double max_substep) -> StatusOr<Attempt> {
     collision::RobotCollisionChecker checker(collision_model_, &world);
     checker.SetActiveLinks(active_links);
-    sco::Problem problem = BuildProblem(model, request, r, layout, &checker);
+    sco::Problem problem = BuildProblem(model, request, r, layout, &checker, max_substep);
     sco::ScoOptions options = request.sco;
     options.time_limit =
         std::max(std::chrono::milliseconds(0),
@@ -354,6 +361,8 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
                              sco::Optimize(problem, layout.FromMatrix(init), options, callback));
     Attempt a;
     a.sco = std::move(sco_result);
+    a.iterations = static_cast<int>(a.sco.iterations.size());
+    a.qp_solves = a.sco.qp_solves;
     PlanResult& out = a.result;
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
@@ -373,6 +382,23 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     {
       std::lock_guard lock(progress_mutex);
       narrowphase_calls += checker.stats().narrowphase_calls;
+    }
+    return a;
+  };
+  auto run = [&](const Eigen::MatrixXd& init) -> StatusOr<Attempt> {
+    TRAJOPT_ASSIGN_OR_RETURN(Attempt a, optimize(init, std::numeric_limits<double>::infinity()));
+    for (double substep : kRefinementSubsteps) {
+      const bool optimizer_says_clear = a.sco.max_violation <= request.sco.constraint_tolerance;
+      const bool stopped = a.sco.termination == sco::Termination::kCancelled ||
+                           a.sco.termination == sco::Termination::kTimeLimit;
+      if (a.result.success || stopped || !request.collision.continuous || !a.result.first_contact ||
+          !optimizer_says_clear) {
+        break;
+      }
+      TRAJOPT_ASSIGN_OR_RETURN(Attempt refined, optimize(a.result.trajectory, substep));
+      refined.iterations += a.iterations;
+      refined.qp_solves += a.qp_solves;
+      a = std::move(refined);
     }
     return a;
   };
@@ -410,8 +436,8 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
       if (!attempt->ok()) return attempt->status();
       Attempt& a = **attempt;
       ++tried;
-      iterations += static_cast<int>(a.sco.iterations.size());
-      qp_solves += a.sco.qp_solves;
+      iterations += a.iterations;
+      qp_solves += a.qp_solves;
       const bool stop = a.result.success || a.sco.termination == sco::Termination::kCancelled ||
                         a.sco.termination == sco::Termination::kTimeLimit;
       if (!best || better(a, *best)) best = std::move(a);

@@ -1,0 +1,1 @@
+trajopt_test(planner_test SOURCES planner_test.cc DEPS trajopt_planning trajopt_io)

@@ -1,0 +1,177 @@
+#include "engine/planning/planner.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "engine/io/moveit_yaml.h"
+#include "engine/kinematics/kinematics_state.h"
+#include "tests/support/shared_data.h"
+
+namespace trajopt::planning {
+namespace {
+
+std::shared_ptr<const kinematics::RobotModel> LoadDemoArm() {
+  const std::string dir = testing::SourceDir() + "/models/demo_arm";
+  auto source = kinematics::RobotSourceFromFiles(dir + "/demo_arm.urdf", dir + "/demo_arm.srdf");
+  EXPECT_TRUE(source.ok()) << source.status();
+  auto model = kinematics::RobotModel::Load(*source);
+  EXPECT_TRUE(model.ok()) << model.status();
+  return *model;
+}
+
+Eigen::VectorXd Home(const kinematics::RobotModel& model) {
+  return model.FindGroupState("arm", "home")->values;
+}
+
+// The tool tip's world position for a group configuration of the demo arm.
+Eigen::Isometry3d ToolPose(const kinematics::RobotModel& model, const Eigen::VectorXd& arm) {
+  Eigen::VectorXd q = model.default_configuration();
+  const auto* group = model.FindGroup("arm");
+  for (size_t k = 0; k < group->dofs.size(); ++k) q(group->dofs[k]) = arm(k);
+  kinematics::KinematicsState state(model);
+  kinematics::ForwardKinematics(model, q, &state);
+  return state.X_WL(*model.FindLink("tool_tip"));
+}
+
+PlanRequest SweepRequest(const kinematics::RobotModel& model, int num_steps) {
+  PlanRequest request;
+  request.group = "arm";
+  request.start = Home(model);
+  request.start(0) = -1.0;
+  Eigen::VectorXd goal = Home(model);
+  goal(0) = 1.0;
+  request.goal = JointGoal{goal};
+  request.num_steps = num_steps;
+  request.init = InitKind::kStraightLine;
+  return request;
+}
+
+// A thin wall (1 cm) standing across the tool's path where joint 1 passes 0.
+collision::Scene ThinWallScene(const kinematics::RobotModel& model) {
+  const Eigen::Isometry3d X_WT = ToolPose(model, Home(model));
+  collision::SceneObject wall;
+  wall.id = "wall";
+  wall.shape = Box{Eigen::Vector3d(0.2, 0.01, 0.2)};
+  wall.X_WO.translation() = X_WT.translation();
+  return collision::Scene{{wall}};
+}
+
+TEST(Planner, DiscreteCollisionTermStepsOverAThinWallAndTheValidatorSaysSo) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  PlanRequest request = SweepRequest(*model, 4);
+  request.collision.continuous = false;
+  auto result = planner.Plan(ThinWallScene(*model), request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_FALSE(result->collision_free);
+  EXPECT_FALSE(result->success);
+  ASSERT_TRUE(result->first_contact.has_value());
+  EXPECT_EQ(result->first_contact->other, "wall");
+}
+
+TEST(Planner, SweptCollisionTermClearsTheThinWallTheDiscreteTermMisses) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  PlanRequest request = SweepRequest(*model, 4);
+  auto result = planner.Plan(ThinWallScene(*model), request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->collision_free) << result->message;
+  EXPECT_TRUE(result->success);
+  EXPECT_EQ(result->trajectory.rows(), 4);
+  EXPECT_EQ(result->trajectory.row(0).transpose(), request.start);
+}
+
+TEST(Planner, ReachesAPoseGoalWithinTolerance) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  Eigen::VectorXd target = Home(*model);
+  target(0) = 0.6;
+  target(1) = 0.5;
+  PlanRequest request;
+  request.group = "arm";
+  request.start = Home(*model);
+  request.goal = PoseGoal{"tool_tip", ToolPose(*model, target)};
+  request.num_steps = 10;
+  auto result = planner.Plan(collision::Scene{}, request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->success) << result->message;
+  EXPECT_LT(result->goal_error, 1e-3);
+  const Eigen::VectorXd last = result->trajectory.bottomRows(1).transpose();
+  EXPECT_LT((ToolPose(*model, last).translation() - ToolPose(*model, target).translation()).norm(),
+            1e-3);
+}
+
+TEST(Planner, SameRequestGivesBitIdenticalTrajectories) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  PlanRequest request = SweepRequest(*model, 8);
+  auto a = planner.Plan(ThinWallScene(*model), request);
+  auto b = planner.Plan(ThinWallScene(*model), request);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->trajectory, b->trajectory);
+  EXPECT_EQ(a->iterations, b->iterations);
+}
+
+TEST(Planner, BadRequestsNameTheField) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  auto reason_of = [&](const PlanRequest& r) { return ReasonOf(planner.Plan({}, r).status()); };
+  PlanRequest good = SweepRequest(*model, 10);
+
+  PlanRequest r = good;
+  r.group = "legs";
+  EXPECT_EQ(reason_of(r), "UNKNOWN_GROUP");
+  r = good;
+  r.start = Eigen::VectorXd::Zero(3);
+  EXPECT_EQ(reason_of(r), "WRONG_JOINT_COUNT");
+  r = good;
+  r.start(2) = std::nan("");
+  Status s = planner.Plan({}, r).status();
+  EXPECT_EQ(ReasonOf(s), "NON_FINITE_VALUE");
+  EXPECT_NE(s.message().find("PlanRequest.start"), std::string::npos) << s.message();
+  r = good;
+  r.num_steps = 0;
+  EXPECT_EQ(reason_of(r), "INVALID_NUM_STEPS");
+  r = good;
+  r.num_steps = 1'000'000;
+  EXPECT_EQ(reason_of(r), "INVALID_NUM_STEPS");
+  r = good;
+  r.start(0) = 10.0;
+  EXPECT_EQ(reason_of(r), "OUTSIDE_JOINT_LIMITS");
+  r = good;
+  r.goal = PoseGoal{"no_such_link", Eigen::Isometry3d::Identity()};
+  EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
+}
+
+// One problem from every MotionBenchMaker scene, planned as the benchmark does.
+class MbmProblem : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(MbmProblem, MultiInitPlanIsValidatedCollisionFree) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(dir, std::string("benchmarks/mbm_panda/") + GetParam());
+  auto source = kinematics::RobotSourceFromFiles(panda + "/panda.urdf", panda + "/panda.srdf");
+  ASSERT_TRUE(source.ok()) << source.status();
+  auto model = kinematics::RobotModel::Load(*source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  auto scene = io::LoadPlanningSceneYaml(dir + "/scene0001.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  auto mpr = io::LoadMotionPlanRequestYaml(dir + "/request0001.yaml");
+  ASSERT_TRUE(mpr.ok()) << mpr.status();
+  auto request = io::ToPlanRequest(*mpr, **model, "request0001.yaml");
+  ASSERT_TRUE(request.ok()) << request.status();
+  Planner planner(*model);
+  auto result = planner.Plan(*scene, *request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->success) << result->message << " inits " << result->inits_tried;
+  EXPECT_TRUE(result->collision_free);
+}
+
+INSTANTIATE_TEST_SUITE_P(Panda, MbmProblem,
+                         ::testing::Values("bookshelf_small_panda", "bookshelf_tall_panda",
+                                           "bookshelf_thin_panda", "box_panda", "cage_panda",
+                                           "table_pick_panda", "table_under_pick_panda"));
+
+}  // namespace
+}  // namespace trajopt::planning
