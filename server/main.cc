@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
       ->envname("TRAJOPT_LISTEN")
       ->capture_default_str();
   app.add_option("--metrics-listen", options.metrics_listen,
-                 "Prometheus /metrics address (host:port); empty disables it")
+                 "Prometheus /metrics address (host:port); \"off\" disables it")
       ->envname("TRAJOPT_METRICS_LISTEN")
       ->capture_default_str();
   app.add_option("--workers", options.workers, "planning threads (default: cores)")
@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
     std::cerr << "trajopt-server: " << logging.message() << "\n";
     return 2;
   }
+  if (options.metrics_listen == "off") options.metrics_listen.clear();
   options.drain_grace = std::chrono::milliseconds(static_cast<long long>(drain_grace_s * 1e3));
   if (model_dirs.empty()) {
     const std::string fallback = DefaultModelDir();

@@ -29,7 +29,7 @@ class PlannerServiceImpl;
 
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";         // port 0 picks a free one
-  std::string metrics_listen = "127.0.0.1:9464";  // empty: no /metrics endpoint
+  std::string metrics_listen = "127.0.0.1:9464";  // empty: no /metrics endpoint (flag: "off")
   int workers = 1;
   // Plans that may wait for a worker; one more is RESOURCE_EXHAUSTED.
   int queue_depth = 16;

@@ -45,7 +45,7 @@ class PythonClientTest(unittest.TestCase):
         cls.log = tempfile.TemporaryFile()
         cls.server = subprocess.Popen(
             [os.path.join(BIN_DIR, "trajopt-server"), f"--listen=127.0.0.1:{port}",
-             "--metrics-listen", "", "--workers=1"],
+             "--metrics-listen=off", "--workers=1"],
             stdout=cls.log, stderr=subprocess.STDOUT)
         cls.channel = grpc.insecure_channel(f"127.0.0.1:{port}")
         grpc.channel_ready_future(cls.channel).result(timeout=30)

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "client/client.h"
 #include "engine/io/moveit_yaml.h"
@@ -281,6 +282,47 @@ TEST_F(ServiceTest, SigtermCancelsPlansStillRunningAfterTheGracePeriod) {
   ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
   EXPECT_EQ(server_->SignalAndWait(SIGTERM, std::chrono::seconds(60)), 0) << server_->logs();
   EXPECT_FALSE(running.get().ok());
+}
+
+// The CLI against a server and in-process: same JSON fields, both plans
+// collision-free; errors exit non-zero with the code and reason.
+TEST_F(ServiceTest, CliPlansOverTheServerAndInProcessWithTheSameJson) {
+  Start({"--workers=1"});
+  const DemoFiles demo = Demo();
+  const std::string cli = BinDir() + "/trajopt";
+  const std::string server = " --server " + server_->address();
+  const std::string problem = " plan --robot " + demo.urdf + " --srdf " + demo.srdf + " --scene " +
+                              demo.scene + " --request " + demo.request + " --json";
+
+  auto [health_code, health] = RunCommand(cli + server + " health");
+  EXPECT_EQ(health_code, 0) << health;
+  EXPECT_NE(health.find("SERVING"), std::string::npos);
+  auto [add_code, added] =
+      RunCommand(cli + server + " robots add " + demo.urdf + " --srdf " + demo.srdf);
+  EXPECT_EQ(add_code, 0) << added;
+  EXPECT_EQ(added.rfind("sha256:", 0), 0u) << added;
+  auto [push_code, pushed] = RunCommand(cli + server + " scenes push " + demo.scene);
+  EXPECT_EQ(push_code, 0) << pushed;
+  EXPECT_NE(pushed.find("version 1"), std::string::npos) << pushed;
+
+  for (const std::string& where : {server, std::string()}) {
+    auto [code, output] = RunCommand(cli + where + problem);
+    EXPECT_EQ(code, 0) << output;
+    auto json = nlohmann::json::parse(output, nullptr, false);
+    ASSERT_FALSE(json.is_discarded()) << output;
+    for (const char* key :
+         {"scene", "problem", "planner", "success", "collision_free", "time_s", "path_length_rad",
+          "iterations", "termination", "joint_names", "trajectory"}) {
+      EXPECT_TRUE(json.contains(key)) << key << " in " << output;
+    }
+    EXPECT_TRUE(json["collision_free"].get<bool>()) << output;
+    EXPECT_EQ(json["trajectory"][0].size(), json["joint_names"].size());
+  }
+
+  auto [bad_code, bad] = RunCommand(cli + " --server 127.0.0.1:" + std::to_string(FreePort()) +
+                                    " --timeout-s 2 health");
+  EXPECT_NE(bad_code, 0);
+  EXPECT_NE(bad.find("UNAVAILABLE"), std::string::npos) << bad;
 }
 
 // ------------------------------------------------------------ bad input
