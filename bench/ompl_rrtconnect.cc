@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <mutex>
 #include <vector>
 
 #include <fmt/format.h>
@@ -27,21 +26,15 @@ double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).coun
 
 }  // namespace
 
-void SeedOmpl(std::uint32_t seed) {
-  static std::once_flag once;
-  std::call_once(once, [seed] {
-    ompl::RNG::setSeed(seed);
-    // OMPL reports every solve at INFO on stdout; the benchmark owns the output.
-    ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
-  });
-}
-
 StatusOr<std::unique_ptr<RrtConnectPlanner>> RrtConnectPlanner::Create(
     std::shared_ptr<const kinematics::RobotModel> model) {
   std::unique_ptr<RrtConnectPlanner> planner(new RrtConnectPlanner());
   TRAJOPT_ASSIGN_OR_RETURN(planner->collision_model_, collision::RobotCollisionModel::Build(model));
   TRAJOPT_ASSIGN_OR_RETURN(planner->validator_robot_, collision::ValidatorRobot::Build(model));
   planner->model_ = std::move(model);
+  // OMPL logs every solve on stdout, and an error each time the seed is
+  // reset (which Plan does on purpose); outcomes are in RrtConnectResult.
+  ompl::msg::setLogLevel(ompl::msg::LOG_NONE);
   return planner;
 }
 
@@ -103,6 +96,8 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   query.self = request.collision.self_collision;
 
   long long states_checked = 0;
+  // Before OMPL makes any RNG for this plan (setup, sampler, simplifier).
+  ompl::RNG::setSeed(options.seed);
   og::SimpleSetup setup(space);
   setup.setStateValidityChecker([&](const ob::State* s) {
     ++states_checked;

@@ -26,12 +26,11 @@ struct RrtConnectOptions {
   // Edges are checked at states this far apart (joint-space L2, rad), which
   // bounds every joint's step by the validator's default max_step.
   double motion_resolution_rad = 0.005;
+  // OMPL's seed generator is reset to this before each plan, so a problem
+  // gives the same answer alone (--filter) as within a run. OMPL's RNG is
+  // process-global: plan one problem at a time.
+  std::uint32_t seed = 1;
 };
-
-// Seeds OMPL's global RNG. Call once, before the first plan: later calls are
-// ignored (OMPL derives every planner's generator from the first seed, so a
-// run over the same problems repeats exactly).
-void SeedOmpl(std::uint32_t seed);
 
 struct RrtConnectResult {
   // The same fields as the optimizer's result: trajectory (the simplified

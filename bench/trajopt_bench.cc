@@ -57,7 +57,8 @@ struct Outcome {
   std::optional<std::string> error;
   double goal_error = 0;
   int inits_tried = 0;
-  json ompl;  // ompl-rrtconnect only: where its time went
+  json first_contact;  // the validator's, when it found one
+  json ompl;           // ompl-rrtconnect only: where its time went
 };
 
 // The sceneNNNN.yaml / requestNNNN.yaml pairs of `dir`, by id. A scene
@@ -141,6 +142,7 @@ json ToJson(const Outcome& o) {
             {"inits_tried", o.inits_tried}};
   if (o.error) j["error"] = *o.error;
   if (!o.ompl.is_null()) j["ompl"] = o.ompl;
+  if (!o.first_contact.is_null()) j["first_contact"] = o.first_contact;
   return j;
 }
 
@@ -222,7 +224,6 @@ class Runner {
 
   Status Init(const std::vector<std::string>& planners) {
     if (std::find(planners.begin(), planners.end(), kRrtConnect) != planners.end()) {
-      SeedOmpl(1);
       TRAJOPT_ASSIGN_OR_RETURN(rrt_connect_, RrtConnectPlanner::Create(model_));
     }
     return WarmUp(trajopt_, *model_, group_);
@@ -286,6 +287,12 @@ class Runner {
     o->iterations = r.iterations;
     o->goal_error = r.goal_error;
     o->inits_tried = r.inits_tried;
+    if (r.first_contact) {
+      o->first_contact = {{"time", r.first_contact->time},
+                          {"link", r.first_contact->link},
+                          {"other", r.first_contact->other},
+                          {"depth_m", r.first_contact->depth_m}};
+    }
   }
 
   std::shared_ptr<const kinematics::RobotModel> model_;
