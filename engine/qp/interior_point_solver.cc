@@ -82,15 +82,44 @@ struct InteriorPointSolver::Impl {
   VectorXd b, h;
   std::vector<int> eq_row, in_row;  // source row of each E / G row
   std::vector<double> in_sign;      // +1: upper side (a'x <= u), -1: lower side
+  std::vector<char> kinds;          // row kinds of the current split (see Split)
+  bool split_ready = false;
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt;
 
+  // The lower triangle of K = [P + G'WG + dx I, E'; E, -de I] keeps one
+  // sparsity pattern while the row kinds do not change (every trust-region
+  // step): its values are base + sum_r w_r * (g_ri g_rj), scattered through
+  // precomputed indices, so a Newton step costs no sparse products.
+  SparseMatrix K;
+  VectorXd k_base;                 // P, the regularizations and E
+  std::vector<int> scatter_start;  // per G row, into scatter_index / scatter_coef
+  std::vector<int> scatter_index;  // index into K's values
+  std::vector<double> scatter_coef;
+
+  // Splits the rows of l <= Ax <= u into E and G for the current bounds;
+  // rebuilds E, G and the KKT pattern only when the row kinds changed.
   void Split();
-  // K = [P + G'WG + dx I, E'; E, -de I] with the given regularizations.
-  SparseMatrix Kkt(const VectorXd& w, double dx, double de) const;
+  void BuildKktPattern();
+  void SetKktValues(const VectorXd& w);
   void Run();
 };
 
 void InteriorPointSolver::Impl::Split() {
+  // Row kind bits: 1 equality, 2 finite upper side, 4 finite lower side.
+  std::vector<char> new_kinds(m);
+  for (int i = 0; i < m; ++i) {
+    new_kinds[i] =
+        l[i] == u[i] ? 1 : static_cast<char>((u[i] < kInf ? 2 : 0) | (l[i] > -kInf ? 4 : 0));
+  }
+  if (split_ready && new_kinds == kinds) {
+    for (size_t k = 0; k < eq_row.size(); ++k) b[k] = u[eq_row[k]];
+    for (size_t k = 0; k < in_row.size(); ++k) {
+      h[k] = in_sign[k] > 0 ? u[in_row[k]] : -l[in_row[k]];
+    }
+    return;
+  }
+  kinds = std::move(new_kinds);
+  split_ready = true;
   std::vector<Eigen::Triplet<double>> te, tg;
   eq_row.clear();
   in_row.clear();
@@ -129,16 +158,25 @@ void InteriorPointSolver::Impl::Split() {
   Gt = G.transpose();
   b = Eigen::Map<VectorXd>(bv.data(), static_cast<Eigen::Index>(bv.size()));
   h = Eigen::Map<VectorXd>(hv.data(), static_cast<Eigen::Index>(hv.size()));
+  BuildKktPattern();
 }
 
-SparseMatrix InteriorPointSolver::Impl::Kkt(const VectorXd& w, double dx, double de) const {
+void InteriorPointSolver::Impl::BuildKktPattern() {
   const int me = static_cast<int>(E.rows());
-  SparseMatrix H = P + SparseMatrix(Gt * w.asDiagonal() * G);
+  const double dx = settings.primal_regularization, de = settings.dual_regularization;
+  // Structural entries (lower triangle): P, G'G, the diagonal, E, -de I.
   std::vector<Eigen::Triplet<double>> t;
-  t.reserve(H.nonZeros() + 2 * E.nonZeros() + n + me);
-  for (int c = 0; c < H.outerSize(); ++c) {
-    for (SparseMatrix::InnerIterator it(H, c); it; ++it) {
+  for (int c = 0; c < P.outerSize(); ++c) {
+    for (SparseMatrix::InnerIterator it(P, c); it; ++it) {
       if (it.row() >= it.col()) t.emplace_back(it.row(), it.col(), it.value());
+    }
+  }
+  const RowMajorMatrix Gr = G;
+  for (int r = 0; r < Gr.rows(); ++r) {
+    for (RowMajorMatrix::InnerIterator a(Gr, r); a; ++a) {
+      for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) {
+        if (a.col() >= c.col()) t.emplace_back(a.col(), c.col(), 0.0);
+      }
     }
   }
   for (int i = 0; i < n; ++i) t.emplace_back(i, i, dx);
@@ -148,9 +186,40 @@ SparseMatrix InteriorPointSolver::Impl::Kkt(const VectorXd& w, double dx, double
     }
   }
   for (int i = 0; i < me; ++i) t.emplace_back(n + i, n + i, -de);
-  SparseMatrix K(n + me, n + me);
-  K.setFromTriplets(t.begin(), t.end());  // lower triangle only
-  return K;
+  K.resize(n + me, n + me);
+  K.setFromTriplets(t.begin(), t.end());
+  K.makeCompressed();
+  k_base = Eigen::Map<const VectorXd>(K.valuePtr(), K.nonZeros());
+  // Where each g_ri g_rj lands in K's values.
+  auto index_of = [&](int row, int col) {
+    const int* begin = K.innerIndexPtr() + K.outerIndexPtr()[col];
+    const int* end = K.innerIndexPtr() + K.outerIndexPtr()[col + 1];
+    return static_cast<int>(std::lower_bound(begin, end, row) - K.innerIndexPtr());
+  };
+  scatter_start.assign(1, 0);
+  scatter_index.clear();
+  scatter_coef.clear();
+  for (int r = 0; r < Gr.rows(); ++r) {
+    for (RowMajorMatrix::InnerIterator a(Gr, r); a; ++a) {
+      for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) {
+        if (a.col() < c.col()) continue;
+        scatter_index.push_back(index_of(static_cast<int>(a.col()), static_cast<int>(c.col())));
+        scatter_coef.push_back(a.value() * c.value());
+      }
+    }
+    scatter_start.push_back(static_cast<int>(scatter_index.size()));
+  }
+  ldlt.analyzePattern(K);
+}
+
+void InteriorPointSolver::Impl::SetKktValues(const VectorXd& w) {
+  double* values = K.valuePtr();
+  std::copy(k_base.data(), k_base.data() + k_base.size(), values);
+  for (int r = 0; r + 1 < static_cast<int>(scatter_start.size()); ++r) {
+    for (int k = scatter_start[r]; k < scatter_start[r + 1]; ++k) {
+      values[scatter_index[k]] += w[r] * scatter_coef[k];
+    }
+  }
 }
 
 void InteriorPointSolver::Impl::Run() {
@@ -164,20 +233,20 @@ void InteriorPointSolver::Impl::Run() {
 
   VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
   VectorXd s, z;
-  // Unregularized KKT product, for iterative refinement.
-  SparseMatrix K0;
+  // Solves with the regularized factorization, refined against the
+  // unregularized system K0 = K - diag(dx I, -de I).
   auto kkt_solve = [&](const VectorXd& rhs) {
     VectorXd v = ldlt.solve(rhs);
     for (int r = 0; r < st.refinement_steps; ++r) {
-      const VectorXd residual = rhs - K0.selfadjointView<Eigen::Lower>() * v;
-      v += ldlt.solve(residual);
+      VectorXd K0v = K.selfadjointView<Eigen::Lower>() * v;
+      K0v.head(n) -= st.primal_regularization * v.head(n);
+      K0v.tail(me) += st.dual_regularization * v.tail(me);
+      v += ldlt.solve(rhs - K0v);
     }
     return v;
   };
-  auto factorize = [&](const VectorXd& w, bool analyze) {
-    const SparseMatrix K = Kkt(w, st.primal_regularization, st.dual_regularization);
-    K0 = Kkt(w, 0.0, 0.0);
-    if (analyze) ldlt.analyzePattern(K);
+  auto factorize = [&](const VectorXd& w) {
+    SetKktValues(w);
     ldlt.factorize(K);
     return ldlt.info() == Eigen::Success;
   };
@@ -185,7 +254,7 @@ void InteriorPointSolver::Impl::Run() {
   // Start: the least-squares point of the W = I system, then strictly
   // positive slacks and unit duals.
   {
-    if (!factorize(VectorXd::Ones(mi), true)) {
+    if (!factorize(VectorXd::Ones(mi))) {
       sol.status = QpStatus::kIterationLimit;
       return;
     }
@@ -243,7 +312,7 @@ void InteriorPointSolver::Impl::Run() {
     }
 
     const VectorXd w = z.cwiseQuotient(s);
-    if (!factorize(w, false)) break;
+    if (!factorize(w)) break;
     VectorXd dx, dy, dz, ds;
     auto direction = [&](const VectorXd& r_c) {
       VectorXd rhs(n + me);
@@ -312,6 +381,7 @@ Status InteriorPointSolver::Setup(const QpProblem& problem, const InteriorPointS
   s.A = problem.A;
   s.l = problem.l;
   s.u = problem.u;
+  s.split_ready = false;  // a new A: the next Solve rebuilds the split and the KKT pattern
   s.ready = true;
   return absl::OkStatus();
 }

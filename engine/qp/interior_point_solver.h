@@ -52,7 +52,7 @@ struct InteriorPointSettings {
   // against the unregularized system removes their effect on the answer.
   double primal_regularization = 1e-10;
   double dual_regularization = 1e-8;
-  int refinement_steps = 2;
+  int refinement_steps = 1;
   // Once the duals (or x) grow past 1e4, a ray whose residual relative to
   // its size is below this, with a strictly improving objective, certifies
   // primal (or dual) infeasibility.
