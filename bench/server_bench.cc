@@ -7,12 +7,19 @@
 //                             time, so the reported time is the overhead.
 //   BM_PlanThroughput/W       plans per second with W workers and 2W client
 //                             threads sending the demo problem.
+//   BM_StreamSoak/S           32 concurrent PlanStream clients for S seconds
+//                             on 2 workers (queue deep enough for all):
+//                             counts errors and the resident-memory change
+//                             between the first and the last quarter.
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <thread>
+
+#include <unistd.h>
 
 #include "client/client.h"
 #include "engine/io/moveit_yaml.h"
@@ -129,6 +136,54 @@ BENCHMARK(BM_PlanThroughput)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
+
+double ResidentMegabytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1 << 20);
+}
+
+void BM_StreamSoak(benchmark::State& state) {
+  const auto duration = std::chrono::seconds(state.range(0));
+  constexpr int kClients = 32;
+  Service service = StartService(2);
+  int64_t plans = 0, errors = 0, events = 0;
+  double rss_early = 0, rss_late = 0;
+  for (auto _ : state) {
+    std::atomic<int64_t> done{0}, failed{0}, progress{0};
+    const auto start = std::chrono::steady_clock::now();
+    const auto stop = start + duration;
+    std::vector<std::thread> threads;
+    for (int c = 0; c < kClients; ++c) {
+      threads.emplace_back([&] {
+        while (std::chrono::steady_clock::now() < stop) {
+          auto result =
+              service.client->PlanStream(service.request, [&](const v1::IterationProgress&) {
+                ++progress;
+                return true;
+              });
+          ++(result.ok() ? done : failed);
+        }
+      });
+    }
+    std::this_thread::sleep_for(duration / 4);
+    rss_early = ResidentMegabytes();
+    std::this_thread::sleep_for(duration / 2);
+    rss_late = ResidentMegabytes();
+    for (std::thread& t : threads) t.join();
+    plans += done;
+    errors += failed;
+    events += progress;
+  }
+  state.counters["plans"] = static_cast<double>(plans);
+  state.counters["errors"] = static_cast<double>(errors);
+  state.counters["progress_events"] = static_cast<double>(events);
+  state.counters["rss_mb_q1"] = rss_early;
+  state.counters["rss_mb_q3"] = rss_late;
+  service.server->Shutdown();
+}
+BENCHMARK(BM_StreamSoak)->Arg(60)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

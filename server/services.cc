@@ -15,12 +15,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string CodeName(absl::StatusCode code) {
-  std::string name = absl::StatusCodeToString(code);
-  for (char& c : name) c = (c == ' ') ? '_' : static_cast<char>(std::toupper(c));
-  return name;
-}
-
 std::string NewRequestId() {
   static std::atomic<uint64_t> counter{0};
   static const uint64_t prefix = std::random_device{}();

@@ -52,14 +52,14 @@ Status ResourceExhausted(std::string_view reason, std::string_view message,
                         retry_delay);
 }
 
+// absl spells codes as gRPC does (absl::StatusCode mirrors google.rpc.Code).
+std::string CodeName(absl::StatusCode code) { return absl::StatusCodeToString(code); }
+
 std::string ReasonOrDefault(const Status& status) {
   std::string reason = ReasonOf(status);
-  if (!reason.empty()) return reason;
   // Errors that reach here without a reason come from infrastructure (absl,
   // gRPC) rather than the engine's input checks; the code names them.
-  std::string code = absl::StatusCodeToString(status.code());
-  for (char& c : code) c = (c == ' ') ? '_' : static_cast<char>(std::toupper(c));
-  return code;
+  return reason.empty() ? CodeName(status.code()) : reason;
 }
 
 grpc::Status ToGrpcStatus(const Status& status) {

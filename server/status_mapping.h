@@ -9,6 +9,7 @@
 // RESOURCE_EXHAUSTED carries a google.rpc.RetryInfo as well.
 
 #include <chrono>
+#include <string>
 #include <string_view>
 
 #include <grpcpp/support/status.h>
@@ -33,6 +34,9 @@ Status ResourceExhausted(std::string_view reason, std::string_view message,
 
 // The gRPC status for `status` (OK stays OK).
 grpc::Status ToGrpcStatus(const Status& status);
+
+// The canonical name of a code as gRPC spells it ("INVALID_ARGUMENT").
+std::string CodeName(absl::StatusCode code);
 
 // The reason a status carries, or the fallback the mapping uses for its code
 // (e.g. "INTERNAL" for an internal error without one).
