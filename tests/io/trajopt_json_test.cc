@@ -276,3 +276,41 @@ TEST_F(TrajOptJson, ReadsArmAroundTableAsTheOriginalDefinesIt) {
 
 }  // namespace
 }  // namespace trajopt::io
+
+namespace trajopt::io {
+namespace {
+
+// The original problem on the robot it was written for: OpenRAVE's
+// "rightarm" is the SRDF's right_arm, whose DOFs come in the same order
+// (shoulder pan first, wrist roll last), so the file's vectors apply as is.
+TEST(TrajOptJsonPr2, ImportsArmAroundTableForThePr2RightArm) {
+  TRAJOPT_REQUIRE_SHARED(problem, "trajopt_json/arm_around_table.json");
+  TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
+  TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/supplemental_tesseract_trajopt/pr2.srdf");
+  TRAJOPT_REQUIRE_SHARED(root, "robots/pr2/pr2_description");
+  auto source = kinematics::RobotSourceFromFiles(urdf, srdf, root);
+  ASSERT_TRUE(source.ok()) << source.status();
+  // The tesseract SRDF disables pairs with the world's table_link.
+  auto model = kinematics::RobotModel::Load(
+      *source, {.max_hull_vertices = 32, .skip_unknown_disabled_pairs = true});
+  ASSERT_TRUE(model.ok()) << model.status();
+
+  auto request = LoadTrajOptJson(problem, **model, {.group = "right_arm", .start = {}});
+  ASSERT_TRUE(request.ok()) << request.status();
+  const kinematics::Group* group = (*model)->FindGroup("right_arm");
+  ASSERT_NE(group, nullptr);
+  ASSERT_EQ(group->dofs.size(), 7u);
+  EXPECT_EQ((*model)->dof_name(group->dofs.front()), "r_shoulder_pan_joint");
+  EXPECT_EQ((*model)->dof_name(group->dofs.back()), "r_wrist_roll_joint");
+  EXPECT_EQ(request->start.size(), 7);
+  EXPECT_DOUBLE_EQ(request->start[0], -1.832);
+
+  auto unnamed = LoadTrajOptJson(problem, **model);
+  ASSERT_FALSE(unnamed.ok());
+  EXPECT_THAT(
+      std::string(unnamed.status().message()),
+      HasSubstr("arm_around_table.json: basic_info.manip: robot 'pr2' has no group 'rightarm'"));
+}
+
+}  // namespace
+}  // namespace trajopt::io
