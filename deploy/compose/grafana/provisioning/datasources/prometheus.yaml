@@ -1,0 +1,11 @@
+# The compose Prometheus, as the default datasource (uid referenced by the
+# dashboard).
+apiVersion: 1
+datasources:
+  - name: Prometheus
+    uid: prometheus
+    type: prometheus
+    access: proxy
+    url: http://prometheus:9090
+    isDefault: true
+    editable: false
