@@ -24,6 +24,12 @@ class CollisionConstraint final : public sco::ConstraintTerm {
     const double max_margin = *std::max_element(margins_.begin(), margins_.end());
     query_.check_distance_m = max_margin + options.check_distance_m;
     query_.self = options.self_collision;
+    // CollisionOptions::swept_self_collision: self pairs swept, or at the waypoints.
+    swept_query_ = query_;
+    swept_query_.self = options.self_collision && options.swept_self_collision;
+    self_query_ = query_;
+    self_query_.world = false;
+    self_query_.self = options.self_collision && !options.swept_self_collision;
     discrete_.resize(layout.num_steps());
   }
 
@@ -59,6 +65,11 @@ class CollisionConstraint final : public sco::ConstraintTerm {
     const int T = kin_.layout().num_steps();
     if (options_.continuous) {
       QuerySwept(x);
+      if (self_query_.self) {
+        for (int t = 1; t < T; ++t) {
+          checker_->DiscreteContacts(kin_.state(t), self_query_, &discrete_[t]);
+        }
+      }
     } else {
       // The start is fixed: its contacts cannot change.
       for (int t = 1; t < T; ++t) checker_->DiscreteContacts(kin_.state(t), query_, &discrete_[t]);
@@ -116,7 +127,7 @@ class CollisionConstraint final : public sco::ConstraintTerm {
         SweptSample& sample = swept_[num_samples++];
         sample.from = from;
         sample.to = to;
-        checker_->SweptContacts(*from.state, *to.state, query_, &sample.contacts);
+        checker_->SweptContacts(*from.state, *to.state, swept_query_, &sample.contacts);
         from = to;
       }
     }
@@ -160,7 +171,8 @@ class CollisionConstraint final : public sco::ConstraintTerm {
           });
         }
       }
-    } else {
+    }
+    if (!options_.continuous || self_query_.self) {
       for (int t = 1; t < T; ++t) {
         for (const collision::Contact& c : discrete_[t]) {
           const double violation = Margin(c.link, c.other_link) - c.distance_m;
@@ -180,7 +192,9 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   CollisionOptions options_;
   std::vector<double> margins_;
   double max_substep_;
-  collision::ContactQuery query_;
+  collision::ContactQuery query_;        // discrete mode: world and self pairs
+  collision::ContactQuery swept_query_;  // continuous mode: world pairs, swept
+  collision::ContactQuery self_query_;   // continuous mode: self pairs, at waypoints
   Eigen::VectorXd queried_x_;
   std::vector<std::vector<collision::Contact>> discrete_;
   std::vector<SweptSample> swept_;  // the first num_samples_ are current

@@ -66,6 +66,12 @@ struct CollisionOptions {
   // discrete collision at each step only (Eq. 16).
   bool continuous = true;
   bool self_collision = true;
+  // With `continuous`: self pairs swept too. Off by default: the swept hulls
+  // of two moving links overlap where the links never meet at the same time
+  // (and their arc corrections add up), which leaves phantom violations that
+  // stall the optimizer; self pairs are then checked at the waypoints and
+  // the validator covers the motion between them.
+  bool swept_self_collision = false;
   // d_safe: the hinge |d_safe - sd|+ is zero beyond this clearance.
   double safety_margin_m = 0.01;
   // Per-link d_safe overrides, by link name.
