@@ -28,6 +28,11 @@ constexpr int kMaxWaypointInits = 8;
 // validator finds a contact between waypoints, the trajectory is re-optimized
 // from there with swept sub-segments no longer than these (rad), in turn.
 constexpr double kRefinementSubsteps[] = {0.1, 0.03};
+// The same when the optimizer stalls with a violation up to this (m): the
+// hull of a whole segment can penetrate a small obstacle with its deepest
+// point at a fixed end (the goal), where no waypoint can move it; sub-segments
+// give the inner states a say.
+constexpr double kRefinableViolation = 0.05;
 constexpr int kMaxSteps = 1000;
 
 // The request after validation, in model terms.
@@ -388,11 +393,11 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   auto run = [&](const Eigen::MatrixXd& init) -> StatusOr<Attempt> {
     TRAJOPT_ASSIGN_OR_RETURN(Attempt a, optimize(init, std::numeric_limits<double>::infinity()));
     for (double substep : kRefinementSubsteps) {
-      const bool optimizer_says_clear = a.sco.max_violation <= request.sco.constraint_tolerance;
+      const bool nearly_clear = a.sco.max_violation <= kRefinableViolation;
       const bool stopped = a.sco.termination == sco::Termination::kCancelled ||
                            a.sco.termination == sco::Termination::kTimeLimit;
       if (a.result.success || stopped || !request.collision.continuous || !a.result.first_contact ||
-          !optimizer_says_clear) {
+          !nearly_clear) {
         break;
       }
       TRAJOPT_ASSIGN_OR_RETURN(Attempt refined, optimize(a.result.trajectory, substep));
