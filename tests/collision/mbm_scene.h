@@ -1,8 +1,8 @@
 #pragma once
-// Test-side readers for MotionBenchMaker problems (../shared/benchmarks/
-// mbm_panda): the obstacles of a sceneNNNN.yaml (a MoveIt PlanningScene) and
-// the start state of a requestNNNN.yaml. The product's importer lives in the
-// planning layer; the collision tests and benchmark only need these two bits.
+// MotionBenchMaker problems (../shared/benchmarks/mbm_panda) as the collision
+// tests and benchmark need them: the obstacles of a sceneNNNN.yaml and the
+// start/goal of a requestNNNN.yaml as full configurations, read through the
+// product's importer (engine/io/moveit_yaml.h).
 
 #include <memory>
 #include <string>
