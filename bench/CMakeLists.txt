@@ -10,8 +10,7 @@ function(trajopt_benchmark name)
 endfunction()
 
 # One line per layer below; each owner edits only its own line.
-trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
-trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc DEPS trajopt_collision trajopt_test_support yaml-cpp)
+trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc DEPS trajopt_collision trajopt_io trajopt_test_support)
 # The planning benchmark runner and its OMPL baseline. OMPL's pkg-config
 # file adds -std=c++14 and a bogus -L, so only its headers and library are used.
 add_library(trajopt_ompl_rrtconnect STATIC ompl_rrtconnect.cc)
@@ -23,5 +22,6 @@ add_executable(trajopt-bench trajopt_bench.cc)
 target_compile_definitions(trajopt-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io CLI11::CLI11
                       nlohmann_json::nlohmann_json trajopt_warnings)
-trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
+trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
 trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib trajopt_client trajopt_io)
+trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
