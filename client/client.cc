@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 #include <tinyxml2.h>
 
+#include <random>
+
 #include "engine/io/moveit_yaml.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
@@ -72,6 +74,13 @@ void SetState(const std::vector<int>& dofs, const Eigen::VectorXd& values,
     out->add_joint_names(model.dof_name(dofs[i]));
     out->add_positions(values[static_cast<int>(i)]);
   }
+}
+
+// 64 random bits in hex: distinct per plan, so that hashing proxies spread
+// plans evenly.
+std::string NewAffinityKey() {
+  thread_local std::mt19937_64 random{std::random_device{}()};
+  return fmt::format("{:016x}", random());
 }
 
 bool IsUnknownModel(const Status& status) {
@@ -237,12 +246,17 @@ Status FromGrpc(const grpc::Status& status) {
   return out;
 }
 
-Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel)
+Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel,
+               const std::vector<std::shared_ptr<grpc::Channel>>& replicas)
     : options_(options),
       channel_(std::move(channel)),
       robots_(v1::RobotService::NewStub(channel_)),
       scenes_(v1::SceneService::NewStub(channel_)),
-      planner_(v1::PlannerService::NewStub(channel_)) {}
+      planner_(v1::PlannerService::NewStub(channel_)) {
+  for (const auto& replica : replicas) {
+    replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica)});
+  }
+}
 
 StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) {
   if (options.addresses.empty()) {
@@ -262,12 +276,20 @@ StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) 
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
   args.SetMaxSendMessageSize(options.max_message_bytes);
   auto channel = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
-  return std::unique_ptr<Client>(new Client(options, std::move(channel)));
+  std::vector<std::shared_ptr<grpc::Channel>> replicas;
+  if (options.addresses.size() > 1) {
+    for (const std::string& address : options.addresses) {
+      replicas.push_back(
+          grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+    }
+  }
+  return std::unique_ptr<Client>(new Client(options, std::move(channel), replicas));
 }
 
-std::unique_ptr<grpc::ClientContext> Client::NewContext() const {
+std::unique_ptr<grpc::ClientContext> Client::NewContext(const std::string& affinity) const {
   auto context = std::make_unique<grpc::ClientContext>();
   context->set_deadline(std::chrono::system_clock::now() + options_.timeout);
+  context->AddMetadata(kAffinityMetadataKey, affinity.empty() ? NewAffinityKey() : affinity);
   return context;
 }
 
@@ -313,7 +335,7 @@ StatusOr<v1::Scene> Client::UpdateScene(const v1::UpdateSceneRequest& request) {
   return updated;
 }
 
-bool Client::Reregister(const v1::PlanRequest& request) {
+bool Client::Reregister(const v1::PlanRequest& request, const std::string& affinity) {
   std::optional<v1::RegisterRobotRequest> robot;
   std::optional<v1::Scene> scene;
   {
@@ -324,27 +346,35 @@ bool Client::Reregister(const v1::PlanRequest& request) {
     if (request.has_scene() && s != created_scenes_.end()) scene = s->second;
   }
   if (!robot && !scene) return false;
-  if (robot) {
-    v1::RegisterRobotResponse response;
-    robots_->RegisterRobot(NewContext().get(), *robot, &response);
-  }
-  if (scene) {
-    v1::CreateSceneRequest create;
-    *create.mutable_scene() = *scene;
-    v1::Scene created;
-    scenes_->CreateScene(NewContext().get(), create, &created);  // ALREADY_EXISTS is fine
-  }
+  auto send = [&](v1::RobotService::Stub& robots, v1::SceneService::Stub& scenes) {
+    if (robot) {
+      v1::RegisterRobotResponse response;
+      robots.RegisterRobot(NewContext(affinity).get(), *robot, &response);
+    }
+    if (scene) {
+      v1::CreateSceneRequest create;
+      *create.mutable_scene() = *scene;
+      v1::Scene created;
+      scenes.CreateScene(NewContext(affinity).get(), create, &created);  // ALREADY_EXISTS is fine
+    }
+  };
+  if (replicas_.empty()) send(*robots_, *scenes_);
+  // Failures (a replica that is down) are fine: the retry goes elsewhere.
+  for (Replica& replica : replicas_) send(*replica.robots, *replica.scenes);
   std::lock_guard lock(mu_);
   ++reregistrations_;
   return true;
 }
 
 StatusOr<v1::PlanResponse> Client::Plan(const v1::PlanRequest& request) {
+  const std::string affinity = NewAffinityKey();
   v1::PlanResponse response;
-  Status status = FromGrpc(planner_->Plan(NewContext().get(), request, &response));
-  if (IsUnknownModel(status) && Reregister(request)) {
+  Status status = FromGrpc(planner_->Plan(NewContext(affinity).get(), request, &response));
+  for (int round = 0; round < options_.max_reregistrations && IsUnknownModel(status) &&
+                      Reregister(request, affinity);
+       ++round) {
     response.Clear();
-    status = FromGrpc(planner_->Plan(NewContext().get(), request, &response));
+    status = FromGrpc(planner_->Plan(NewContext(affinity).get(), request, &response));
   }
   TRAJOPT_RETURN_IF_ERROR(status);
   return response;
@@ -352,8 +382,9 @@ StatusOr<v1::PlanResponse> Client::Plan(const v1::PlanRequest& request) {
 
 StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
                                             const ProgressCallback& progress) {
+  const std::string affinity = NewAffinityKey();
   auto attempt = [&]() -> StatusOr<v1::PlanResult> {
-    auto context = NewContext();
+    auto context = NewContext(affinity);
     auto reader = planner_->PlanStream(context.get(), request);
     v1::PlanEvent event;
     std::optional<v1::PlanResult> result;
@@ -376,7 +407,11 @@ StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
     return *std::move(result);
   };
   auto result = attempt();
-  if (!result.ok() && IsUnknownModel(result.status()) && Reregister(request)) result = attempt();
+  for (int round = 0; round < options_.max_reregistrations && !result.ok() &&
+                      IsUnknownModel(result.status()) && Reregister(request, affinity);
+       ++round) {
+    result = attempt();
+  }
   return result;
 }
 

@@ -6,12 +6,23 @@
 // Errors come back as trajopt::Status with the gRPC code, the server's
 // message and the ErrorInfo reason attached (trajopt::ReasonOf).
 //
-// Scale-out: the client remembers what it registered. When a call names a
+// Scale-out: the client remembers what it registered. When a plan names a
 // robot or scene the server does not know (NOT_FOUND, UNKNOWN_ROBOT /
 // UNKNOWN_SCENE: e.g. a replica started after the registration, or one behind
-// a load balancer that never saw it), it registers them again on that server
-// and retries once. Robot ids are content hashes, so the retry names the same
-// id. Several addresses are balanced per call with gRPC's round_robin policy.
+// a load balancer that never saw it), it registers them again and retries, up
+// to ClientOptions::max_reregistrations times. Robot ids are content hashes,
+// so the retry names the same id. Several addresses are balanced per call
+// with gRPC's round_robin policy.
+//
+// The re-registration must reach the replica that said NOT_FOUND, which a
+// per-call balancer may not pick again (with a strict rotation over three
+// replicas it never would). With several addresses the client therefore
+// re-registers on every one of them, each over its own channel. Behind one
+// address (a proxy, a DNS name) every call carries the metadata
+// `x-trajopt-affinity`: a random key, shared by a plan and the
+// re-registrations and retries it triggers. A proxy that hashes on it
+// (deploy/nginx/trajopt-grpc.conf.in) sends them to the same replica; other
+// balancers ignore it.
 
 #include <chrono>
 #include <functional>
@@ -36,7 +47,12 @@ struct ClientOptions {
   std::vector<std::string> addresses;
   std::chrono::milliseconds timeout{60'000};  // deadline of every call
   int max_message_bytes = 64 << 20;
+  // Re-register-and-retry rounds one plan may take after NOT_FOUND.
+  int max_reregistrations = 3;
 };
+
+// The metadata key that ties a plan to its re-registrations and retries.
+inline constexpr char kAffinityMetadataKey[] = "x-trajopt-affinity";
 
 // The request a URDF needs: the XML, the SRDF, and every collision mesh it
 // names, read with the kinematics layer's URI resolution (package://,
@@ -81,17 +97,28 @@ class Client {
   int reregistrations() const;
 
  private:
-  explicit Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel);
-  std::unique_ptr<grpc::ClientContext> NewContext() const;
+  // `replicas`: one channel per address when there are several (empty
+  // otherwise), for re-registration on each.
+  Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> channel,
+         const std::vector<std::shared_ptr<grpc::Channel>>& replicas);
+  // A context with the call deadline and `affinity` (a fresh key when empty)
+  // as kAffinityMetadataKey.
+  std::unique_ptr<grpc::ClientContext> NewContext(const std::string& affinity = "") const;
   // Re-sends the robot and scene `request` names when this client
-  // registered them; false when it knows neither.
-  bool Reregister(const v1::PlanRequest& request);
+  // registered them, with the plan's affinity key; false when it knows
+  // neither.
+  bool Reregister(const v1::PlanRequest& request, const std::string& affinity);
 
   ClientOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::RobotService::Stub> robots_;
   std::unique_ptr<v1::SceneService::Stub> scenes_;
   std::unique_ptr<v1::PlannerService::Stub> planner_;
+  struct Replica {
+    std::unique_ptr<v1::RobotService::Stub> robots;
+    std::unique_ptr<v1::SceneService::Stub> scenes;
+  };
+  std::vector<Replica> replicas_;
 
   mutable std::mutex mu_;
   std::map<std::string, v1::RegisterRobotRequest> registered_robots_;  // by robot id
