@@ -278,6 +278,14 @@ struct Attempt {
 
 }  // namespace
 
+sco::ScoOptions PlanningScoOptions() {
+  sco::ScoOptions options;
+  options.ftol = 3e-2;
+  options.qp.eps_abs = 1e-6;
+  options.qp.eps_rel = 1e-6;
+  return options;
+}
+
 Planner::Planner(std::shared_ptr<const kinematics::RobotModel> model) : model_(std::move(model)) {}
 Planner::~Planner() = default;
 

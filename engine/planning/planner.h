@@ -89,6 +89,15 @@ enum class InitKind {
   kMultiInit,     // a portfolio: straight line, then start-waypoint-goal paths (Sec. VIII)
 };
 
+// The SCO settings of a plan: ScoOptions' (the paper's) except two measured
+// on the MotionBenchMaker Panda problems (70 of them, 10 per scene): stop
+// polishing once a convexification promises less than 3% of the merit (the
+// collisions are resolved in the first few iterations; the remaining ones
+// shortened paths by ~1% at 1.6x the time), and QP tolerances of 1e-6
+// instead of 1e-9, which the ratio test does not need (same successes, ~30%
+// less time in one run).
+sco::ScoOptions PlanningScoOptions();
+
 struct PlanRequest {
   std::string group;
   // Start configuration, one value per group DOF; DOFs outside the group are
@@ -109,7 +118,7 @@ struct PlanRequest {
   Eigen::MatrixXd initial_trajectory;  // T x K, for kGiven
   // Threads one plan may use for the multi-init portfolio.
   int threads = 1;
-  sco::ScoOptions sco;
+  sco::ScoOptions sco = PlanningScoOptions();
 };
 
 // Where the independent validator found the first contact.
