@@ -145,6 +145,42 @@ TEST(Planner, BadRequestsNameTheField) {
   EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
 }
 
+StatusOr<PlanRequest> LoadMbmRequest(const kinematics::RobotModel& model, const std::string& dir,
+                                     const std::string& id) {
+  TRAJOPT_ASSIGN_OR_RETURN(io::MotionPlanRequest mpr,
+                           io::LoadMotionPlanRequestYaml(dir + "/request" + id + ".yaml"));
+  return io::ToPlanRequest(mpr, model, "request" + id + ".yaml");
+}
+
+// The Panda's L-shaped link5 hull overlaps link7's when the wrist bends, and
+// the swept hulls of two moving links overlap where they never meet at the
+// same time: swept self pairs left phantom violations that stalled this
+// straight-line plan in 'penalty limit'; self pairs at the waypoints do not.
+TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
+  auto source = kinematics::RobotSourceFromFiles(panda + "/panda.urdf", panda + "/panda.srdf");
+  ASSERT_TRUE(source.ok()) << source.status();
+  auto model = kinematics::RobotModel::Load(*source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  auto scene = io::LoadPlanningSceneYaml(dir + "/scene0002.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  auto request = LoadMbmRequest(**model, dir, "0002");
+  ASSERT_TRUE(request.ok()) << request.status();
+  request->init = InitKind::kStraightLine;
+  ASSERT_FALSE(request->collision.swept_self_collision);
+  Planner planner(*model);
+  auto at_waypoints = planner.Plan(*scene, *request);
+  ASSERT_TRUE(at_waypoints.ok()) << at_waypoints.status();
+  EXPECT_TRUE(at_waypoints->success) << at_waypoints->message;
+
+  request->collision.swept_self_collision = true;
+  auto swept = planner.Plan(*scene, *request);
+  ASSERT_TRUE(swept.ok()) << swept.status();
+  EXPECT_FALSE(swept->success);
+  EXPECT_GT(swept->violations.at("collision"), request->sco.constraint_tolerance);
+}
+
 // One problem from every MotionBenchMaker scene, planned as the benchmark does.
 class MbmProblem : public ::testing::TestWithParam<const char*> {};
 
