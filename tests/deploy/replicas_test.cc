@@ -325,8 +325,8 @@ class ReplicasTest : public ::testing::Test {
   }
 
   // Runs the load, SIGKILLs early_[0] once kPlansBeforeKill plans are done
-  // (each replica then has calls running or queued: 8 threads, 3 replicas of
-  // one worker), and checks what every replica served.
+  // and it holds calls, and checks what the client saw and every replica
+  // served.
   void RunLoadKillingAnEarlyReplica(Client& client, const ServerProcess& late) {
     LoadResult result;
     std::thread load([&] { RunLoad(client, problem_.plan, &result); });
