@@ -144,7 +144,7 @@ TEST(DeployFiles, TheServerHelpListsTheFlagsTheseTestsRelyOn) {
   EXPECT_EQ(PortOf(help.at("--metrics-listen").default_value), 9464);
 }
 
-TEST(DeployFiles, DockerfileUsesTheServerFlagsPortsAndHealthCheck) {
+TEST(DeployFiles, DockerfileUsesTheServerFlagsPortsAndAHealthCheckThatWorks) {
   const auto help = ServerHelp();
   const std::string dockerfile = ReadFile(SourceDir() + "/Dockerfile");
   std::smatch match;
@@ -168,6 +168,28 @@ TEST(DeployFiles, DockerfileUsesTheServerFlagsPortsAndHealthCheck) {
   EXPECT_EQ(health[1], "--server");
   EXPECT_EQ(health[2], fmt::format("127.0.0.1:{}", grpc_port));
   EXPECT_EQ(health.back(), "health");
+  EXPECT_EQ(health[0], "/opt/trajopt/bin/trajopt");
+
+  // The same command, with this build's CLI and a live server's port: exit
+  // 0 while it serves, non-zero once it is gone (Docker's healthy/unhealthy).
+  auto health_command = [&](int port) {
+    std::string command = BinDir() + "/trajopt";
+    for (size_t i = 1; i < health.size(); ++i) {
+      command += " " + (i == 2 ? fmt::format("127.0.0.1:{}", port) : health[i]);
+    }
+    return RunCommand(command);
+  };
+  int port = 0;
+  {
+    ServerProcess server;
+    ASSERT_TRUE(server.ready()) << server.logs();
+    port = server.grpc_port();
+    auto [code, output] = health_command(port);
+    EXPECT_EQ(code, 0) << output;
+    EXPECT_NE(output.find("SERVING"), std::string::npos) << output;
+  }
+  auto [code, output] = health_command(port);
+  EXPECT_NE(code, 0) << output;
   EXPECT_NE(dockerfile.find("\nUSER 10001"), std::string::npos) << "runs as root";
   EXPECT_NE(dockerfile.find("bash deploy/install-deps.sh"), std::string::npos);
   EXPECT_NE(dockerfile.find("-DTRAJOPT_BUILD_TESTS=OFF -DTRAJOPT_BUILD_BENCH=OFF"),
