@@ -89,13 +89,15 @@ enum class InitKind {
   kMultiInit,     // a portfolio: straight line, then start-waypoint-goal paths (Sec. VIII)
 };
 
-// The SCO settings of a plan: ScoOptions' (the paper's) except two measured
+// The SCO settings of a plan: ScoOptions' (the paper's) except three measured
 // on the MotionBenchMaker Panda problems (70 of them, 10 per scene): stop
 // polishing once a convexification promises less than 3% of the merit (the
 // collisions are resolved in the first few iterations; the remaining ones
 // shortened paths by ~1% at 1.6x the time), and QP tolerances of 1e-6
 // instead of 1e-9, which the ratio test does not need (same successes, ~30%
-// less time in one run).
+// less time in one run); and no penalty rounds once the penalty is 100x the
+// cost (an arm stuck through an obstacle: 20% fewer iterations, the same
+// successes).
 sco::ScoOptions PlanningScoOptions();
 
 struct PlanRequest {

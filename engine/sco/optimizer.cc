@@ -385,14 +385,14 @@ ScoResult Sco::Run(const VectorXd& x0) {
         ++result.qp_solves;
         ++summary.qp_solves;
         result.qp_iterations += sol.iterations;
-        // An ADMM iteration limit still gives a usable (inexact) step: the
+        // A QP iteration limit still gives a usable (inexact) step: the
         // ratio test below evaluates the model exactly, so a poor step is
         // rejected rather than trusted. Infeasible or unbounded is fatal.
         if (sol.status == qp::QpStatus::kIterationLimit) ++result.qp_inaccurate_solves;
         if (sol.status == qp::QpStatus::kPrimalInfeasible ||
             sol.status == qp::QpStatus::kDualInfeasible) {
           return finish(Termination::kQpFailure,
-                        fmt::format("QP subproblem {} after {} ADMM iterations (iteration {})",
+                        fmt::format("QP subproblem {} after {} Newton steps (iteration {})",
                                     qp::ToString(sol.status), sol.iterations, iteration));
         }
         const VectorXd delta = sol.x.head(n_);
@@ -459,6 +459,15 @@ ScoResult Sco::Run(const VectorXd& x0) {
                                 eval.max_violation, options_.constraint_tolerance,
                                 result.penalty_increases, mu_));
     }
+    if (options_.penalty_dominance_stop > 0 &&
+        mu_ * eval.weighted_viol > options_.penalty_dominance_stop * std::abs(eval.cost)) {
+      return finish(
+          Termination::kPenaltyLimit,
+          fmt::format("constraints violated by {:.3g} > {:.3g} at a local minimum of the "
+                      "violation (penalty {:.3g} > {:.3g} x |cost| {:.3g}; mu = {:.3g})",
+                      eval.max_violation, options_.constraint_tolerance, mu_ * eval.weighted_viol,
+                      options_.penalty_dominance_stop, std::abs(eval.cost), mu_));
+    }
     mu_ *= options_.penalty_increase_factor;
     ++result.penalty_increases;
     merit = Merit(eval);
@@ -522,6 +531,9 @@ Status Validate(const ScoOptions& o) {
   if (!(o.xtol >= 0)) return bad("xtol", o.xtol, ">= 0");
   if (!(o.constraint_tolerance >= 0)) {
     return bad("constraint_tolerance", o.constraint_tolerance, ">= 0");
+  }
+  if (!(o.penalty_dominance_stop >= 0)) {
+    return bad("penalty_dominance_stop", o.penalty_dominance_stop, ">= 0");
   }
   if (o.time_limit.count() < 0) return bad("time_limit", o.time_limit.count(), ">= 0 ms");
   return qp::Validate(o.qp);

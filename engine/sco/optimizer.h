@@ -12,7 +12,7 @@
 //     if max violation <= ctol: done, else mu <- k mu
 //
 // Merit = exact cost + mu * sum_j c_j viol_j(x). QP subproblems are solved by
-// engine/qp (ADMM with polishing): per convexification one QP is set up and
+// engine/qp (a Mehrotra interior-point method): per convexification one QP is set up and
 // factorized; the trust-region loop only changes its bounds.
 //
 // Deterministic: the same problem, x0 and options give bit-identical results
@@ -56,6 +56,13 @@ struct ScoOptions {
   // ctol: constraints are satisfied when every violation (|h|, |g|+, without
   // coefficients) is <= this.
   double constraint_tolerance = 1e-4;
+  // When > 0: skip the remaining penalty rounds (kPenaltyLimit) once the
+  // penalty term mu * sum_j c_j viol_j exceeds this many times |cost| at a
+  // converged iterate. The violation then dominates the merit already, so a
+  // larger mu does not move the minimizer: x is a local minimum of the
+  // violation (an arm stuck through an obstacle), and only another
+  // initialization helps. 0 runs every round (the paper's Algorithm 1).
+  double penalty_dominance_stop = 0.0;
   // Wall-clock budget of the whole Optimize call; checked before every QP.
   std::chrono::milliseconds time_limit{10'000};
   // The QP solver's settings.
@@ -120,8 +127,8 @@ struct ScoResult {
   int penalty_increases = 0;
   std::vector<IterationSummary> iterations;
   int qp_solves = 0;
-  int qp_iterations = 0;  // ADMM iterations over all solves
-  // QP solves that hit the ADMM iteration limit; their inexact steps were
+  int qp_iterations = 0;  // Newton steps over all solves
+  // QP solves that hit the QP iteration limit; their inexact steps were
   // still tried (the ratio test guards them).
   int qp_inaccurate_solves = 0;
   PhaseTimes times;

@@ -309,6 +309,44 @@ TEST(TrustRegionSco, StopsAtThePenaltyLimitWhenConstraintsCannotBeMet) {
   EXPECT_NEAR(result->violations[0].max_violation, 1.0, 1e-3);
 }
 
+// min w (x - 1)^2 s.t. 1 + x^2 <= 0: the violation is least near x = 0.
+Problem ImpossibleWithCost(double weight) {
+  Problem problem;
+  problem.AddVariables("x", 1);
+  AffExpr x_minus_1(-1.0);
+  x_minus_1.AddTerm(0, 1.0);
+  problem.AddSquaredCost(weight, x_minus_1);
+  problem.AddConstraint(std::make_unique<SmoothConstraint>(
+      "impossible", ConstraintType::kInequality,
+      [](const VectorXd& x) { return 1.0 + x[0] * x[0]; },
+      [](const VectorXd& x) { return VectorXd::Constant(1, 2 * x[0]); }));
+  return problem;
+}
+
+TEST(TrustRegionSco, SkipsPenaltyRoundsOnceThePenaltyDominatesTheCost) {
+  ScoOptions options;
+  options.max_iterations = 100;
+  options.penalty_dominance_stop = 100;
+  // mu0 * 1 = 10 is ~1000 x the cost 0.01 (x - 1)^2 near x = 0: stop at once.
+  Problem dominated = ImpossibleWithCost(0.01);
+  auto result = Optimize(dominated, VectorXd::Constant(1, 0.5), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kPenaltyLimit) << result->message;
+  EXPECT_EQ(result->penalty_increases, 0);
+  EXPECT_THAT(result->message, ::testing::HasSubstr("local minimum of the violation"));
+
+  // A cost that still competes with the penalty (10 (x - 1)^2 ~ 10 vs 10):
+  // every round runs, as without the option.
+  Problem competing = ImpossibleWithCost(10.0);
+  result = Optimize(competing, VectorXd::Constant(1, 0.5), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->termination, Termination::kPenaltyLimit) << result->message;
+  EXPECT_GT(result->penalty_increases, 0);
+
+  options.penalty_dominance_stop = -1;
+  EXPECT_EQ(ReasonOf(Validate(options)), "INVALID_SCO_OPTIONS");
+}
+
 TEST(TrustRegionSco, StopsAtTheTimeLimit) {
   Problem problem = MakeHs071();
   ScoOptions options = Hs071Options();
