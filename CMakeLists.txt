@@ -56,6 +56,12 @@ find_package(Threads REQUIRED)
 # through imported targets.
 add_library(trajopt_warnings INTERFACE)
 target_compile_options(trajopt_warnings INTERFACE -Wall -Wextra -Werror)
+if(TRAJOPT_SANITIZE)
+  # GCC 12 with -fsanitize=address reports false 'maybe-uninitialized' errors
+  # inside libstdc++ (std::regex's std::function members); real uses of
+  # uninitialized memory are what the sanitizers themselves catch.
+  target_compile_options(trajopt_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 
 # trajopt_library(NAME SOURCES ... DEPS ...): one static library per folder.
 function(trajopt_library name)
