@@ -23,7 +23,7 @@ using Clock = std::chrono::steady_clock;
 // A plan counts as reaching its goal within this (rad, or m for pose goals).
 constexpr double kGoalTolerance = 1e-3;
 // Waypoint inits the multi-init portfolio tries after the straight line.
-constexpr int kMaxWaypointInits = 8;
+constexpr int kMaxWaypointInits = 16;
 // When the optimizer's swept hulls say a trajectory is clear but the
 // validator finds a contact between waypoints, the trajectory is re-optimized
 // from there with swept sub-segments no longer than these (rad), in turn.
