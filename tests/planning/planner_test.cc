@@ -145,6 +145,12 @@ TEST(Planner, BadRequestsNameTheField) {
   EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
 }
 
+StatusOr<std::shared_ptr<const kinematics::RobotModel>> LoadPanda(const std::string& dir) {
+  TRAJOPT_ASSIGN_OR_RETURN(
+      auto source, kinematics::RobotSourceFromFiles(dir + "/panda.urdf", dir + "/panda.srdf"));
+  return kinematics::RobotModel::Load(source);
+}
+
 StatusOr<PlanRequest> LoadMbmRequest(const kinematics::RobotModel& model, const std::string& dir,
                                      const std::string& id) {
   TRAJOPT_ASSIGN_OR_RETURN(io::MotionPlanRequest mpr,
@@ -159,9 +165,7 @@ StatusOr<PlanRequest> LoadMbmRequest(const kinematics::RobotModel& model, const 
 TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
-  auto source = kinematics::RobotSourceFromFiles(panda + "/panda.urdf", panda + "/panda.srdf");
-  ASSERT_TRUE(source.ok()) << source.status();
-  auto model = kinematics::RobotModel::Load(*source);
+  auto model = LoadPanda(panda);
   ASSERT_TRUE(model.ok()) << model.status();
   auto scene = io::LoadPlanningSceneYaml(dir + "/scene0002.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status();
@@ -187,15 +191,11 @@ class MbmProblem : public ::testing::TestWithParam<const char*> {};
 TEST_P(MbmProblem, MultiInitPlanIsValidatedCollisionFree) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, std::string("benchmarks/mbm_panda/") + GetParam());
-  auto source = kinematics::RobotSourceFromFiles(panda + "/panda.urdf", panda + "/panda.srdf");
-  ASSERT_TRUE(source.ok()) << source.status();
-  auto model = kinematics::RobotModel::Load(*source);
+  auto model = LoadPanda(panda);
   ASSERT_TRUE(model.ok()) << model.status();
   auto scene = io::LoadPlanningSceneYaml(dir + "/scene0001.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status();
-  auto mpr = io::LoadMotionPlanRequestYaml(dir + "/request0001.yaml");
-  ASSERT_TRUE(mpr.ok()) << mpr.status();
-  auto request = io::ToPlanRequest(*mpr, **model, "request0001.yaml");
+  auto request = LoadMbmRequest(**model, dir, "0001");
   ASSERT_TRUE(request.ok()) << request.status();
   Planner planner(*model);
   auto result = planner.Plan(*scene, *request);
