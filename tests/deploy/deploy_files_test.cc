@@ -435,9 +435,13 @@ TEST(DeployFiles, DockerRuntimeStageInstallsExactlyThePackagesWhoseLibrariesTheB
     auto [code, output] = RunCommand("ldd " + BinDir() + "/" + binary);
     ASSERT_EQ(code, 0) << output;
     static const std::regex resolved(R"(=> (/\S+))");
+    // The image is built without sanitizers; a sanitizer test build links
+    // their runtimes, which the image must not carry.
+    static const std::regex sanitizer_runtime(R"(/lib(asan|ubsan|lsan|tsan)\.so)");
     for (auto it = std::sregex_iterator(output.begin(), output.end(), resolved);
          it != std::sregex_iterator(); ++it) {
-      libraries.insert((*it)[1]);
+      const std::string library = (*it)[1];
+      if (!std::regex_search(library, sanitizer_runtime)) libraries.insert(library);
     }
   }
   const std::set<std::string> needed = OwningPackages(libraries);
