@@ -11,6 +11,14 @@
 namespace trajopt::qp {
 namespace {
 
+// Newton iterations and the solved fraction, averaged over the timed solves.
+void ReportCounters(double iterations, double solved, benchmark::State* state) {
+  state->counters["newton_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+  state->counters["solved_fraction"] =
+      benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
+}
+
 void BM_TrajectoryQpCold(benchmark::State& state) {
   testing::TrajectoryQpShape shape;
   shape.steps = static_cast<int>(state.range(0));
@@ -23,10 +31,7 @@ void BM_TrajectoryQpCold(benchmark::State& state) {
     iterations += sol.iterations;
     solved += sol.status == QpStatus::kSolved;
   }
-  state.counters["newton_iterations"] =
-      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
-  state.counters["solved_fraction"] =
-      benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
+  ReportCounters(iterations, solved, &state);
 }
 
 void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
@@ -49,10 +54,7 @@ void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
     iterations += sol.iterations;
     solved += sol.status == QpStatus::kSolved;
   }
-  state.counters["newton_iterations"] =
-      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
-  state.counters["solved_fraction"] =
-      benchmark::Counter(solved, benchmark::Counter::kAvgIterations);
+  ReportCounters(iterations, solved, &state);
 }
 
 BENCHMARK(BM_TrajectoryQpCold)->Arg(11)->Arg(21)->Arg(41)->Unit(benchmark::kMicrosecond);

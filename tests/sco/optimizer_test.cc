@@ -17,6 +17,14 @@ using Eigen::VectorXd;
 using Function = std::function<double(const VectorXd&)>;
 using Gradient = std::function<VectorXd(const VectorXd&)>;
 
+// f(x) + g(x)' delta: the first-order model at x, affine in the step.
+AffExpr Linearize(const Function& f, const Gradient& g, const VectorXd& x) {
+  AffExpr expr(f(x));
+  const VectorXd grad = g(x);
+  for (int i = 0; i < grad.size(); ++i) expr.AddTerm(i, grad[i]);
+  return expr;
+}
+
 // Checks the optimizer's call-order contract: Convexify(x) follows Value(x)
 // at the same x with no other call in between.
 class CallOrder {
@@ -44,12 +52,7 @@ class SmoothCost : public CostTerm {
   }
   void Convexify(const VectorXd& x, std::vector<CostPiece>* pieces) override {
     order_.Convexify(x);
-    CostPiece piece;
-    piece.kind = PieceKind::kLinear;
-    piece.expr.constant = f_(x);
-    const VectorXd g = g_(x);
-    for (int i = 0; i < g.size(); ++i) piece.expr.AddTerm(i, g[i]);
-    pieces->push_back(std::move(piece));
+    pieces->push_back({1.0, Linearize(f_, g_, x), PieceKind::kLinear});
   }
 
  private:
@@ -72,11 +75,7 @@ class SmoothConstraint : public ConstraintTerm {
   }
   void Convexify(const VectorXd& x, std::vector<ConstraintPiece>* pieces) override {
     order_.Convexify(x);
-    ConstraintPiece piece;
-    piece.expr.constant = f_(x);
-    const VectorXd g = g_(x);
-    for (int i = 0; i < g.size(); ++i) piece.expr.AddTerm(i, g[i]);
-    pieces->push_back(std::move(piece));
+    pieces->push_back({1.0, Linearize(f_, g_, x)});
   }
 
  private:
