@@ -354,6 +354,8 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   std::mutex progress_mutex;
   bool cancelled = false;
   long long narrowphase_calls = 0;
+  // Summed over every optimization and validation of the portfolio.
+  Clock::duration optimize_time{0}, validate_time{0};
 
   auto optimize = [&](const Eigen::MatrixXd& init, double max_substep) -> StatusOr<Attempt> {
     collision::RobotCollisionChecker checker(collision_model_, &world);
@@ -371,8 +373,10 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
         return !cancelled;
       };
     }
+    const Clock::time_point optimize_start = Clock::now();
     TRAJOPT_ASSIGN_OR_RETURN(sco::ScoResult sco_result,
                              sco::Optimize(problem, layout.FromMatrix(init), options, callback));
+    const Clock::time_point validate_start = Clock::now();
     Attempt a;
     a.sco = std::move(sco_result);
     a.iterations = static_cast<int>(a.sco.iterations.size());
@@ -383,6 +387,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
     TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v,
                              collision::ValidateTrajectory(*validator_robot_, scene, full));
+    const Clock::time_point validate_end = Clock::now();
     out.collision_free = v.collision_free;
     out.within_limits = v.within_limits;
     if (v.first_contact) {
@@ -396,6 +401,8 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     {
       std::lock_guard lock(progress_mutex);
       narrowphase_calls += checker.stats().narrowphase_calls;
+      optimize_time += validate_start - optimize_start;
+      validate_time += validate_end - validate_start;
     }
     return a;
   };
@@ -475,6 +482,8 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   result.qp_solves = qp_solves;
   result.inits_tried = tried;
   result.narrowphase_calls = narrowphase_calls;
+  result.optimize_time = optimize_time;
+  result.validate_time = validate_time;
   for (const auto& v : sco_result.violations) result.violations[v.name] = v.max_violation;
   result.total_time = Clock::now() - start_time;
   return result;

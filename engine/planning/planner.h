@@ -149,8 +149,9 @@ struct PlanResult {
   int inits_tried = 0;
   long long narrowphase_calls = 0;           // collision pair computations over all inits
   std::map<std::string, double> violations;  // term name -> largest violation
-  std::chrono::duration<double> optimize_time{0};
-  std::chrono::duration<double> validate_time{0};
+  // Summed over every init tried (and its refinements).
+  std::chrono::duration<double> optimize_time{0};  // sco::Optimize
+  std::chrono::duration<double> validate_time{0};  // the FCL validator
   std::chrono::duration<double> total_time{0};
 };
 

@@ -81,6 +81,10 @@ TEST(Planner, SweptCollisionTermClearsTheThinWallTheDiscreteTermMisses) {
   EXPECT_TRUE(result->success);
   EXPECT_EQ(result->trajectory.rows(), 4);
   EXPECT_EQ(result->trajectory.row(0).transpose(), request.start);
+  // The phases are timed, and they fit inside the whole plan.
+  EXPECT_GT(result->optimize_time.count(), 0.0);
+  EXPECT_GT(result->validate_time.count(), 0.0);
+  EXPECT_LE(result->optimize_time + result->validate_time, result->total_time);
 }
 
 TEST(Planner, ReachesAPoseGoalWithinTolerance) {
