@@ -20,14 +20,25 @@ namespace {
 
 using nlohmann::json;
 
-TEST(TrajOptBench, PlansTwoProblemsAndWritesPerProblemAndSummaryRows) {
-  TRAJOPT_REQUIRE_SHARED(problems, "benchmarks/mbm_panda/box_panda");
-  TRAJOPT_REQUIRE_SHARED(robot, "robots/panda");
-  const char* bin_dir = std::getenv("TRAJOPT_BIN_DIR");
-  if (bin_dir == nullptr) GTEST_SKIP() << "TRAJOPT_BIN_DIR is not set (run through ctest)";
-  const std::string bench = std::string(bin_dir) + "/trajopt-bench";
-  if (!std::filesystem::exists(bench)) GTEST_SKIP() << bench << " is not built";
+// Runs the real bin/trajopt-bench on box_panda problems; skips without
+// ../shared or outside ctest.
+class TrajOptBench : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    TRAJOPT_REQUIRE_SHARED(shared_problems, "benchmarks/mbm_panda/box_panda");
+    TRAJOPT_REQUIRE_SHARED(shared_robot, "robots/panda");
+    const char* bin_dir = std::getenv("TRAJOPT_BIN_DIR");
+    if (bin_dir == nullptr) GTEST_SKIP() << "TRAJOPT_BIN_DIR is not set (run through ctest)";
+    bench = std::string(bin_dir) + "/trajopt-bench";
+    if (!std::filesystem::exists(bench)) GTEST_SKIP() << bench << " is not built";
+    problems = shared_problems;
+    robot = shared_robot;
+  }
 
+  std::string problems, robot, bench;
+};
+
+TEST_F(TrajOptBench, PlansTwoProblemsAndWritesPerProblemAndSummaryRows) {
   const std::string out = (std::filesystem::temp_directory_path() /
                            fmt::format("trajopt_bench_smoke_{}.json", getpid()))
                               .string();
@@ -88,14 +99,7 @@ TEST(TrajOptBench, PlansTwoProblemsAndWritesPerProblemAndSummaryRows) {
   }
 }
 
-TEST(TrajOptBench, ReportsAnUnreadableProblemAndGoesOn) {
-  TRAJOPT_REQUIRE_SHARED(problems, "benchmarks/mbm_panda/box_panda");
-  TRAJOPT_REQUIRE_SHARED(robot, "robots/panda");
-  const char* bin_dir = std::getenv("TRAJOPT_BIN_DIR");
-  if (bin_dir == nullptr) GTEST_SKIP() << "TRAJOPT_BIN_DIR is not set (run through ctest)";
-  const std::string bench = std::string(bin_dir) + "/trajopt-bench";
-  if (!std::filesystem::exists(bench)) GTEST_SKIP() << bench << " is not built";
-
+TEST_F(TrajOptBench, ReportsAnUnreadableProblemAndGoesOn) {
   // A folder with one good problem and one broken scene.
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     fmt::format("trajopt_bench_bad_{}", getpid()) / "mixed";
