@@ -19,13 +19,18 @@ namespace {
 
 using GeometryPtr = std::shared_ptr<fcl::CollisionGeometryd>;
 
+// OBB, not OBBRSS: FCL fits a primitive's bounding volume anew on every
+// mesh-primitive query, and only for OBB does it have closed forms (boxes,
+// spheres, cylinders, capsules, cones); for OBBRSS it runs a PCA fit of the
+// primitive's vertices, which took a third of the validator's time. Collision
+// queries (no distances are asked) use only the OBB part of an OBBRSS anyway.
 GeometryPtr MakeBvh(const std::vector<Eigen::Vector3d>& vertices,
                     const std::vector<std::array<int, 3>>& triangles) {
   std::vector<fcl::Vector3d> points(vertices.begin(), vertices.end());
   std::vector<fcl::Triangle> faces;
   faces.reserve(triangles.size());
   for (const auto& t : triangles) faces.emplace_back(t[0], t[1], t[2]);
-  auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+  auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBd>>();
   bvh->beginModel(static_cast<int>(faces.size()), static_cast<int>(points.size()));
   bvh->addSubModel(points, faces);
   bvh->endModel();
