@@ -2,12 +2,6 @@
 # Data-dependent tests find ../shared through TRAJOPT_SHARED_DIR (set below to
 # the folder beside the checkout) and skip with a message when it is absent.
 
-add_library(trajopt_test_support STATIC support/shared_data.cc)
-target_include_directories(trajopt_test_support PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(trajopt_test_support PRIVATE
-  TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(trajopt_test_support PUBLIC GTest::gtest PRIVATE trajopt_warnings)
-
 # trajopt_test(NAME SOURCES ... DEPS ...): one GoogleTest binary in bin/.
 function(trajopt_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
