@@ -6,7 +6,6 @@
 
 #include <BulletCollision/CollisionShapes/btBoxShape.h>
 #include <BulletCollision/CollisionShapes/btCapsuleShape.h>
-#include <BulletCollision/CollisionShapes/btConvexHullShape.h>
 #include <BulletCollision/CollisionShapes/btCylinderShape.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
 #include <BulletCollision/CollisionShapes/btTriangleShape.h>
@@ -16,17 +15,13 @@
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 #include <fmt/format.h>
 
+#include "engine/collision/convex_hull_shape.h"
+
 namespace trajopt::collision {
 namespace {
 
-// Hulls of thousands of points: add without recomputing the cached AABB
-// each time, then once at the end (margin first, since the AABB includes it).
 ConvexShapePtr MakeHull(const std::vector<Eigen::Vector3d>& points) {
-  auto hull = std::make_shared<btConvexHullShape>();
-  hull->setMargin(0);
-  for (const auto& p : points) hull->addPoint(ToBt(p), false);
-  hull->recalcLocalAabb();
-  return hull;
+  return std::make_shared<ConvexHullShape>(points);
 }
 
 // Overlap of A and B along the unit direction n (from B to A):

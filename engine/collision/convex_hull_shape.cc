@@ -1,0 +1,176 @@
+#include "engine/collision/convex_hull_shape.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <utility>
+
+#include <LinearMath/btAabbUtil2.h>
+#include <libqhull_r/qhull_ra.h>
+
+namespace trajopt::collision {
+namespace {
+
+struct VertexGraph {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::pair<int, int>> edges;  // (i, j) with i < j, indices into vertices
+};
+
+// The vertices of the hull of `points` and the edges of its triangulated
+// facets (qhull "Qt"; the diagonals of a flat face are edges too, which the
+// climb does not mind). Empty when qhull fails, which validated shapes do not.
+VertexGraph HullGraph(const std::vector<Eigen::Vector3d>& points) {
+  std::vector<coordT> coords;
+  coords.reserve(points.size() * 3);
+  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
+
+  // qhull reports into a stream; the fallback (a scan) needs no message.
+  char* err_text = nullptr;
+  size_t err_size = 0;
+  FILE* err_file = open_memstream(&err_text, &err_size);
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  qh_zero(qh, err_file);
+  char options[] = "qhull Qt";
+  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
+                                     /*ismalloc=*/False, options, nullptr, err_file);
+  VertexGraph graph;
+  if (exit_code == 0) {
+    std::vector<int> index_of_point(points.size(), -1);
+    for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
+      index_of_point[qh_pointid(qh, vertex->point)] = static_cast<int>(graph.vertices.size());
+      graph.vertices.push_back(points[qh_pointid(qh, vertex->point)]);
+    }
+    for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
+      std::vector<int> corners;
+      vertexT *vertex, **vertexp;
+      FOREACHvertex_(facet->vertices) {
+        corners.push_back(index_of_point[qh_pointid(qh, vertex->point)]);
+      }
+      for (size_t i = 0; i < corners.size(); ++i) {
+        for (size_t j = i + 1; j < corners.size(); ++j) {
+          graph.edges.emplace_back(std::min(corners[i], corners[j]),
+                                   std::max(corners[i], corners[j]));
+        }
+      }
+    }
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int cur_long = 0, tot_long = 0;
+  qh_memfreeshort(qh, &cur_long, &tot_long);
+  if (err_file != nullptr) std::fclose(err_file);
+  std::free(err_text);
+  std::sort(graph.edges.begin(), graph.edges.end());
+  graph.edges.erase(std::unique(graph.edges.begin(), graph.edges.end()), graph.edges.end());
+  return graph;
+}
+
+// Which of `cells` equal slices of [-1, 1] holds u (NaN: the first).
+int Slice(double u, int cells) {
+  const double t = (u + 1) * 0.5 * cells;
+  return t >= 1 ? (t < cells ? static_cast<int>(t) : cells - 1) : 0;
+}
+
+}  // namespace
+
+ConvexHullShape::ConvexHullShape(const std::vector<Eigen::Vector3d>& points) {
+  m_shapeType = CUSTOM_CONVEX_SHAPE_TYPE;
+  m_collisionMargin = 0;
+
+  VertexGraph graph = HullGraph(points);
+  if (graph.vertices.empty()) graph.vertices = points;  // qhull failed: scan every point
+  vertices_.reserve(graph.vertices.size());
+  for (const auto& p : graph.vertices) vertices_.emplace_back(p.x(), p.y(), p.z());
+  aabb_min_ = aabb_max_ = vertices_.front();
+  for (const auto& p : vertices_) {
+    aabb_min_.setMin(p);
+    aabb_max_.setMax(p);
+  }
+  if (num_vertices() < kMinClimbVertices || graph.edges.empty()) return;
+
+  const int n = num_vertices();
+  offsets_.assign(n + 1, 0);
+  for (const auto& [i, j] : graph.edges) {
+    ++offsets_[i + 1];
+    ++offsets_[j + 1];
+  }
+  for (int i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  neighbors_.resize(offsets_[n]);
+  std::vector<int> fill(offsets_.begin(), offsets_.end() - 1);
+  for (const auto& [i, j] : graph.edges) {
+    neighbors_[fill[i]++] = j;
+    neighbors_[fill[j]++] = i;
+  }
+
+  // Cell (face, i, j) of the cube map: face 2a + s is the cube face with
+  // outward normal (-1)^s e_a; i and j slice the next two axes (a+1, a+2).
+  start_.resize(6 * kCubeCells * kCubeCells);
+  for (int face = 0; face < 6; ++face) {
+    const int a = face / 2;
+    for (int i = 0; i < kCubeCells; ++i) {
+      for (int j = 0; j < kCubeCells; ++j) {
+        btVector3 d;
+        d[a] = face % 2 == 0 ? 1 : -1;
+        d[(a + 1) % 3] = -1 + (2 * i + 1) / static_cast<double>(kCubeCells);
+        d[(a + 2) % 3] = -1 + (2 * j + 1) / static_cast<double>(kCubeCells);
+        btScalar dot;
+        start_[(face * kCubeCells + i) * kCubeCells + j] =
+            static_cast<int>(d.maxDot(vertices_.data(), n, dot));
+      }
+    }
+  }
+}
+
+int ConvexHullShape::CubeCell(const btVector3& v) const {
+  const btScalar ax = btFabs(v.x()), ay = btFabs(v.y()), az = btFabs(v.z());
+  const int a = ax >= ay && ax >= az ? 0 : (ay >= az ? 1 : 2);
+  const btScalar m = btFabs(v[a]);
+  const int face = 2 * a + (v[a] < 0 ? 1 : 0);
+  return (face * kCubeCells + Slice(v[(a + 1) % 3] / m, kCubeCells)) * kCubeCells +
+         Slice(v[(a + 2) % 3] / m, kCubeCells);
+}
+
+int ConvexHullShape::SupportIndex(const btVector3& v) const {
+  if (start_.empty()) {
+    btScalar dot;
+    return static_cast<int>(v.maxDot(vertices_.data(), num_vertices(), dot));
+  }
+  // Steepest ascent: each step moves to the best strictly better neighbour.
+  int current = start_[CubeCell(v)];
+  btScalar best = v.dot(vertices_[current]);
+  for (;;) {
+    int next = current;
+    for (int k = offsets_[current]; k < offsets_[current + 1]; ++k) {
+      const int candidate = neighbors_[k];
+      const btScalar d = v.dot(vertices_[candidate]);
+      if (d > best) {
+        best = d;
+        next = candidate;
+      }
+    }
+    if (next == current) return current;
+    current = next;
+  }
+}
+
+btVector3 ConvexHullShape::localGetSupportingVertexWithoutMargin(const btVector3& v) const {
+  return vertices_[SupportIndex(v)];
+}
+
+void ConvexHullShape::batchedUnitVectorGetSupportingVertexWithoutMargin(const btVector3* vectors,
+                                                                        btVector3* supports,
+                                                                        int count) const {
+  for (int i = 0; i < count; ++i) supports[i] = vertices_[SupportIndex(vectors[i])];
+}
+
+void ConvexHullShape::getAabb(const btTransform& t, btVector3& aabb_min,
+                              btVector3& aabb_max) const {
+  btTransformAabb(aabb_min_, aabb_max_, 0, t, aabb_min, aabb_max);
+}
+
+void ConvexHullShape::calculateLocalInertia(btScalar, btVector3& inertia) const {
+  inertia.setZero();
+}
+
+}  // namespace trajopt::collision
