@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 
 namespace trajopt::qp {
@@ -84,16 +85,21 @@ struct InteriorPointSolver::Impl {
   std::vector<double> in_sign;      // +1: upper side (a'x <= u), -1: lower side
   std::vector<char> kinds;          // row kinds of the current split (see Split)
   bool split_ready = false;
-  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt;
 
-  // The lower triangle of K = [P + G'WG + dx I, E'; E, -de I] keeps one
-  // sparsity pattern while the row kinds do not change (every trust-region
-  // step): its values are base + sum_r w_r * (g_ri g_rj), scattered through
-  // precomputed indices, so a Newton step costs no sparse products.
-  SparseMatrix K;
-  VectorXd k_base;                 // P, the regularizations and E
+  // K = [P + G'WG + dx I, E'; E, -de I] keeps one sparsity pattern while the
+  // row kinds do not change (every trust-region step). It is stored already
+  // permuted by its AMD ordering (Kp = perm K perm', upper triangle), which
+  // is computed once per pattern: Eigen's LDL' then factorizes Kp in place
+  // instead of permuting a copy of K at every Newton step. Its values are
+  // base + sum_r w_r * (g_ri g_rj), scattered through precomputed indices,
+  // so a Newton step costs no sparse products.
+  Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+  SparseMatrix Kp;
+  VectorXd kp_base;                // P, the regularizations and E
+  VectorXd kp_regularization;      // +dx (primal) or -de (dual) per permuted index
   std::vector<int> scatter_start;  // per G row, into scatter_index / scatter_coef
-  std::vector<int> scatter_index;  // index into K's values
+  std::vector<int> scatter_index;  // index into Kp's values
   std::vector<double> scatter_coef;
 
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
@@ -163,6 +169,7 @@ void InteriorPointSolver::Impl::Split() {
 
 void InteriorPointSolver::Impl::BuildKktPattern() {
   const int me = static_cast<int>(E.rows());
+  const int size = n + me;
   const double dx = settings.primal_regularization, de = settings.dual_regularization;
   // Structural entries (lower triangle): P, G'G, the diagonal, E, -de I.
   std::vector<Eigen::Triplet<double>> t;
@@ -186,15 +193,38 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     }
   }
   for (int i = 0; i < me; ++i) t.emplace_back(n + i, n + i, -de);
-  K.resize(n + me, n + me);
+  SparseMatrix K(size, size);
   K.setFromTriplets(t.begin(), t.end());
   K.makeCompressed();
-  k_base = Eigen::Map<const VectorXd>(K.valuePtr(), K.nonZeros());
-  // Where each g_ri g_rj lands in K's values.
+
+  // The AMD ordering, and where each entry of K lands in Kp: permute a copy
+  // of K whose values are the entries' own indices (exact in a double).
+  const SparseMatrix full = K.selfadjointView<Eigen::Lower>();
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse;
+  Eigen::AMDOrdering<int>()(full, inverse);
+  perm = inverse.inverse();
+  SparseMatrix tags = K;
+  for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
+  SparseMatrix permuted(size, size);
+  permuted.selfadjointView<Eigen::Upper>() = tags.selfadjointView<Eigen::Lower>().twistedBy(perm);
+  // The permutation leaves each column's entries unsorted, which the
+  // selfadjoint product of the refinement step does not allow: transposing
+  // twice sorts them.
+  Kp = SparseMatrix(permuted.transpose()).transpose();
+  std::vector<int> to_kp(K.nonZeros());
+  for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
+  kp_base.resize(Kp.nonZeros());
+  for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = K.valuePtr()[k];
+  VectorXd regularization(size);
+  regularization.head(n).setConstant(dx);
+  regularization.tail(me).setConstant(-de);
+  kp_regularization = perm * regularization;
+
+  // Where each g_ri g_rj lands in Kp's values.
   auto index_of = [&](int row, int col) {
     const int* begin = K.innerIndexPtr() + K.outerIndexPtr()[col];
     const int* end = K.innerIndexPtr() + K.outerIndexPtr()[col + 1];
-    return static_cast<int>(std::lower_bound(begin, end, row) - K.innerIndexPtr());
+    return to_kp[std::lower_bound(begin, end, row) - K.innerIndexPtr()];
   };
   scatter_start.assign(1, 0);
   scatter_index.clear();
@@ -209,12 +239,12 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     }
     scatter_start.push_back(static_cast<int>(scatter_index.size()));
   }
-  ldlt.analyzePattern(K);
+  ldlt.analyzePattern(Kp);
 }
 
 void InteriorPointSolver::Impl::SetKktValues(const VectorXd& w) {
-  double* values = K.valuePtr();
-  std::copy(k_base.data(), k_base.data() + k_base.size(), values);
+  double* values = Kp.valuePtr();
+  std::copy(kp_base.data(), kp_base.data() + kp_base.size(), values);
   for (int r = 0; r + 1 < static_cast<int>(scatter_start.size()); ++r) {
     for (int k = scatter_start[r]; k < scatter_start[r + 1]; ++k) {
       values[scatter_index[k]] += w[r] * scatter_coef[k];
@@ -233,26 +263,30 @@ void InteriorPointSolver::Impl::Run() {
 
   VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
   VectorXd s, z;
-  // Solves with the regularized factorization, refined against the
-  // unregularized system K0 = K - diag(dx I, -de I).
+  // Solves K v = rhs in the permuted space, refined against the
+  // unregularized system Kp - diag(kp_regularization).
   auto kkt_solve = [&](const VectorXd& rhs) {
-    VectorXd v = ldlt.solve(rhs);
+    const VectorXd rhs_p = perm * rhs;
+    VectorXd v = ldlt.solve(rhs_p);
     for (int r = 0; r < st.refinement_steps; ++r) {
-      VectorXd K0v = K.selfadjointView<Eigen::Lower>() * v;
-      K0v.head(n) -= st.primal_regularization * v.head(n);
-      K0v.tail(me) += st.dual_regularization * v.tail(me);
-      v += ldlt.solve(rhs - K0v);
+      const VectorXd K0v =
+          Kp.selfadjointView<Eigen::Upper>() * v - kp_regularization.cwiseProduct(v);
+      v += ldlt.solve(rhs_p - K0v);
     }
-    return v;
+    return VectorXd(perm.inverse() * v);
   };
   auto factorize = [&](const VectorXd& w) {
     SetKktValues(w);
-    ldlt.factorize(K);
+    ldlt.factorize(Kp);
     return ldlt.info() == Eigen::Success;
   };
 
-  // Start: the least-squares point of the W = I system, then strictly
-  // positive slacks and unit duals.
+  // Start (as CVXOPT's coneqp): the solution of the W = I system minimizes
+  // 0.5 x'Px + q'x + 0.5 |Gx - h|^2 subject to Ex = b, and z = Gx - h then
+  // balances the cost gradient (Px + q + E'y + G'z = 0), so the duals start
+  // at the scale of the costs (the l1 penalties of SCO reach 1e5) instead of
+  // climbing there over many Newton steps. s = -z; each is shifted into the
+  // positive orthant when it is not strictly inside.
   {
     if (!factorize(VectorXd::Ones(mi))) {
       sol.status = QpStatus::kIterationLimit;
@@ -264,8 +298,15 @@ void InteriorPointSolver::Impl::Run() {
     const VectorXd v = kkt_solve(rhs);
     x = v.head(n);
     y = v.tail(me);
-    s = (h - G * x).cwiseMax(1.0);
-    z = VectorXd::Ones(mi);
+    z = G * x - h;
+    s = -z;
+    auto shift_inside = [](VectorXd* v) {
+      if (v->size() == 0) return;
+      const double t = -v->minCoeff();
+      if (t >= -1e-8 * std::max(1.0, InfNorm(*v))) v->array() += 1.0 + t;
+    };
+    shift_inside(&s);
+    shift_inside(&z);
   }
 
   const double q_norm = InfNorm(q);

@@ -33,12 +33,16 @@ void ExpectKktSatisfied(const QpProblem& qp, const QpSolution& sol, double tol) 
   EXPECT_LE((Ax - proj).lpNorm<Eigen::Infinity>(), tol * (1.0 + Ax.lpNorm<Eigen::Infinity>()));
   EXPECT_LE(grad.lpNorm<Eigen::Infinity>(), tol * scale);
   for (int i = 0; i < qp.num_constraints(); ++i) {
-    // Complementarity: a dual is nonzero only at its bound, with the right sign.
-    if (sol.y[i] > tol * scale) {
-      EXPECT_NEAR(Ax[i], qp.u[i], 1e-5) << "row " << i;
+    // Complementarity: a dual times the distance of its row to the bound it
+    // pushes against is zero (to the tolerance), and a dual of a free side
+    // is zero.
+    if (sol.y[i] > 0) {
+      ASSERT_LT(qp.u[i], INFINITY) << "row " << i;
+      EXPECT_LE(sol.y[i] * (qp.u[i] - Ax[i]), tol * scale) << "row " << i;
     }
-    if (sol.y[i] < -tol * scale) {
-      EXPECT_NEAR(Ax[i], qp.l[i], 1e-5) << "row " << i;
+    if (sol.y[i] < 0) {
+      ASSERT_GT(qp.l[i], -INFINITY) << "row " << i;
+      EXPECT_LE(-sol.y[i] * (Ax[i] - qp.l[i]), tol * scale) << "row " << i;
     }
   }
 }
