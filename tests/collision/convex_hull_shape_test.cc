@@ -99,7 +99,8 @@ TEST(ConvexHullShape, SupportValueEqualsTheLinearScanOnEveryPandaLinkHull) {
   std::mt19937 rng(1);
   for (const auto& h : hulls) {
     const ConvexHullShape hull(h.points);
-    EXPECT_TRUE(hull.climbs()) << h.name << " has " << hull.num_vertices() << " vertices";
+    EXPECT_EQ(hull.num_vertices(), static_cast<int>(h.points.size())) << h.name;
+    EXPECT_EQ(hull.climbs(), hull.num_vertices() >= ConvexHullShape::kMinClimbVertices) << h.name;
     ExpectSupportMatchesScan(h.points, 5000, rng, h.name);
   }
 }
