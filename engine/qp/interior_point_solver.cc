@@ -49,7 +49,6 @@ Status Validate(const InteriorPointSettings& s) {
     return bad("primal_regularization", s.primal_regularization, ">= 0");
   }
   if (!(s.dual_regularization > 0)) return bad("dual_regularization", s.dual_regularization, "> 0");
-  if (s.refinement_steps < 0) return bad("refinement_steps", s.refinement_steps, ">= 0");
   if (!(s.eps_infeasible > 0)) return bad("eps_infeasible", s.eps_infeasible, "> 0");
   return absl::OkStatus();
 }
@@ -97,7 +96,6 @@ struct InteriorPointSolver::Impl {
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
   SparseMatrix Kp;
   VectorXd kp_base;                // P, the regularizations and E
-  VectorXd kp_regularization;      // +dx (primal) or -de (dual) per permuted index
   std::vector<int> scatter_start;  // per G row, into scatter_index / scatter_coef
   std::vector<int> scatter_index;  // index into Kp's values
   std::vector<double> scatter_coef;
@@ -207,18 +205,13 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
   SparseMatrix permuted(size, size);
   permuted.selfadjointView<Eigen::Upper>() = tags.selfadjointView<Eigen::Lower>().twistedBy(perm);
-  // The permutation leaves each column's entries unsorted, which the
-  // selfadjoint product of the refinement step does not allow: transposing
-  // twice sorts them.
+  // The permutation leaves each column's entries unsorted; transposing
+  // twice sorts them, as Eigen's sparse products expect.
   Kp = SparseMatrix(permuted.transpose()).transpose();
   std::vector<int> to_kp(K.nonZeros());
   for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
   kp_base.resize(Kp.nonZeros());
   for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = K.valuePtr()[k];
-  VectorXd regularization(size);
-  regularization.head(n).setConstant(dx);
-  regularization.tail(me).setConstant(-de);
-  kp_regularization = perm * regularization;
 
   // Where each g_ri g_rj lands in Kp's values.
   auto index_of = [&](int row, int col) {
@@ -263,17 +256,9 @@ void InteriorPointSolver::Impl::Run() {
 
   VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
   VectorXd s, z;
-  // Solves K v = rhs in the permuted space, refined against the
-  // unregularized system Kp - diag(kp_regularization).
+  // Solves K v = rhs through the permuted factorization.
   auto kkt_solve = [&](const VectorXd& rhs) {
-    const VectorXd rhs_p = perm * rhs;
-    VectorXd v = ldlt.solve(rhs_p);
-    for (int r = 0; r < st.refinement_steps; ++r) {
-      const VectorXd K0v =
-          Kp.selfadjointView<Eigen::Upper>() * v - kp_regularization.cwiseProduct(v);
-      v += ldlt.solve(rhs_p - K0v);
-    }
-    return VectorXd(perm.inverse() * v);
+    return VectorXd(perm.inverse() * ldlt.solve(VectorXd(perm * rhs)));
   };
   auto factorize = [&](const VectorXd& w) {
     SetKktValues(w);

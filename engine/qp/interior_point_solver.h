@@ -25,7 +25,10 @@
 // Newton system per step, reduced to x and the equality duals:
 //   [P + G' (Z/S) G + dx I    E'  ] [dx]   [-r_d - G'((Z/S) r_i - r_c/S)]
 //   [E                      -de I ] [dy] = [-r_e                        ]
-// The sparsity pattern is analysed once per Solve and every step refactorizes.
+// The sparsity pattern and its AMD ordering are computed when the row kinds
+// change (Setup, or bounds that turn a row into an equality); every Newton
+// step refactorizes. The start is CVXOPT's, which puts the duals at the scale
+// of the costs: on trajectory QPs 13-17 Newton steps, where unit duals took 41.
 //
 // Not thread safe; one solver per worker.
 
@@ -48,11 +51,12 @@ struct InteriorPointSettings {
   int max_iterations = 100;  // Newton steps per Solve
   // Fraction of the distance to the boundary a step may go (keeps s, z > 0).
   double step_to_boundary = 0.995;
-  // Primal and dual regularization of the KKT system; iterative refinement
-  // against the unregularized system removes their effect on the answer.
+  // Primal and dual regularization of the KKT system (it stays
+  // quasi-definite, so LDL' needs no pivoting). The residuals are always
+  // measured on the unregularized problem, so regularization slows the
+  // Newton steps slightly but does not change the answer.
   double primal_regularization = 1e-10;
   double dual_regularization = 1e-8;
-  int refinement_steps = 1;
   // Once the duals (or x) grow past 1e4, a ray whose residual relative to
   // its size is below this, with a strictly improving objective, certifies
   // primal (or dual) infeasibility.
