@@ -281,6 +281,7 @@ struct Attempt {
 sco::ScoOptions PlanningScoOptions() {
   sco::ScoOptions options;
   options.ftol = 3e-2;
+  options.initial_trust_region = 0.4;
   options.penalty_dominance_stop = 100;
   options.qp.eps_abs = 1e-6;
   options.qp.eps_rel = 1e-6;

@@ -89,15 +89,19 @@ enum class InitKind {
   kMultiInit,     // a portfolio: straight line, then start-waypoint-goal paths (Sec. VIII)
 };
 
-// The SCO settings of a plan: ScoOptions' (the paper's) except three measured
-// on the MotionBenchMaker Panda problems (70 of them, 10 per scene): stop
-// polishing once a convexification promises less than 3% of the merit (the
-// collisions are resolved in the first few iterations; the remaining ones
-// shortened paths by ~1% at 1.6x the time), and QP tolerances of 1e-6
-// instead of 1e-9, which the ratio test does not need (same successes, ~30%
-// less time in one run); and no penalty rounds once the penalty is 100x the
-// cost (an arm stuck through an obstacle: 20% fewer iterations, the same
-// successes).
+// The SCO settings of a plan: ScoOptions' (the paper's) except four measured
+// on the MotionBenchMaker Panda problems:
+// - stop polishing once a convexification promises less than 3% of the merit
+//   (the collisions are resolved in the first few iterations; the remaining
+//   ones shortened paths by ~1% at 1.6x the time);
+// - QP tolerances of 1e-6 instead of 1e-9, which the ratio test does not need
+//   (same successes, ~30% less time in one run);
+// - no penalty rounds once the penalty is 100x the cost (an arm stuck through
+//   an obstacle: 20% fewer iterations, the same successes);
+// - an initial trust region of 0.4 rad instead of 0.1: a straight line
+//   through an obstacle has to move about that far to clear it, and the ratio
+//   test shrinks the box where the linearization is poor (all 350 problems:
+//   17% fewer SCO iterations, 1% longer paths, no lost successes).
 sco::ScoOptions PlanningScoOptions();
 
 struct PlanRequest {
@@ -107,8 +111,10 @@ struct PlanRequest {
   Eigen::VectorXd start;
   Eigen::VectorXd fixed_positions;
   Goal goal;
-  // Number of waypoints T including start and goal.
-  int num_steps = 20;
+  // Number of waypoints T including start and goal. 11 is the paper's arm
+  // setting (Sec. VI-A); swept collision keeps the segments between them
+  // safe, so more waypoints buy flexibility, not safety.
+  int num_steps = 11;
   double joint_velocity_coeff = 1.0;      // Eq. 2: sum of squared displacements
   double joint_acceleration_coeff = 0.0;  // sum of squared second differences
   // Per-DOF cap on |q(t+1) - q(t)| derived from velocity limits; <= 0 disables.

@@ -176,6 +176,11 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   auto request = LoadMbmRequest(**model, dir, "0002");
   ASSERT_TRUE(request.ok()) << request.status();
   request->init = InitKind::kStraightLine;
+  // 20 waypoints and the paper's 0.1 rad trust region, the settings under
+  // which this problem shows the phantom (with the planner's defaults both
+  // modes now solve it).
+  request->num_steps = 20;
+  request->sco.initial_trust_region = 0.1;
   ASSERT_FALSE(request->collision.swept_self_collision);
   Planner planner(*model);
   auto at_waypoints = planner.Plan(*scene, *request);
