@@ -52,7 +52,7 @@ struct Outcome {
   std::string scene, problem, planner;
   bool success = false, collision_free = false;
   double time_s = 0, validate_time_s = 0, path_length_rad = 0;
-  int iterations = 0;
+  int iterations = 0, qp_solves = 0;
   std::string termination;
   std::optional<std::string> error;
   double goal_error = 0;
@@ -137,6 +137,7 @@ json ToJson(const Outcome& o) {
             {"validate_time_s", o.validate_time_s},
             {"path_length_rad", o.path_length_rad},
             {"iterations", o.iterations},
+            {"qp_solves", o.qp_solves},
             {"termination", o.termination},
             {"goal_error", o.goal_error},
             {"inits_tried", o.inits_tried}};
@@ -285,6 +286,7 @@ class Runner {
     o->validate_time_s = r.validate_time.count();
     o->path_length_rad = r.path_length_rad;
     o->iterations = r.iterations;
+    o->qp_solves = r.qp_solves;
     o->goal_error = r.goal_error;
     o->inits_tried = r.inits_tried;
     if (r.first_contact) {
