@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -52,6 +53,9 @@ struct Outcome {
   std::string scene, problem, planner;
   bool success = false, collision_free = false;
   double time_s = 0, validate_time_s = 0, path_length_rad = 0;
+  // Process CPU time of the plan call: unlike time_s, immune to the
+  // preemption of a shared machine (with --threads 1 it is the plan's).
+  double cpu_time_s = 0;
   int iterations = 0, qp_solves = 0;
   std::string termination;
   std::optional<std::string> error;
@@ -134,6 +138,7 @@ json ToJson(const Outcome& o) {
             {"success", o.success},
             {"collision_free", o.collision_free},
             {"time_s", o.time_s},
+            {"cpu_time_s", o.cpu_time_s},
             {"validate_time_s", o.validate_time_s},
             {"path_length_rad", o.path_length_rad},
             {"iterations", o.iterations},
@@ -166,11 +171,14 @@ json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::stri
   for (const std::string& scene : all_scenes) {
     for (const std::string& planner : planners) {
       int count = 0, successes = 0;
-      std::vector<double> times, lengths, normalized;
+      std::vector<double> times, cpu_times, lengths, normalized;
       for (const Outcome& o : outcomes) {
         if (o.planner != planner || (scene != "all" && o.scene != scene)) continue;
         ++count;
-        if (!o.error) times.push_back(o.time_s);
+        if (!o.error) {
+          times.push_back(o.time_s);
+          cpu_times.push_back(o.cpu_time_s);
+        }
         if (!o.success) continue;
         ++successes;
         lengths.push_back(o.path_length_rad);
@@ -186,6 +194,9 @@ json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::stri
       row["median_time_s"] = times.empty() ? 0.0 : Percentile(times, 0.5);
       row["mean_time_s"] = Mean(times);
       row["p95_time_s"] = times.empty() ? 0.0 : Percentile(times, 0.95);
+      row["median_cpu_time_s"] = cpu_times.empty() ? 0.0 : Percentile(cpu_times, 0.5);
+      row["mean_cpu_time_s"] = Mean(cpu_times);
+      row["p95_cpu_time_s"] = cpu_times.empty() ? 0.0 : Percentile(cpu_times, 0.95);
       rows.push_back(std::move(row));
     }
   }
@@ -261,9 +272,14 @@ class Runner {
     TRAJOPT_ASSIGN_OR_RETURN(planning::PlanRequest request,
                              io::ToPlanRequest(mpr, *model_, p.request_file.filename().string()));
     request.threads = threads_;
+    const std::clock_t cpu_start = std::clock();
+    auto cpu_seconds = [&] {
+      return static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    };
     if (planner == kRrtConnect) {
       TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r,
                                rrt_connect_->Plan(scene, request, rrt_options_));
+      o->cpu_time_s = cpu_seconds();
       Fill(r.plan, o);
       o->termination = r.status;
       o->ompl = json{{"solve_time_s", r.solve_time.count()},
@@ -274,6 +290,7 @@ class Runner {
     request.init =
         planner == kTrajOpt ? planning::InitKind::kStraightLine : planning::InitKind::kMultiInit;
     TRAJOPT_ASSIGN_OR_RETURN(planning::PlanResult r, trajopt_.Plan(scene, request));
+    o->cpu_time_s = cpu_seconds();
     Fill(r, o);
     o->termination = sco::ToString(r.termination);
     return Status();
