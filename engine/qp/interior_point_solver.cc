@@ -96,8 +96,8 @@ struct InteriorPointSolver::Impl {
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
   SparseMatrix Kp;
   VectorXd kp_base;                // P, the regularizations and E
-  std::vector<int> scatter_start;  // per G row, into scatter_index / scatter_coef
-  std::vector<int> scatter_index;  // index into Kp's values
+  std::vector<int> scatter_row;    // the G row of each term g_ri g_rj
+  std::vector<int> scatter_index;  // where it lands in Kp's values
   std::vector<double> scatter_coef;
 
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
@@ -169,31 +169,59 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   const int me = static_cast<int>(E.rows());
   const int size = n + me;
   const double dx = settings.primal_regularization, de = settings.dual_regularization;
-  // Structural entries (lower triangle): P, G'G, the diagonal, E, -de I.
-  std::vector<Eigen::Triplet<double>> t;
-  for (int c = 0; c < P.outerSize(); ++c) {
-    for (SparseMatrix::InnerIterator it(P, c); it; ++it) {
-      if (it.row() >= it.col()) t.emplace_back(it.row(), it.col(), it.value());
-    }
-  }
   const RowMajorMatrix Gr = G;
-  for (int r = 0; r < Gr.rows(); ++r) {
-    for (RowMajorMatrix::InnerIterator a(Gr, r); a; ++a) {
-      for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) {
-        if (a.col() >= c.col()) t.emplace_back(a.col(), c.col(), 0.0);
+  // K's lower triangle column by column, each column's rows collected with a
+  // marker and sorted: rows i >= j where the diagonal, P, G'G or E put an
+  // entry. The G'G terms of column j are recorded as they are found, with
+  // the position of their entry in K.
+  std::vector<int> outer(size + 1, 0), inner;
+  std::vector<double> base;
+  std::vector<int> mark(size, -1), position(size);
+  scatter_row.clear();
+  scatter_index.clear();
+  scatter_coef.clear();
+  for (int j = 0; j < n; ++j) {
+    const int begin = static_cast<int>(inner.size());
+    auto add = [&](int i) {
+      if (mark[i] == j) return;
+      mark[i] = j;
+      inner.push_back(i);
+    };
+    add(j);
+    for (SparseMatrix::InnerIterator it(P, j); it; ++it) {
+      if (it.row() >= j) add(static_cast<int>(it.row()));
+    }
+    for (SparseMatrix::InnerIterator g(G, j); g; ++g) {
+      for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
+        if (c.col() >= j) add(static_cast<int>(c.col()));
       }
     }
-  }
-  for (int i = 0; i < n; ++i) t.emplace_back(i, i, dx);
-  for (int c = 0; c < E.outerSize(); ++c) {
-    for (SparseMatrix::InnerIterator it(E, c); it; ++it) {
-      t.emplace_back(n + static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
+    for (SparseMatrix::InnerIterator it(E, j); it; ++it) add(n + static_cast<int>(it.row()));
+    std::sort(inner.begin() + begin, inner.end());
+    for (int k = begin; k < static_cast<int>(inner.size()); ++k) position[inner[k]] = k;
+    base.resize(inner.size(), 0.0);
+    base[position[j]] += dx;
+    for (SparseMatrix::InnerIterator it(P, j); it; ++it) {
+      if (it.row() >= j) base[position[it.row()]] += it.value();
     }
+    for (SparseMatrix::InnerIterator it(E, j); it; ++it) base[position[n + it.row()]] += it.value();
+    for (SparseMatrix::InnerIterator g(G, j); g; ++g) {
+      for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
+        if (c.col() < j) continue;
+        scatter_row.push_back(static_cast<int>(g.row()));
+        scatter_index.push_back(position[c.col()]);
+        scatter_coef.push_back(g.value() * c.value());
+      }
+    }
+    outer[j + 1] = static_cast<int>(inner.size());
   }
-  for (int i = 0; i < me; ++i) t.emplace_back(n + i, n + i, -de);
-  SparseMatrix K(size, size);
-  K.setFromTriplets(t.begin(), t.end());
-  K.makeCompressed();
+  for (int j = n; j < size; ++j) {  // the equality duals: -de on the diagonal
+    inner.push_back(j);
+    base.push_back(-de);
+    outer[j + 1] = static_cast<int>(inner.size());
+  }
+  const Eigen::Map<const SparseMatrix> K(size, size, static_cast<int>(inner.size()), outer.data(),
+                                         inner.data(), base.data());
 
   // The AMD ordering, and where each entry of K lands in Kp: permute a copy
   // of K whose values are the entries' own indices (exact in a double).
@@ -211,37 +239,16 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   std::vector<int> to_kp(K.nonZeros());
   for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
   kp_base.resize(Kp.nonZeros());
-  for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = K.valuePtr()[k];
-
-  // Where each g_ri g_rj lands in Kp's values.
-  auto index_of = [&](int row, int col) {
-    const int* begin = K.innerIndexPtr() + K.outerIndexPtr()[col];
-    const int* end = K.innerIndexPtr() + K.outerIndexPtr()[col + 1];
-    return to_kp[std::lower_bound(begin, end, row) - K.innerIndexPtr()];
-  };
-  scatter_start.assign(1, 0);
-  scatter_index.clear();
-  scatter_coef.clear();
-  for (int r = 0; r < Gr.rows(); ++r) {
-    for (RowMajorMatrix::InnerIterator a(Gr, r); a; ++a) {
-      for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) {
-        if (a.col() < c.col()) continue;
-        scatter_index.push_back(index_of(static_cast<int>(a.col()), static_cast<int>(c.col())));
-        scatter_coef.push_back(a.value() * c.value());
-      }
-    }
-    scatter_start.push_back(static_cast<int>(scatter_index.size()));
-  }
+  for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = base[k];
+  for (int& index : scatter_index) index = to_kp[index];
   ldlt.analyzePattern(Kp);
 }
 
 void InteriorPointSolver::Impl::SetKktValues(const VectorXd& w) {
   double* values = Kp.valuePtr();
   std::copy(kp_base.data(), kp_base.data() + kp_base.size(), values);
-  for (int r = 0; r + 1 < static_cast<int>(scatter_start.size()); ++r) {
-    for (int k = scatter_start[r]; k < scatter_start[r + 1]; ++k) {
-      values[scatter_index[k]] += w[r] * scatter_coef[k];
-    }
+  for (size_t k = 0; k < scatter_index.size(); ++k) {
+    values[scatter_index[k]] += w[scatter_row[k]] * scatter_coef[k];
   }
 }
 
