@@ -85,13 +85,32 @@ struct InteriorPointSolver::Impl {
   std::vector<char> kinds;          // row kinds of the current split (see Split)
   bool split_ready = false;
 
-  // K = [P + G'WG + dx I, E'; E, -de I] keeps one sparsity pattern while the
-  // row kinds do not change (every trust-region step). It is stored already
-  // permuted by its AMD ordering (Kp = perm K perm', upper triangle), which
-  // is computed once per pattern: Eigen's LDL' then factorizes Kp in place
-  // instead of permuting a copy of K at every Newton step. Its values are
-  // base + sum_r w_r * (g_ri g_rj), scattered through precomputed indices,
-  // so a Newton step costs no sparse products.
+  // Variables eliminated from the KKT system before factorizing: those with
+  // no P entry and no equality row that share at most one multi-variable G
+  // row, and no such row with another eliminated variable (the l1 slacks of
+  // SCO: t >= 0, t >= a'x + b). Each one's K column is its diagonal d_j plus
+  // c_j g_r,kept for its row r, so it folds into the kept system as a row
+  // weight w_r - c_j^2 / d_j (a Schur complement, exact), and is recovered
+  // after the solve. On trajectory QPs this halves the KKT dimension.
+  struct Eliminated {
+    int var = 0;
+    int row = -1;  // its multi-variable G row, or -1 (bounds only)
+    double g = 0;  // G(row, var)
+  };
+  std::vector<Eliminated> eliminated;
+  std::vector<int> kept_of;    // variable -> index among the kept ones, or -1
+  std::vector<int> kept_vars;  // kept index -> variable
+  RowMajorMatrix Gr;           // G by rows
+  VectorXd elim_d, elim_c;     // d_j and c_j = w_r g_rj of the current weights
+  VectorXd row_weight;         // w with the eliminations folded in
+
+  // K = [P + G'WG + dx I, E'; E, -de I] over the kept variables keeps one
+  // sparsity pattern while the row kinds do not change (every trust-region
+  // step). It is stored already permuted by its AMD ordering (Kp = perm K
+  // perm', upper triangle), which is computed once per pattern: Eigen's LDL'
+  // then factorizes Kp in place instead of permuting a copy of K at every
+  // Newton step. Its values are base + sum_r w_r * (g_ri g_rj), scattered
+  // through precomputed indices, so a Newton step costs no sparse products.
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
   SparseMatrix Kp;
@@ -103,8 +122,12 @@ struct InteriorPointSolver::Impl {
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
   // rebuilds E, G and the KKT pattern only when the row kinds changed.
   void Split();
+  void ChooseEliminated();
   void BuildKktPattern();
-  void SetKktValues(const VectorXd& w);
+  // Factorizes K for the weights w = z / s; false when LDL' fails.
+  bool Factorize(const VectorXd& w);
+  // Solves K v = rhs (v and rhs over all variables and the equality duals).
+  VectorXd KktSolve(const VectorXd& rhs) const;
   void Run();
 };
 
@@ -165,22 +188,49 @@ void InteriorPointSolver::Impl::Split() {
   BuildKktPattern();
 }
 
+void InteriorPointSolver::Impl::ChooseEliminated() {
+  Gr = G;
+  eliminated.clear();
+  kept_of.assign(n, -1);
+  kept_vars.clear();
+  std::vector<char> row_taken(G.rows(), 0);
+  for (int j = 0; j < n; ++j) {
+    bool eliminate = P.col(j).nonZeros() == 0 && E.col(j).nonZeros() == 0;
+    Eliminated e{j, -1, 0.0};
+    for (SparseMatrix::InnerIterator g(G, j); g && eliminate; ++g) {
+      if (Gr.row(g.row()).nonZeros() == 1) continue;  // a bound of x_j
+      eliminate = e.row < 0 && !row_taken[g.row()];
+      e.row = static_cast<int>(g.row());
+      e.g = g.value();
+    }
+    if (eliminate) {
+      if (e.row >= 0) row_taken[e.row] = 1;
+      eliminated.push_back(e);
+    } else {
+      kept_of[j] = static_cast<int>(kept_vars.size());
+      kept_vars.push_back(j);
+    }
+  }
+}
+
 void InteriorPointSolver::Impl::BuildKktPattern() {
+  ChooseEliminated();
   const int me = static_cast<int>(E.rows());
-  const int size = n + me;
+  const int nk = static_cast<int>(kept_vars.size());
+  const int size = nk + me;
   const double dx = settings.primal_regularization, de = settings.dual_regularization;
-  const RowMajorMatrix Gr = G;
   // K's lower triangle column by column, each column's rows collected with a
   // marker and sorted: rows i >= j where the diagonal, P, G'G or E put an
   // entry. The G'G terms of column j are recorded as they are found, with
-  // the position of their entry in K.
+  // the position of their entry in K. Rows and columns are kept indices.
   std::vector<int> outer(size + 1, 0), inner;
   std::vector<double> base;
   std::vector<int> mark(size, -1), position(size);
   scatter_row.clear();
   scatter_index.clear();
   scatter_coef.clear();
-  for (int j = 0; j < n; ++j) {
+  for (int j = 0; j < nk; ++j) {
+    const int var = kept_vars[j];
     const int begin = static_cast<int>(inner.size());
     auto add = [&](int i) {
       if (mark[i] == j) return;
@@ -188,34 +238,36 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
       inner.push_back(i);
     };
     add(j);
-    for (SparseMatrix::InnerIterator it(P, j); it; ++it) {
-      if (it.row() >= j) add(static_cast<int>(it.row()));
+    for (SparseMatrix::InnerIterator it(P, var); it; ++it) {
+      if (it.row() >= var) add(kept_of[it.row()]);
     }
-    for (SparseMatrix::InnerIterator g(G, j); g; ++g) {
+    for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
       for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
-        if (c.col() >= j) add(static_cast<int>(c.col()));
+        if (c.col() >= var && kept_of[c.col()] >= 0) add(kept_of[c.col()]);
       }
     }
-    for (SparseMatrix::InnerIterator it(E, j); it; ++it) add(n + static_cast<int>(it.row()));
+    for (SparseMatrix::InnerIterator it(E, var); it; ++it) add(nk + static_cast<int>(it.row()));
     std::sort(inner.begin() + begin, inner.end());
     for (int k = begin; k < static_cast<int>(inner.size()); ++k) position[inner[k]] = k;
     base.resize(inner.size(), 0.0);
     base[position[j]] += dx;
-    for (SparseMatrix::InnerIterator it(P, j); it; ++it) {
-      if (it.row() >= j) base[position[it.row()]] += it.value();
+    for (SparseMatrix::InnerIterator it(P, var); it; ++it) {
+      if (it.row() >= var) base[position[kept_of[it.row()]]] += it.value();
     }
-    for (SparseMatrix::InnerIterator it(E, j); it; ++it) base[position[n + it.row()]] += it.value();
-    for (SparseMatrix::InnerIterator g(G, j); g; ++g) {
+    for (SparseMatrix::InnerIterator it(E, var); it; ++it) {
+      base[position[nk + it.row()]] += it.value();
+    }
+    for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
       for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
-        if (c.col() < j) continue;
+        if (c.col() < var || kept_of[c.col()] < 0) continue;
         scatter_row.push_back(static_cast<int>(g.row()));
-        scatter_index.push_back(position[c.col()]);
+        scatter_index.push_back(position[kept_of[c.col()]]);
         scatter_coef.push_back(g.value() * c.value());
       }
     }
     outer[j + 1] = static_cast<int>(inner.size());
   }
-  for (int j = n; j < size; ++j) {  // the equality duals: -de on the diagonal
+  for (int j = nk; j < size; ++j) {  // the equality duals: -de on the diagonal
     inner.push_back(j);
     base.push_back(-de);
     outer[j + 1] = static_cast<int>(inner.size());
@@ -244,12 +296,59 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   ldlt.analyzePattern(Kp);
 }
 
-void InteriorPointSolver::Impl::SetKktValues(const VectorXd& w) {
+bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
+  row_weight = w;
+  elim_d.resize(static_cast<Eigen::Index>(eliminated.size()));
+  elim_c.resize(elim_d.size());
+  for (size_t i = 0; i < eliminated.size(); ++i) {
+    const Eliminated& e = eliminated[i];
+    double d = settings.primal_regularization;
+    for (SparseMatrix::InnerIterator g(G, e.var); g; ++g) d += w[g.row()] * g.value() * g.value();
+    elim_d[i] = d;
+    elim_c[i] = e.row < 0 ? 0.0 : w[e.row] * e.g;
+    if (e.row >= 0) row_weight[e.row] -= elim_c[i] * elim_c[i] / d;
+  }
   double* values = Kp.valuePtr();
   std::copy(kp_base.data(), kp_base.data() + kp_base.size(), values);
   for (size_t k = 0; k < scatter_index.size(); ++k) {
-    values[scatter_index[k]] += w[scatter_row[k]] * scatter_coef[k];
+    values[scatter_index[k]] += row_weight[scatter_row[k]] * scatter_coef[k];
   }
+  ldlt.factorize(Kp);
+  return ldlt.info() == Eigen::Success;
+}
+
+VectorXd InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs) const {
+  const int nk = static_cast<int>(kept_vars.size());
+  const Eigen::Index me = rhs.size() - n;
+  // Row r's kept part dotted with a kept-space vector.
+  auto row_dot = [&](int r, const VectorXd& v) {
+    double sum = 0;
+    for (RowMajorMatrix::InnerIterator it(Gr, r); it; ++it) {
+      if (kept_of[it.col()] >= 0) sum += it.value() * v[kept_of[it.col()]];
+    }
+    return sum;
+  };
+  VectorXd reduced(nk + me);
+  for (int k = 0; k < nk; ++k) reduced[k] = rhs[kept_vars[k]];
+  reduced.tail(me) = rhs.tail(me);
+  for (size_t i = 0; i < eliminated.size(); ++i) {
+    const Eliminated& e = eliminated[i];
+    if (e.row < 0) continue;
+    const double f = elim_c[i] * rhs[e.var] / elim_d[i];
+    for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
+      if (kept_of[it.col()] >= 0) reduced[kept_of[it.col()]] -= f * it.value();
+    }
+  }
+  const VectorXd solved = perm.inverse() * ldlt.solve(VectorXd(perm * reduced));
+  VectorXd v(rhs.size());
+  for (int k = 0; k < nk; ++k) v[kept_vars[k]] = solved[k];
+  v.tail(me) = solved.tail(me);
+  for (size_t i = 0; i < eliminated.size(); ++i) {
+    const Eliminated& e = eliminated[i];
+    const double coupling = e.row < 0 ? 0.0 : elim_c[i] * row_dot(e.row, solved);
+    v[e.var] = (rhs[e.var] - coupling) / elim_d[i];
+  }
+  return v;
 }
 
 void InteriorPointSolver::Impl::Run() {
@@ -263,16 +362,6 @@ void InteriorPointSolver::Impl::Run() {
 
   VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
   VectorXd s, z;
-  // Solves K v = rhs through the permuted factorization.
-  auto kkt_solve = [&](const VectorXd& rhs) {
-    return VectorXd(perm.inverse() * ldlt.solve(VectorXd(perm * rhs)));
-  };
-  auto factorize = [&](const VectorXd& w) {
-    SetKktValues(w);
-    ldlt.factorize(Kp);
-    return ldlt.info() == Eigen::Success;
-  };
-
   // Start (as CVXOPT's coneqp): the solution of the W = I system minimizes
   // 0.5 x'Px + q'x + 0.5 |Gx - h|^2 subject to Ex = b, and z = Gx - h then
   // balances the cost gradient (Px + q + E'y + G'z = 0), so the duals start
@@ -280,14 +369,14 @@ void InteriorPointSolver::Impl::Run() {
   // climbing there over many Newton steps. s = -z; each is shifted into the
   // positive orthant when it is not strictly inside.
   {
-    if (!factorize(VectorXd::Ones(mi))) {
+    if (!Factorize(VectorXd::Ones(mi))) {
       sol.status = QpStatus::kIterationLimit;
       return;
     }
     VectorXd rhs(n + me);
     rhs.head(n) = -q + Gt * h;
     rhs.tail(me) = b;
-    const VectorXd v = kkt_solve(rhs);
+    const VectorXd v = KktSolve(rhs);
     x = v.head(n);
     y = v.tail(me);
     z = G * x - h;
@@ -345,13 +434,13 @@ void InteriorPointSolver::Impl::Run() {
     }
 
     const VectorXd w = z.cwiseQuotient(s);
-    if (!factorize(w)) break;
+    if (!Factorize(w)) break;
     VectorXd dx, dy, dz, ds;
     auto direction = [&](const VectorXd& r_c) {
       VectorXd rhs(n + me);
       rhs.head(n) = -r_d - Gt * (w.cwiseProduct(r_i) - r_c.cwiseQuotient(s));
       rhs.tail(me) = -r_e;
-      const VectorXd v = kkt_solve(rhs);
+      const VectorXd v = KktSolve(rhs);
       dx = v.head(n);
       dy = v.tail(me);
       dz = w.cwiseProduct(G * dx + r_i) - r_c.cwiseQuotient(s);
