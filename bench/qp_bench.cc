@@ -11,6 +11,15 @@
 namespace trajopt::qp {
 namespace {
 
+// The accuracy the SCO issue asks of subproblems (residuals <= 1e-6
+// relative), which is also what engine/planning solves with.
+InteriorPointSettings BenchSettings() {
+  InteriorPointSettings settings;
+  settings.eps_abs = 1e-6;
+  settings.eps_rel = 1e-6;
+  return settings;
+}
+
 // Newton iterations and the solved fraction, averaged over the timed solves.
 void ReportCounters(double iterations, double solved, benchmark::State* state) {
   state->counters["newton_iterations"] =
@@ -26,7 +35,7 @@ void BM_TrajectoryQpCold(benchmark::State& state) {
   double iterations = 0, solved = 0;
   for (auto _ : state) {
     InteriorPointSolver solver;
-    if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
+    if (!solver.Setup(qp, BenchSettings()).ok()) state.SkipWithError("setup failed");
     const QpSolution& sol = solver.Solve();
     iterations += sol.iterations;
     solved += sol.status == QpStatus::kSolved;
@@ -41,7 +50,7 @@ void BM_TrajectoryQpWarmBoundsUpdate(benchmark::State& state) {
   Eigen::VectorXd l_small = qp.l, u_small = qp.u;
   testing::ScaleTrustRegion(shape, 0.5, &l_small, &u_small);
   InteriorPointSolver solver;
-  if (!solver.Setup(qp).ok()) state.SkipWithError("setup failed");
+  if (!solver.Setup(qp, BenchSettings()).ok()) state.SkipWithError("setup failed");
   solver.Solve();
   bool small = false;
   double iterations = 0, solved = 0;
