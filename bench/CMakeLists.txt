@@ -24,4 +24,6 @@ target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io C
                       nlohmann_json::nlohmann_json trajopt_warnings)
 trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
 trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib trajopt_client trajopt_io)
+# It plans the demo robot, which building trajopt-server copies beside the binaries.
+add_dependencies(server_bench trajopt-server)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)

@@ -15,6 +15,8 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -35,7 +37,12 @@ namespace v1 = trajopt::v1;
 // models, copied there when trajopt-server is built).
 std::string DemoDir() {
   const auto exe = std::filesystem::read_symlink("/proc/self/exe");
-  return (exe.parent_path().parent_path() / "share/trajopt/models/demo_arm/").string();
+  const auto dir = exe.parent_path().parent_path() / "share/trajopt/models/demo_arm/";
+  if (!std::filesystem::is_directory(dir)) {
+    std::fprintf(stderr, "server_bench: %s is missing; build trajopt-server first\n", dir.c_str());
+    std::exit(2);
+  }
+  return dir.string();
 }
 
 struct Service {
