@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdio>
-#include <cstdlib>
 #include <utility>
 
 #include <LinearMath/btAabbUtil2.h>
-#include <libqhull_r/qhull_ra.h>
+
+#include "engine/common/qhull.h"
 
 namespace trajopt::collision {
 namespace {
@@ -18,49 +17,23 @@ struct VertexGraph {
 };
 
 // The vertices of the hull of `points` and the edges of its triangulated
-// facets (qhull "Qt"; the diagonals of a flat face are edges too, which the
-// climb does not mind). Empty when qhull fails, which validated shapes do not.
+// facets (the diagonals of a flat face are edges too, which the climb does
+// not mind). Empty when qhull fails, which validated shapes do not.
 VertexGraph HullGraph(const std::vector<Eigen::Vector3d>& points) {
-  std::vector<coordT> coords;
-  coords.reserve(points.size() * 3);
-  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
-
-  // qhull reports into a stream; the fallback (a scan) needs no message.
-  char* err_text = nullptr;
-  size_t err_size = 0;
-  FILE* err_file = open_memstream(&err_text, &err_size);
-  qhT qh_storage;
-  qhT* qh = &qh_storage;
-  qh_zero(qh, err_file);
-  char options[] = "qhull Qt";
-  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
-                                     /*ismalloc=*/False, options, nullptr, err_file);
   VertexGraph graph;
-  if (exit_code == 0) {
-    std::vector<int> index_of_point(points.size(), -1);
-    for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
-      index_of_point[qh_pointid(qh, vertex->point)] = static_cast<int>(graph.vertices.size());
-      graph.vertices.push_back(points[qh_pointid(qh, vertex->point)]);
-    }
-    for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
-      std::vector<int> corners;
-      vertexT *vertex, **vertexp;
-      FOREACHvertex_(facet->vertices) {
-        corners.push_back(index_of_point[qh_pointid(qh, vertex->point)]);
-      }
-      for (size_t i = 0; i < corners.size(); ++i) {
-        for (size_t j = i + 1; j < corners.size(); ++j) {
-          graph.edges.emplace_back(std::min(corners[i], corners[j]),
-                                   std::max(corners[i], corners[j]));
-        }
-      }
+  auto facets = QhullFacets(points, "link hull");
+  if (!facets.ok()) return graph;
+  std::vector<int> index_of_point(points.size(), -1);
+  for (int v : facets->vertices) {
+    index_of_point[v] = static_cast<int>(graph.vertices.size());
+    graph.vertices.push_back(points[v]);
+  }
+  for (const auto& t : facets->triangles) {
+    for (int a = 0; a < 3; ++a) {
+      const int i = index_of_point[t[a]], j = index_of_point[t[(a + 1) % 3]];
+      graph.edges.emplace_back(std::min(i, j), std::max(i, j));
     }
   }
-  qh_freeqhull(qh, !qh_ALL);
-  int cur_long = 0, tot_long = 0;
-  qh_memfreeshort(qh, &cur_long, &tot_long);
-  if (err_file != nullptr) std::fclose(err_file);
-  std::free(err_text);
   std::sort(graph.edges.begin(), graph.edges.end());
   graph.edges.erase(std::unique(graph.edges.begin(), graph.edges.end()), graph.edges.end());
   return graph;

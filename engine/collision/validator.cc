@@ -9,10 +9,8 @@
 #include <fcl/fcl.h>
 #include <fmt/format.h>
 
+#include "engine/common/qhull.h"
 #include "engine/kinematics/kinematics_state.h"
-
-// qhull's macros (qh, FORALLfacets) are global: keep them last.
-#include <libqhull_r/qhull_ra.h>
 
 namespace trajopt::collision {
 namespace {
@@ -35,40 +33,6 @@ GeometryPtr MakeBvh(const std::vector<Eigen::Vector3d>& vertices,
   bvh->addSubModel(points, faces);
   bvh->endModel();
   return bvh;
-}
-
-// The triangles of the convex hull of `points` (qhull, triangulated output).
-StatusOr<std::vector<std::array<int, 3>>> HullTriangles(const std::vector<Eigen::Vector3d>& points,
-                                                        std::string_view what) {
-  std::vector<coordT> coords;
-  coords.reserve(points.size() * 3);
-  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
-  qhT qh_storage;
-  qhT* qh = &qh_storage;
-  qh_zero(qh, nullptr);
-  char options[] = "qhull Qt";
-  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
-                                     /*ismalloc=*/False, options, nullptr, nullptr);
-  std::vector<std::array<int, 3>> triangles;
-  if (exit_code == 0) {
-    for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
-      std::array<int, 3> t{};
-      int k = 0;
-      vertexT* vertex;
-      vertexT** vertexp;
-      FOREACHvertex_(facet->vertices) {
-        if (k < 3) t[k++] = qh_pointid(qh, vertex->point);
-      }
-      if (k == 3) triangles.push_back(t);
-    }
-  }
-  qh_freeqhull(qh, !qh_ALL);
-  int cur_long = 0, tot_long = 0;
-  qh_memfreeshort(qh, &cur_long, &tot_long);
-  if (exit_code != 0 || triangles.empty()) {
-    return InvalidArgument("DEGENERATE_MESH", fmt::format("{}: qhull found no hull", what));
-  }
-  return triangles;
 }
 
 // FCL geometry on the original shape: primitives as FCL primitives, meshes as
@@ -102,8 +66,8 @@ StatusOr<GeometryPtr> MakeFclGeometry(const Shape& shape, std::string_view what)
     return MakeBvh(mesh->triangles->vertices, mesh->triangles->triangles);
   }
   const auto& hull = *std::get<ConvexMesh>(shape).hull;
-  TRAJOPT_ASSIGN_OR_RETURN(auto triangles, HullTriangles(hull.vertices, what));
-  return MakeBvh(hull.vertices, triangles);
+  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(hull.vertices, what));
+  return MakeBvh(hull.vertices, facets.triangles);
 }
 
 double DeepestPenetration(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b) {

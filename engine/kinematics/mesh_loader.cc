@@ -14,9 +14,9 @@
 #include <assimp/scene.h>
 #include <fmt/format.h>
 #include <assimp/Importer.hpp>
-extern "C" {
-#include <libqhull_r/qhull_ra.h>
-}
+
+#include "engine/common/qhull.h"
+extern "C" {}
 
 namespace trajopt::kinematics {
 namespace {
@@ -123,43 +123,10 @@ std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector
 
 StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
                                        std::string_view what) {
-  if (points.size() < 4) {
-    return InvalidArgument(
-        "DEGENERATE_MESH",
-        fmt::format("{}: mesh needs at least 4 non-coplanar points, has {}", what, points.size()));
-  }
-  std::vector<coordT> coords;
-  coords.reserve(points.size() * 3);
-  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
-
-  char* err_text = nullptr;
-  size_t err_size = 0;
-  FILE* err_file = open_memstream(&err_text, &err_size);
-  qhT qh_storage;
-  qhT* qh = &qh_storage;
-  qh_zero(qh, err_file);
-  char options[] = "qhull";
-  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
-                                     /*ismalloc=*/False, options, nullptr, err_file);
+  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(points, what));
   ConvexHull hull;
-  if (exit_code == 0) {
-    for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
-      hull.vertices.emplace_back(vertex->point[0], vertex->point[1], vertex->point[2]);
-    }
-  }
-  qh_freeqhull(qh, !qh_ALL);
-  int cur_long = 0, tot_long = 0;
-  qh_memfreeshort(qh, &cur_long, &tot_long);
-  if (err_file != nullptr) std::fclose(err_file);
-  std::string qhull_message = err_text != nullptr ? std::string(err_text, err_size) : "";
-  std::free(err_text);
-  if (exit_code != 0) {
-    // qhull's first line names the problem ("QH6154 ... initial simplex is flat").
-    qhull_message = qhull_message.substr(0, qhull_message.find('\n'));
-    return InvalidArgument("DEGENERATE_MESH",
-                           fmt::format("{}: mesh needs at least 4 non-coplanar points (qhull: {})",
-                                       what, qhull_message));
-  }
+  hull.vertices.reserve(facets.vertices.size());
+  for (int v : facets.vertices) hull.vertices.push_back(points[v]);
   if (max_vertices > 0 && static_cast<int>(hull.vertices.size()) > max_vertices) {
     hull.vertices = FarthestPointSubset(hull.vertices, std::max(max_vertices, 4));
   }
