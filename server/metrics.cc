@@ -39,11 +39,16 @@ void Header(const std::string& name, const char* type, const char* help, std::st
   *out += fmt::format("# HELP {} {}\n# TYPE {} {}\n", name, help, name, type);
 }
 
+// A family of one unlabelled sample.
+void Single(const std::string& name, const char* type, const char* help, double value,
+            std::string* out) {
+  Header(name, type, help, out);
+  *out += fmt::format("{} {}\n", name, Number(value));
+}
+
 void Gauge(const std::string& name, const char* help, const std::function<double()>& read,
            std::string* out) {
-  if (!read) return;
-  Header(name, "gauge", help, out);
-  *out += fmt::format("{} {}\n", name, Number(read()));
+  if (read) Single(name, "gauge", help, read(), out);
 }
 
 // Process metrics as the official clients define them, from /proc.
@@ -128,11 +133,13 @@ void Metrics::CountRequest(const std::string& method, const std::string& code) {
   ++requests_[{method, code}];
 }
 
-void Metrics::ObservePlan(double duration_s, int iterations, const std::string& termination) {
+void Metrics::ObservePlan(double duration_s, int iterations, long long narrowphase_calls,
+                          const std::string& termination) {
   plan_duration_s_.Observe(duration_s);
   sco_iterations_.Observe(iterations);
   std::lock_guard lock(mu_);
   ++terminations_[termination];
+  collision_queries_ += static_cast<uint64_t>(narrowphase_calls);
 }
 
 std::chrono::milliseconds Metrics::RetryDelay() const {
@@ -156,6 +163,9 @@ std::string Metrics::Exposition() const {
       out += fmt::format("trajopt_plan_terminations_total{{termination=\"{}\"}} {}\n",
                          EscapeLabel(termination), count);
     }
+    Single("trajopt_collision_queries_total", "counter",
+           "Narrowphase collision pair computations made by plans (optimizer's Bullet checker).",
+           static_cast<double>(collision_queries_), &out);
     Gauge("trajopt_queue_depth", "Plan requests waiting for a worker.", gauges_.queue_depth, &out);
     Gauge("trajopt_busy_workers", "Workers running a plan.", gauges_.busy_workers, &out);
     Gauge("trajopt_workers", "Worker threads.", gauges_.workers, &out);
@@ -169,14 +179,12 @@ std::string Metrics::Exposition() const {
   sco_iterations_.Write("trajopt_sco_iterations", &out);
 
   const ProcessStats process = ReadProcessStats();
-  Header("process_cpu_seconds_total", "counter", "Total user and system CPU time spent in seconds.",
-         &out);
-  out += fmt::format("process_cpu_seconds_total {}\n", Number(process.cpu_seconds));
-  Header("process_resident_memory_bytes", "gauge", "Resident memory size in bytes.", &out);
-  out += fmt::format("process_resident_memory_bytes {}\n", Number(process.resident_bytes));
-  Header("process_start_time_seconds", "gauge",
-         "Start time of the process since unix epoch in seconds.", &out);
-  out += fmt::format("process_start_time_seconds {}\n", Number(process.start_time_s));
+  Single("process_cpu_seconds_total", "counter", "Total user and system CPU time spent in seconds.",
+         process.cpu_seconds, &out);
+  Single("process_resident_memory_bytes", "gauge", "Resident memory size in bytes.",
+         process.resident_bytes, &out);
+  Single("process_start_time_seconds", "gauge",
+         "Start time of the process since unix epoch in seconds.", process.start_time_s, &out);
   return out;
 }
 

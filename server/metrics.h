@@ -47,8 +47,10 @@ class Metrics {
   // One finished RPC: method is the short name ("Plan"), code the gRPC code
   // name ("OK", "INVALID_ARGUMENT").
   void CountRequest(const std::string& method, const std::string& code);
-  // One finished plan (any outcome the engine returned).
-  void ObservePlan(double duration_s, int iterations, const std::string& termination);
+  // One finished plan (any outcome the engine returned); narrowphase_calls
+  // is planning::PlanResult::narrowphase_calls, summed over its inits.
+  void ObservePlan(double duration_s, int iterations, long long narrowphase_calls,
+                   const std::string& termination);
 
   // The retry hint for RESOURCE_EXHAUSTED: the mean plan duration so far
   // (a slot frees about that often per worker), within [50 ms, 10 s].
@@ -60,6 +62,7 @@ class Metrics {
   mutable std::mutex mu_;
   std::map<std::pair<std::string, std::string>, uint64_t> requests_;  // (method, code)
   std::map<std::string, uint64_t> terminations_;
+  uint64_t collision_queries_ = 0;
   Gauges gauges_;
   Histogram plan_duration_s_;
   Histogram sco_iterations_;
