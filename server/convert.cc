@@ -518,6 +518,7 @@ void ToProto(const planning::PlanResult& result, v1::PlanResult* out) {
   out->set_message(result.message);
   out->set_iteration_count(result.iterations);
   out->set_qp_solve_count(result.qp_solves);
+  out->set_narrowphase_call_count(result.narrowphase_calls);
   out->set_init_count(result.inits_tried);
   for (const auto& [term, value] : result.violations) {
     v1::Violation* violation = out->add_violations();

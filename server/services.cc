@@ -255,7 +255,7 @@ class PlanSink {
       entry.termination = v1::Termination_Name(result->termination());
       entry.iterations = result->iteration_count();
       context_.metrics->ObservePlan(entry.duration.count(), result->iteration_count(),
-                                    narrowphase_calls_, entry.termination);
+                                    result->narrowphase_call_count(), entry.termination);
     }
     LogRequest(entry);
     context_.metrics->CountRequest(method_, entry.code);
@@ -264,9 +264,6 @@ class PlanSink {
 
  public:
   PlanInputs inputs_;
-  // The engine's count for the finished plan (the wire result has none),
-  // set by the worker before Complete.
-  long long narrowphase_calls_ = 0;
 
  protected:
   const ServiceContext& context_;
@@ -315,7 +312,6 @@ void RunPlan(PlanSink* sink, PlannerCache& planners) {
   }
   v1::PlanResult wire;
   ToProto(*result, &wire);
-  sink->narrowphase_calls_ = result->narrowphase_calls;
   auto* queue_time = wire.mutable_timings()->mutable_queue_time();
   const auto queued_ns =
       std::chrono::duration_cast<std::chrono::nanoseconds>(dequeued - inputs.received).count();
