@@ -2,10 +2,10 @@
 # TRAJOPT_BIN_DIR), the C++ client, a Python client and the Prometheus tools.
 add_library(trajopt_server_test_support STATIC server_process.cc)
 target_link_libraries(trajopt_server_test_support PUBLIC trajopt_client trajopt_test_support
-                      PkgConfig::HTTPLIB PRIVATE trajopt_warnings)
+                      PkgConfig::HTTPLIB PRIVATE trajopt_io trajopt_warnings)
 
 trajopt_test(service_test SOURCES service_test.cc
-             DEPS trajopt_server_test_support trajopt_io nlohmann_json::nlohmann_json)
+             DEPS trajopt_server_test_support nlohmann_json::nlohmann_json)
 trajopt_test(metrics_test SOURCES metrics_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
 # The tests start the binaries; build them with the tests.

@@ -16,7 +16,6 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
-#include "engine/io/moveit_yaml.h"
 #include "tests/server/server_process.h"
 
 namespace trajopt::testing {
@@ -34,16 +33,6 @@ std::string UrlEncode(const std::string& text) {
   return out;
 }
 
-// The value of the unlabelled sample `name`, or NaN when it is absent.
-double SampleValue(const std::string& exposition, const std::string& name) {
-  std::istringstream lines(exposition);
-  std::string line;
-  while (std::getline(lines, line)) {
-    if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
-  }
-  return std::numeric_limits<double>::quiet_NaN();
-}
-
 // promtool's verdict on an exposition: (exit status, its output).
 std::pair<int, std::string> Promtool(const std::string& metrics) {
   const std::string path = ::testing::TempDir() + "/trajopt-metrics-" + std::to_string(getpid());
@@ -51,32 +40,6 @@ std::pair<int, std::string> Promtool(const std::string& metrics) {
   auto verdict = RunCommand("promtool check metrics < " + path);
   std::filesystem::remove(path);
   return verdict;
-}
-
-// The demo problem (models/demo_arm) as a request against `client`'s server:
-// the robot registered (idempotent), the scene pushed, the MoveIt request
-// mapped onto the model as the CLI does.
-v1::PlanRequest DemoPlanRequest(client::Client& client) {
-  const DemoFiles demo = Demo();
-  v1::PlanRequest request;
-  auto robot_request = client::RobotRequestFromFiles(demo.urdf, demo.srdf);
-  EXPECT_TRUE(robot_request.ok()) << robot_request.status();
-  auto robot = client.RegisterRobot(*robot_request);
-  EXPECT_TRUE(robot.ok()) << robot.status();
-  auto scene = client.PushScene(demo.scene);
-  EXPECT_TRUE(scene.ok()) << scene.status();
-  auto source = kinematics::RobotSourceFromFiles(demo.urdf, demo.srdf);
-  EXPECT_TRUE(source.ok()) << source.status();
-  auto model = kinematics::RobotModel::Load(*source);
-  EXPECT_TRUE(model.ok()) << model.status();
-  auto motion = io::LoadMotionPlanRequestYaml(demo.request);
-  EXPECT_TRUE(motion.ok()) << motion.status();
-  auto plan = io::ToPlanRequest(*motion, **model, demo.request);
-  EXPECT_TRUE(plan.ok()) << plan.status();
-  client::ToProto(*plan, **model, &request);
-  request.set_robot_id(robot->robot_id());
-  request.mutable_scene()->set_scene_id(scene->scene_id());
-  return request;
 }
 
 class MetricsTest : public ::testing::Test {
@@ -114,14 +77,14 @@ TEST_F(MetricsTest, PromtoolAcceptsTheExpositionWithEveryFamily) {
 // The demo plan bends the arm around the shelf, so the optimizer's Bullet
 // checker computes contact pairs at every iteration.
 TEST_F(MetricsTest, APlanWithCollisionCountsItsNarrowphaseQueriesAndPromtoolStillAccepts) {
-  const v1::PlanRequest request = DemoPlanRequest(*client_);
+  const v1::PlanRequest request = RegisterDemo(*client_).request;
   ASSERT_FALSE(HasFailure());
   auto response = client_->Plan(request);
   ASSERT_TRUE(response.ok()) << response.status() << "\n" << server_->logs();
   EXPECT_TRUE(response->result().collision_free()) << response->result().message();
   const std::string metrics = HttpGet(server_->metrics_port(), "/metrics");
-  EXPECT_EQ(SampleValue(metrics, "trajopt_plan_duration_seconds_count"), 1) << metrics;
-  EXPECT_GT(SampleValue(metrics, "trajopt_collision_queries_total"), 0) << metrics;
+  EXPECT_EQ(MetricValue(metrics, "trajopt_plan_duration_seconds_count"), 1) << metrics;
+  EXPECT_GT(MetricValue(metrics, "trajopt_collision_queries_total"), 0) << metrics;
   auto [code, output] = Promtool(metrics);
   EXPECT_EQ(code, 0) << output;
 }

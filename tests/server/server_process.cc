@@ -12,9 +12,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
+#include <gtest/gtest.h>
+
+#include "engine/io/moveit_yaml.h"
 #include "tests/support/shared_data.h"
 
 // Last: httplib.h leaves macros behind that break Eigen headers.
@@ -142,6 +146,43 @@ std::pair<int, std::string> RunCommand(const std::string& command) {
   while (size_t n = fread(buffer, 1, sizeof(buffer), pipe)) output.append(buffer, n);
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+Problem Register(client::Client& client, const std::string& urdf, const std::string& srdf,
+                 const std::string& scene_yaml, const std::string& request_yaml) {
+  Problem problem;
+  auto robot_request = client::RobotRequestFromFiles(urdf, srdf);
+  EXPECT_TRUE(robot_request.ok()) << robot_request.status();
+  auto robot = client.RegisterRobot(*robot_request);
+  EXPECT_TRUE(robot.ok()) << robot.status();
+  problem.robot = *robot;
+  auto scene = client.PushScene(scene_yaml);
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  problem.scene = *scene;
+
+  auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
+  auto model = kinematics::RobotModel::Load(*source);
+  auto motion = io::LoadMotionPlanRequestYaml(request_yaml);
+  auto plan = io::ToPlanRequest(*motion, **model, request_yaml);
+  EXPECT_TRUE(plan.ok()) << plan.status();
+  client::ToProto(*plan, **model, &problem.request);
+  problem.request.set_robot_id(problem.robot.robot_id());
+  problem.request.mutable_scene()->set_scene_id(problem.scene.scene_id());
+  return problem;
+}
+
+Problem RegisterDemo(client::Client& client) {
+  const DemoFiles demo = Demo();
+  return Register(client, demo.urdf, demo.srdf, demo.scene, demo.request);
+}
+
+double MetricValue(const std::string& exposition, const std::string& name) {
+  std::istringstream lines(exposition);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
+  }
+  return std::numeric_limits<double>::quiet_NaN();
 }
 
 }  // namespace trajopt::testing

@@ -57,6 +57,23 @@ class ServerProcess {
   std::string log_path_;
 };
 
+// The robot, scene and plan request of one problem, registered on a server:
+// the MoveIt request mapped onto the model as the CLI does. Failures are
+// reported as test failures.
+struct Problem {
+  v1::Robot robot;
+  v1::Scene scene;
+  v1::PlanRequest request;
+};
+Problem Register(client::Client& client, const std::string& urdf, const std::string& srdf,
+                 const std::string& scene_yaml, const std::string& request_yaml);
+// The demo problem (models/demo_arm).
+Problem RegisterDemo(client::Client& client);
+
+// The value of the unlabelled sample `name` in a Prometheus exposition, or
+// NaN when it is absent.
+double MetricValue(const std::string& exposition, const std::string& name);
+
 // GET http://127.0.0.1:port/path; "" on failure.
 std::string HttpGet(int port, const std::string& path);
 

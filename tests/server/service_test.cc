@@ -14,7 +14,6 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
-#include "engine/io/moveit_yaml.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
 #include "tests/server/server_process.h"
@@ -25,42 +24,6 @@ namespace {
 
 using ::trajopt::client::Client;
 namespace v1 = ::trajopt::v1;
-
-// The robot, scene and plan request of one problem, registered on a server.
-struct Problem {
-  v1::Robot robot;
-  v1::Scene scene;
-  v1::PlanRequest request;
-};
-
-Problem Register(Client& client, const std::string& urdf, const std::string& srdf,
-                 const std::string& scene_yaml, const std::string& request_yaml) {
-  Problem problem;
-  auto robot_request = client::RobotRequestFromFiles(urdf, srdf);
-  EXPECT_TRUE(robot_request.ok()) << robot_request.status();
-  auto robot = client.RegisterRobot(*robot_request);
-  EXPECT_TRUE(robot.ok()) << robot.status();
-  problem.robot = *robot;
-  auto scene = client.PushScene(scene_yaml);
-  EXPECT_TRUE(scene.ok()) << scene.status();
-  problem.scene = *scene;
-
-  // Map the MoveIt request onto the model as the CLI does.
-  auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
-  auto model = kinematics::RobotModel::Load(*source);
-  auto motion = io::LoadMotionPlanRequestYaml(request_yaml);
-  auto plan = io::ToPlanRequest(*motion, **model, request_yaml);
-  EXPECT_TRUE(plan.ok()) << plan.status();
-  client::ToProto(*plan, **model, &problem.request);
-  problem.request.set_robot_id(problem.robot.robot_id());
-  problem.request.mutable_scene()->set_scene_id(problem.scene.scene_id());
-  return problem;
-}
-
-Problem RegisterDemo(Client& client) {
-  const DemoFiles demo = Demo();
-  return Register(client, demo.urdf, demo.srdf, demo.scene, demo.request);
-}
 
 // A plan that keeps a worker busy for a while: many waypoints and a
 // tolerance it cannot reach early.
@@ -88,15 +51,6 @@ bool Eventually(const std::function<bool()>& condition,
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return condition();
-}
-
-double MetricValue(const std::string& exposition, const std::string& sample) {
-  std::istringstream lines(exposition);
-  std::string line;
-  while (std::getline(lines, line)) {
-    if (line.rfind(sample + " ", 0) == 0) return std::stod(line.substr(sample.size() + 1));
-  }
-  return std::numeric_limits<double>::quiet_NaN();
 }
 
 class ServiceTest : public ::testing::Test {
