@@ -397,8 +397,11 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
   }
 
   TRAJOPT_ASSIGN_OR_RETURN(out.goal, GoalFromProto(request.goal(), group->dofs, model, what));
-  TRAJOPT_RETURN_IF_ERROR(CheckNumSteps(request.num_steps()));
-  out.num_steps = request.num_steps();
+  // 0 is proto3's unset: the planner's default (planning::PlanRequest).
+  if (request.num_steps() != 0) {
+    TRAJOPT_RETURN_IF_ERROR(CheckNumSteps(request.num_steps()));
+    out.num_steps = request.num_steps();
+  }
 
   const v1::Costs& costs = request.costs();
   TRAJOPT_RETURN_IF_ERROR(SetIfPresent(costs.has_joint_velocity_coeff(),

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
+#include "engine/planning/planner.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
 #include "tests/server/server_process.h"
@@ -142,6 +143,16 @@ TEST_F(ServiceTest, CancellingMidSolveFreesTheWorker) {
   auto next = client_->Plan(problem.request);
   EXPECT_TRUE(next.ok()) << next.status();
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));
+}
+
+TEST_F(ServiceTest, UnsetNumStepsPlansWithThePlannersDefault) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  problem.request.clear_num_steps();
+  auto response = client_->Plan(problem.request);
+  ASSERT_TRUE(response.ok()) << response.status();
+  EXPECT_TRUE(response->result().success()) << response->result().message();
+  EXPECT_EQ(response->result().trajectory().points_size(), planning::PlanRequest().num_steps);
 }
 
 TEST_F(ServiceTest, ShortDeadlineGivesDeadlineExceededAndFreesTheWorker) {
@@ -367,9 +378,9 @@ TEST_F(BadInputTest, UnknownGroupIsInvalidArgument) {
   EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("UNKNOWN_GROUP")));
 }
 
-TEST_F(BadInputTest, ZeroOrHugeNumStepsIsInvalidArgument) {
+TEST_F(BadInputTest, OneOrHugeNumStepsIsInvalidArgument) {
   v1::PlanRequest request = problem_.request;
-  request.set_num_steps(0);
+  request.set_num_steps(1);
   EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("NUM_STEPS_OUT_OF_RANGE")));
   request.set_num_steps(1'000'000);
   EXPECT_EQ(PlanError(request), std::make_pair(kInvalid, std::string("NUM_STEPS_OUT_OF_RANGE")));
