@@ -404,6 +404,12 @@ TEST_F(ReplicasTest, ClientRoundRobinEveryPlanSucceedsWhileAReplicaJoinsLateAndA
   auto late = StartReplica(models_.path());
   ASSERT_TRUE(late->ready());
   ASSERT_EQ(kill(late->pid(), SIGSTOP), 0);
+  // kill() returns before the process has stopped: on a loaded machine it
+  // could still answer the client's HTTP/2 handshake, become READY in
+  // round_robin and then hang the registrations. Wait until it is stopped.
+  int stop_status = 0;
+  ASSERT_EQ(waitpid(late->pid(), &stop_status, WUNTRACED), late->pid());
+  ASSERT_TRUE(WIFSTOPPED(stop_status));
   client::ClientOptions options;
   options.addresses = {early_[0]->address(), early_[1]->address(), late->address()};
   options.timeout = std::chrono::seconds(30);
