@@ -155,11 +155,19 @@ StatusOr<std::shared_ptr<const kinematics::RobotModel>> LoadPanda(const std::str
   return kinematics::RobotModel::Load(source);
 }
 
-StatusOr<PlanRequest> LoadMbmRequest(const kinematics::RobotModel& model, const std::string& dir,
-                                     const std::string& id) {
+// Problem `id` of a MotionBenchMaker scene folder: its scene and request.
+struct MbmCase {
+  collision::Scene scene;
+  PlanRequest request;
+};
+StatusOr<MbmCase> LoadMbmCase(const kinematics::RobotModel& model, const std::string& dir,
+                              const std::string& id) {
+  MbmCase c;
+  TRAJOPT_ASSIGN_OR_RETURN(c.scene, io::LoadPlanningSceneYaml(dir + "/scene" + id + ".yaml"));
   TRAJOPT_ASSIGN_OR_RETURN(io::MotionPlanRequest mpr,
                            io::LoadMotionPlanRequestYaml(dir + "/request" + id + ".yaml"));
-  return io::ToPlanRequest(mpr, model, "request" + id + ".yaml");
+  TRAJOPT_ASSIGN_OR_RETURN(c.request, io::ToPlanRequest(mpr, model, "request" + id + ".yaml"));
+  return c;
 }
 
 // The Panda's L-shaped link5 hull overlaps link7's when the wrist bends, and
@@ -171,10 +179,10 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
   auto model = LoadPanda(panda);
   ASSERT_TRUE(model.ok()) << model.status();
-  auto scene = io::LoadPlanningSceneYaml(dir + "/scene0002.yaml");
-  ASSERT_TRUE(scene.ok()) << scene.status();
-  auto request = LoadMbmRequest(**model, dir, "0002");
-  ASSERT_TRUE(request.ok()) << request.status();
+  auto problem = LoadMbmCase(**model, dir, "0002");
+  ASSERT_TRUE(problem.ok()) << problem.status();
+  const collision::Scene& scene = problem->scene;
+  PlanRequest* request = &problem->request;
   request->init = InitKind::kStraightLine;
   // 20 waypoints and the paper's 0.1 rad trust region, the settings under
   // which this problem shows the phantom (with the planner's defaults both
@@ -183,12 +191,12 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   request->sco.initial_trust_region = 0.1;
   ASSERT_FALSE(request->collision.swept_self_collision);
   Planner planner(*model);
-  auto at_waypoints = planner.Plan(*scene, *request);
+  auto at_waypoints = planner.Plan(scene, *request);
   ASSERT_TRUE(at_waypoints.ok()) << at_waypoints.status();
   EXPECT_TRUE(at_waypoints->success) << at_waypoints->message;
 
   request->collision.swept_self_collision = true;
-  auto swept = planner.Plan(*scene, *request);
+  auto swept = planner.Plan(scene, *request);
   ASSERT_TRUE(swept.ok()) << swept.status();
   EXPECT_FALSE(swept->success);
   EXPECT_GT(swept->violations.at("collision"), request->sco.constraint_tolerance);
@@ -202,12 +210,12 @@ TEST_P(MbmProblem, MultiInitPlanIsValidatedCollisionFree) {
   TRAJOPT_REQUIRE_SHARED(dir, std::string("benchmarks/mbm_panda/") + GetParam());
   auto model = LoadPanda(panda);
   ASSERT_TRUE(model.ok()) << model.status();
-  auto scene = io::LoadPlanningSceneYaml(dir + "/scene0001.yaml");
-  ASSERT_TRUE(scene.ok()) << scene.status();
-  auto request = LoadMbmRequest(**model, dir, "0001");
-  ASSERT_TRUE(request.ok()) << request.status();
+  auto problem = LoadMbmCase(**model, dir, "0001");
+  ASSERT_TRUE(problem.ok()) << problem.status();
+  const collision::Scene& scene = problem->scene;
+  PlanRequest* request = &problem->request;
   Planner planner(*model);
-  auto result = planner.Plan(*scene, *request);
+  auto result = planner.Plan(scene, *request);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_TRUE(result->success) << result->message << " inits " << result->inits_tried;
   EXPECT_TRUE(result->collision_free);
