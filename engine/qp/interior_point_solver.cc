@@ -21,13 +21,12 @@ constexpr double kRayMagnitude = 1e4;
 
 double InfNorm(const VectorXd& v) { return v.size() == 0 ? 0.0 : v.lpNorm<Eigen::Infinity>(); }
 
-// The largest step in (0, 1] keeping v + a dv >= 0.
-double MaxStep(const VectorXd& v, const VectorXd& dv) {
-  double a = 1.0;
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    if (dv[i] < 0) a = std::min(a, -v[i] / dv[i]);
-  }
-  return a;
+// The largest step in (0, 1] keeping v + a dv >= 0, for v > 0 with its
+// reciprocals `inv_v`: the smallest -dv_i / v_i, inverted, bounds it.
+double MaxStep(const VectorXd& inv_v, const VectorXd& dv) {
+  if (dv.size() == 0) return 1.0;
+  const double rate = -(dv.cwiseProduct(inv_v).minCoeff());
+  return rate > 1.0 ? 1.0 / rate : 1.0;
 }
 
 }  // namespace
@@ -112,7 +111,12 @@ struct InteriorPointSolver::Impl {
   // Newton step. Its values are base + sum_r w_r * (g_ri g_rj), scattered
   // through precomputed indices, so a Newton step costs no sparse products.
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
-  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+  std::vector<int> kkt_position;  // where row k of K (kept variables, then E rows) is in Kp
+  // Each eliminated variable's G row over the kept variables, as positions
+  // in Kp and coefficients (CSR; an empty range for a bounds-only one).
+  std::vector<int> elim_begin, elim_position;
+  std::vector<double> elim_value;
+  VectorXd kkt_work;  // KktSolve's right-hand side, in Kp's order
   SparseMatrix Kp;
   VectorXd kp_base;                // P, the regularizations and E
   std::vector<int> scatter_row;    // the G row of each term g_ri g_rj
@@ -127,7 +131,7 @@ struct InteriorPointSolver::Impl {
   // Factorizes K for the weights w = z / s; false when LDL' fails.
   bool Factorize(const VectorXd& w);
   // Solves K v = rhs (v and rhs over all variables and the equality duals).
-  VectorXd KktSolve(const VectorXd& rhs) const;
+  void KktSolve(const VectorXd& rhs, VectorXd* v);
   void Run();
 };
 
@@ -280,7 +284,22 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   const SparseMatrix full = K.selfadjointView<Eigen::Lower>();
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse;
   Eigen::AMDOrdering<int>()(full, inverse);
-  perm = inverse.inverse();
+  const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = inverse.inverse();
+  kkt_position.assign(perm.indices().data(), perm.indices().data() + size);
+  elim_begin.assign(1, 0);
+  elim_position.clear();
+  elim_value.clear();
+  for (const Eliminated& e : eliminated) {
+    if (e.row >= 0) {
+      for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
+        if (kept_of[it.col()] < 0) continue;
+        elim_position.push_back(kkt_position[kept_of[it.col()]]);
+        elim_value.push_back(it.value());
+      }
+    }
+    elim_begin.push_back(static_cast<int>(elim_position.size()));
+  }
+  kkt_work.resize(size);
   SparseMatrix tags = K;
   for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
   SparseMatrix permuted(size, size);
@@ -317,38 +336,32 @@ bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
   return ldlt.info() == Eigen::Success;
 }
 
-VectorXd InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs) const {
+void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   const int nk = static_cast<int>(kept_vars.size());
-  const Eigen::Index me = rhs.size() - n;
-  // Row r's kept part dotted with a kept-space vector.
-  auto row_dot = [&](int r, const VectorXd& v) {
-    double sum = 0;
-    for (RowMajorMatrix::InnerIterator it(Gr, r); it; ++it) {
-      if (kept_of[it.col()] >= 0) sum += it.value() * v[kept_of[it.col()]];
-    }
-    return sum;
-  };
-  VectorXd reduced(nk + me);
-  for (int k = 0; k < nk; ++k) reduced[k] = rhs[kept_vars[k]];
-  reduced.tail(me) = rhs.tail(me);
+  const int size = static_cast<int>(kkt_position.size());
+  VectorXd& work = kkt_work;
+  for (int k = 0; k < nk; ++k) work[kkt_position[k]] = rhs[kept_vars[k]];
+  for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[n + k - nk];
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    const Eliminated& e = eliminated[i];
-    if (e.row < 0) continue;
-    const double f = elim_c[i] * rhs[e.var] / elim_d[i];
-    for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
-      if (kept_of[it.col()] >= 0) reduced[kept_of[it.col()]] -= f * it.value();
+    const double f = elim_c[i] * rhs[eliminated[i].var] / elim_d[i];
+    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
+      work[elim_position[p]] -= f * elim_value[p];
     }
   }
-  const VectorXd solved = perm.inverse() * ldlt.solve(VectorXd(perm * reduced));
-  VectorXd v(rhs.size());
-  for (int k = 0; k < nk; ++k) v[kept_vars[k]] = solved[k];
-  v.tail(me) = solved.tail(me);
+  ldlt.matrixL().solveInPlace(work);
+  work.array() /= ldlt.vectorD().array();
+  ldlt.matrixU().solveInPlace(work);
+  v->resize(rhs.size());
+  for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
+  for (int k = nk; k < size; ++k) (*v)[n + k - nk] = work[kkt_position[k]];
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    const Eliminated& e = eliminated[i];
-    const double coupling = e.row < 0 ? 0.0 : elim_c[i] * row_dot(e.row, solved);
-    v[e.var] = (rhs[e.var] - coupling) / elim_d[i];
+    double coupling = 0;
+    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
+      coupling += elim_value[p] * work[elim_position[p]];
+    }
+    const int var = eliminated[i].var;
+    (*v)[var] = (rhs[var] - elim_c[i] * coupling) / elim_d[i];
   }
-  return v;
 }
 
 void InteriorPointSolver::Impl::Run() {
@@ -376,7 +389,8 @@ void InteriorPointSolver::Impl::Run() {
     VectorXd rhs(n + me);
     rhs.head(n) = -q + Gt * h;
     rhs.tail(me) = b;
-    const VectorXd v = KktSolve(rhs);
+    VectorXd v;
+    KktSolve(rhs, &v);
     x = v.head(n);
     y = v.tail(me);
     z = G * x - h;
@@ -392,13 +406,19 @@ void InteriorPointSolver::Impl::Run() {
 
   const double q_norm = InfNorm(q);
   const double h_norm = std::max(InfNorm(h), InfNorm(b));
+  // The step's vectors, allocated once per Solve.
+  VectorXd Px(n), Gx(mi), Gtz(n), Ety(n), r_d(n), r_e(me), r_i(mi), w(mi), r_c(mi), t(mi);
+  VectorXd rhs(n + me), v(n + me), dz(mi), ds(mi), inv_s(mi), inv_z(mi), base(n), c(mi);
   for (int k = 0; k < st.max_iterations; ++k) {
     sol.iterations = k;
-    const VectorXd Px = P * x;
-    const VectorXd Gtz = Gt * z, Ety = Et * y, Gx = G * x;
-    const VectorXd r_d = Px + q + Ety + Gtz;
-    const VectorXd r_e = E * x - b;
-    const VectorXd r_i = Gx + s - h;
+    Px.noalias() = P * x;
+    Gtz.noalias() = Gt * z;
+    Ety.noalias() = Et * y;
+    Gx.noalias() = G * x;
+    r_d = Px + q + Ety + Gtz;
+    r_e.noalias() = E * x;
+    r_e -= b;
+    r_i = Gx + s - h;
     const double mu = mi > 0 ? s.dot(z) / mi : 0.0;
     const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
     const double objective = 0.5 * x.dot(Px) + q.dot(x);
@@ -426,40 +446,53 @@ void InteriorPointSolver::Impl::Run() {
     const double x_size = InfNorm(x);
     if (x_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * x_size;
-      if (InfNorm(Px) <= tol && q.dot(x) < -tol && InfNorm(E * x) <= tol &&
+      if (InfNorm(Px) <= tol && q.dot(x) < -tol && InfNorm(r_e + b) <= tol &&
           (mi == 0 || Gx.maxCoeff() <= tol)) {
         sol.status = QpStatus::kDualInfeasible;
         break;
       }
     }
 
-    const VectorXd w = z.cwiseQuotient(s);
+    inv_s = s.cwiseInverse();
+    inv_z = z.cwiseInverse();
+    w = z.cwiseProduct(inv_s);
     if (!Factorize(w)) break;
-    VectorXd dx, dy, dz, ds;
-    auto direction = [&](const VectorXd& r_c) {
-      VectorXd rhs(n + me);
-      rhs.head(n) = -r_d - Gt * (w.cwiseProduct(r_i) - r_c.cwiseQuotient(s));
+    // The direction for the complementarity target r_c = s z + c: dx, dy in
+    // v, dz, ds. The right-hand side -r_d - G'(W r_i - r_c / s) is base +
+    // G'(c / s), where base = -r_d - G'W r_i + G'z is the same for the
+    // predictor (c = 0) and the corrector.
+    t = w.cwiseProduct(r_i);
+    base.noalias() = Gt * t;
+    base = Gtz - r_d - base;
+    auto direction = [&](bool corrector) {
+      rhs.head(n) = base;
+      if (corrector) {
+        t = c.cwiseProduct(inv_s);
+        rhs.head(n).noalias() += Gt * t;
+      }
+      r_c = s.cwiseProduct(z);
+      if (corrector) r_c += c;
+      t = r_c.cwiseProduct(inv_s);
       rhs.tail(me) = -r_e;
-      const VectorXd v = KktSolve(rhs);
-      dx = v.head(n);
-      dy = v.tail(me);
-      dz = w.cwiseProduct(G * dx + r_i) - r_c.cwiseQuotient(s);
-      ds = -(r_c + s.cwiseProduct(dz)).cwiseQuotient(z);
+      KktSolve(rhs, &v);
+      dz.noalias() = G * v.head(n);
+      dz = w.cwiseProduct(dz + r_i) - t;
+      ds = -(r_c + s.cwiseProduct(dz)).cwiseProduct(inv_z);
     };
     // Predictor (affine scaling), then Mehrotra's centring corrector.
-    direction(s.cwiseProduct(z));
-    double a_aff = std::min(MaxStep(s, ds), MaxStep(z, dz));
+    direction(false);
+    double a_aff = std::min(MaxStep(inv_s, ds), MaxStep(inv_z, dz));
     double sigma = 0.0;
     if (mi > 0) {
       const double mu_aff = (s + a_aff * ds).dot(z + a_aff * dz) / mi;
       sigma = std::pow(mu_aff / mu, 3);
-      const VectorXd r_c =
-          s.cwiseProduct(z) + ds.cwiseProduct(dz) - VectorXd::Constant(mi, sigma * mu);
-      direction(r_c);
+      c = ds.cwiseProduct(dz).array() - sigma * mu;
+      direction(true);
     }
-    const double a = std::min(1.0, st.step_to_boundary * std::min(MaxStep(s, ds), MaxStep(z, dz)));
-    x += a * dx;
-    y += a * dy;
+    const double a =
+        std::min(1.0, st.step_to_boundary * std::min(MaxStep(inv_s, ds), MaxStep(inv_z, dz)));
+    x += a * v.head(n);
+    y += a * v.tail(me);
     z += a * dz;
     s += a * ds;
     sol.iterations = k + 1;
