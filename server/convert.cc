@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "engine/io/trajopt_json.h"
-#include "engine/kinematics/mesh_loader.h"
+#include "engine/common/convex_hull.h"
 #include "server/status_mapping.h"
 
 namespace trajopt::server {
@@ -97,7 +97,7 @@ StatusOr<Shape> ShapeFromProto(const v1::SceneObject& object, std::string_view f
     case v1::SceneObject::kConvexMesh: {
       const std::string f = Field(field, "convex_mesh.vertices_m");
       TRAJOPT_ASSIGN_OR_RETURN(auto points, PointsFromProto(object.convex_mesh().vertices_m(), f));
-      auto hull = kinematics::ComputeConvexHull(points, 0, f);
+      auto hull = ComputeConvexHull(points, 0, f);
       if (!hull.ok()) return WithField(hull.status(), f);
       return Shape(ConvexMesh{std::make_shared<const ConvexHull>(*std::move(hull))});
     }
@@ -125,7 +125,7 @@ StatusOr<Shape> ShapeFromProto(const v1::SceneObject& object, std::string_view f
         mesh->triangles.push_back({static_cast<int>(indices[i]), static_cast<int>(indices[i + 1]),
                                    static_cast<int>(indices[i + 2])});
       }
-      auto hull = kinematics::ComputeConvexHull(mesh->vertices, 0, f);
+      auto hull = ComputeConvexHull(mesh->vertices, 0, f);
       if (!hull.ok()) return WithField(hull.status(), f);
       return Shape(Mesh{std::move(mesh), std::make_shared<const ConvexHull>(*std::move(hull)),
                         std::string(field)});

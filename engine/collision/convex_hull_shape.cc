@@ -6,37 +6,22 @@
 
 #include <LinearMath/btAabbUtil2.h>
 
-#include "engine/common/qhull.h"
-
 namespace trajopt::collision {
 namespace {
 
-struct VertexGraph {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<std::pair<int, int>> edges;  // (i, j) with i < j, indices into vertices
-};
-
-// The vertices of the hull of `points` and the edges of its triangulated
-// facets (the diagonals of a flat face are edges too, which the climb does
-// not mind). Empty when qhull fails, which validated shapes do not.
-VertexGraph HullGraph(const std::vector<Eigen::Vector3d>& points) {
-  VertexGraph graph;
-  auto facets = QhullFacets(points, "link hull");
-  if (!facets.ok()) return graph;
-  std::vector<int> index_of_point(points.size(), -1);
-  for (int v : facets->vertices) {
-    index_of_point[v] = static_cast<int>(graph.vertices.size());
-    graph.vertices.push_back(points[v]);
-  }
-  for (const auto& t : facets->triangles) {
+// The edges (i, j), i < j, of the hull's triangulated facets (the diagonals
+// of a flat face are edges too, which the climb does not mind).
+std::vector<std::pair<int, int>> HullEdges(const ConvexHull& hull) {
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& t : hull.triangles) {
     for (int a = 0; a < 3; ++a) {
-      const int i = index_of_point[t[a]], j = index_of_point[t[(a + 1) % 3]];
-      graph.edges.emplace_back(std::min(i, j), std::max(i, j));
+      const int i = t[a], j = t[(a + 1) % 3];
+      edges.emplace_back(std::min(i, j), std::max(i, j));
     }
   }
-  std::sort(graph.edges.begin(), graph.edges.end());
-  graph.edges.erase(std::unique(graph.edges.begin(), graph.edges.end()), graph.edges.end());
-  return graph;
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  return edges;
 }
 
 // Which of `cells` equal slices of [-1, 1] holds u (NaN: the first).
@@ -47,31 +32,30 @@ int Slice(double u, int cells) {
 
 }  // namespace
 
-ConvexHullShape::ConvexHullShape(const std::vector<Eigen::Vector3d>& points) {
+ConvexHullShape::ConvexHullShape(const ConvexHull& hull) {
   m_shapeType = CUSTOM_CONVEX_SHAPE_TYPE;
   m_collisionMargin = 0;
 
-  VertexGraph graph = HullGraph(points);
-  if (graph.vertices.empty()) graph.vertices = points;  // qhull failed: scan every point
-  vertices_.reserve(graph.vertices.size());
-  for (const auto& p : graph.vertices) vertices_.emplace_back(p.x(), p.y(), p.z());
+  vertices_.reserve(hull.vertices.size());
+  for (const auto& p : hull.vertices) vertices_.emplace_back(p.x(), p.y(), p.z());
   aabb_min_ = aabb_max_ = vertices_.front();
   for (const auto& p : vertices_) {
     aabb_min_.setMin(p);
     aabb_max_.setMax(p);
   }
-  if (num_vertices() < kMinClimbVertices || graph.edges.empty()) return;
+  if (num_vertices() < kMinClimbVertices) return;
+  const std::vector<std::pair<int, int>> edges = HullEdges(hull);
 
   const int n = num_vertices();
   offsets_.assign(n + 1, 0);
-  for (const auto& [i, j] : graph.edges) {
+  for (const auto& [i, j] : edges) {
     ++offsets_[i + 1];
     ++offsets_[j + 1];
   }
   for (int i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
   neighbors_.resize(offsets_[n]);
   std::vector<int> fill(offsets_.begin(), offsets_.end() - 1);
-  for (const auto& [i, j] : graph.edges) {
+  for (const auto& [i, j] : edges) {
     neighbors_[fill[i]++] = j;
     neighbors_[fill[j]++] = i;
   }

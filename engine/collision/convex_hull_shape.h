@@ -9,7 +9,7 @@
 // (trajopt-multi, MBM Panda, Release), plus ~5% in its inlined maxDot loop.
 // The Panda's link hulls have 102-260 vertices (18 for the fingers).
 //
-// How: hill climbing on the hull's vertex graph (edges of qhull's
+// How: hill climbing on the hull's vertex graph (the edges of its
 // triangulated facets). A linear function on a convex polytope has no local
 // maxima along the edges of its vertex graph, so a vertex none of whose
 // neighbours is strictly better is a global maximizer: the answer equals the
@@ -27,7 +27,8 @@
 #include <vector>
 
 #include <BulletCollision/CollisionShapes/btConvexInternalShape.h>
-#include <Eigen/Core>
+
+#include "engine/common/geometry.h"
 
 namespace trajopt::collision {
 
@@ -38,9 +39,9 @@ class ConvexHullShape final : public btConvexInternalShape {
   static constexpr int kMinClimbVertices = 32;
   static constexpr int kCubeCells = 8;
 
-  // The hull of `points` (at least 4 non-coplanar ones, as ValidateShape
-  // requires); points inside the hull are dropped.
-  explicit ConvexHullShape(const std::vector<Eigen::Vector3d>& points);
+  // The shape of `hull` (valid, as ValidateShape requires): its vertices,
+  // and its facets' edges as the vertex graph.
+  explicit ConvexHullShape(const ConvexHull& hull);
 
   // The number of hull vertices the support mapping chooses from.
   int num_vertices() const { return static_cast<int>(vertices_.size()); }

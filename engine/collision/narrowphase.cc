@@ -20,9 +20,7 @@
 namespace trajopt::collision {
 namespace {
 
-ConvexShapePtr MakeHull(const std::vector<Eigen::Vector3d>& points) {
-  return std::make_shared<ConvexHullShape>(points);
-}
+ConvexShapePtr MakeHull(const ConvexHull& hull) { return std::make_shared<ConvexHullShape>(hull); }
 
 // Overlap of A and B along the unit direction n (from B to A):
 // min over A of n.p minus max over B of n.p (Eq. 17 before the max over n).
@@ -71,7 +69,7 @@ StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshU
     pieces.push_back(std::make_shared<btCapsuleShapeZ>(cap->radius_m, cap->length_m));
   } else if (const auto* mesh = std::get_if<Mesh>(&shape)) {
     if (mesh_use == MeshUse::kHull) {
-      pieces.push_back(MakeHull(mesh->hull->vertices));
+      pieces.push_back(MakeHull(*mesh->hull));
     } else {
       const auto& v = mesh->triangles->vertices;
       const int num_vertices = static_cast<int>(v.size());
@@ -95,7 +93,7 @@ StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshU
       }
     }
   } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {
-    pieces.push_back(MakeHull(convex->hull->vertices));
+    pieces.push_back(MakeHull(*convex->hull));
   }
   return pieces;
 }

@@ -9,7 +9,6 @@
 #include <fcl/fcl.h>
 #include <fmt/format.h>
 
-#include "engine/common/qhull.h"
 #include "engine/kinematics/kinematics_state.h"
 
 namespace trajopt::collision {
@@ -66,8 +65,7 @@ StatusOr<GeometryPtr> MakeFclGeometry(const Shape& shape, std::string_view what)
     return MakeBvh(mesh->triangles->vertices, mesh->triangles->triangles);
   }
   const auto& hull = *std::get<ConvexMesh>(shape).hull;
-  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(hull.vertices, what));
-  return MakeBvh(hull.vertices, facets.triangles);
+  return MakeBvh(hull.vertices, hull.triangles);
 }
 
 double DeepestPenetration(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b) {

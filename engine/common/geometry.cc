@@ -38,6 +38,19 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
     return InvalidArgument("DEGENERATE_MESH",
                            fmt::format("{}: mesh needs at least 4 non-coplanar points", what));
   }
+  if (hull->triangles.empty()) {
+    return InvalidArgument("INVALID_MESH", fmt::format("{}: convex hull has no facets", what));
+  }
+  const int n = static_cast<int>(hull->vertices.size());
+  for (const auto& t : hull->triangles) {
+    for (int i : t) {
+      if (i < 0 || i >= n) {
+        return InvalidArgument(
+            "INVALID_MESH",
+            fmt::format("{}: convex hull facet index {} out of range [0, {})", what, i, n));
+      }
+    }
+  }
   return absl::OkStatus();
 }
 

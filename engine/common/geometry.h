@@ -47,10 +47,13 @@ struct TriangleMesh {
   std::vector<std::array<int, 3>> triangles;
 };
 
-// The convex hull of a point set: vertices only (the optimizer's checker
-// needs support mappings, which the vertices give).
+// The convex hull of a point set, as ComputeConvexHull
+// (engine/common/convex_hull.h) makes it: its vertices, for the optimizer's
+// support mappings, and its triangulated facets as indices into them, for
+// the hull shapes' edge graph and the validator's meshes.
 struct ConvexHull {
   std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::array<int, 3>> triangles;
 };
 
 // A collision mesh of a link or an obstacle: the original triangles and
@@ -61,14 +64,15 @@ struct Mesh {
   std::string source;
 };
 
-// A convex mesh obstacle given directly by its hull vertices.
+// A convex mesh obstacle given by its hull.
 struct ConvexMesh {
   std::shared_ptr<const ConvexHull> hull;
 };
 
 using Shape = std::variant<Box, Sphere, Cylinder, Capsule, Mesh, ConvexMesh>;
 
-// Checks sizes are positive and finite, hulls have >= 4 non-coplanar points;
+// Checks sizes are positive and finite, hulls have >= 4 non-coplanar points
+// and facets that index their vertices;
 // `what` names the element in the error message.
 Status ValidateShape(const Shape& shape, std::string_view what);
 

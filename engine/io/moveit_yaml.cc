@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "engine/common/convex_hull.h"
 #include "engine/io/text_file.h"
 
 namespace trajopt::io {
@@ -207,13 +208,11 @@ StatusOr<Shape> ParseMesh(const Field& field, std::string_view source) {
     }
     mesh->triangles.push_back(t);
   }
-  // The hull is given by all vertices: the interior ones do not change the
-  // support mapping the convex checker uses.
-  auto hull = std::make_shared<ConvexHull>();
-  hull->vertices = mesh->vertices;
+  std::string what = fmt::format("{}: {}", source, field.path());
+  TRAJOPT_ASSIGN_OR_RETURN(ConvexHull hull, ComputeConvexHull(mesh->vertices, 0, what));
   return Shape(Mesh{.triangles = std::move(mesh),
-                    .hull = std::move(hull),
-                    .source = fmt::format("{}: {}", source, field.path())});
+                    .hull = std::make_shared<const ConvexHull>(std::move(hull)),
+                    .source = std::move(what)});
 }
 
 // Appends the SceneObjects of one collision_objects[] entry.

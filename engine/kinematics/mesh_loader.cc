@@ -15,8 +15,7 @@
 #include <fmt/format.h>
 #include <assimp/Importer.hpp>
 
-#include "engine/common/qhull.h"
-extern "C" {}
+#include "engine/common/convex_hull.h"
 
 namespace trajopt::kinematics {
 namespace {
@@ -100,39 +99,7 @@ Status CheckManifold(const TriangleMesh& mesh, std::string_view uri) {
   return absl::OkStatus();
 }
 
-std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector3d>& points,
-                                                 int count) {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : points) centroid += p;
-  centroid /= static_cast<double>(points.size());
-  std::vector<double> distance(points.size());
-  for (size_t i = 0; i < points.size(); ++i) distance[i] = (points[i] - centroid).squaredNorm();
-  std::vector<Eigen::Vector3d> kept;
-  kept.reserve(count);
-  while (static_cast<int>(kept.size()) < count) {
-    const size_t next = std::max_element(distance.begin(), distance.end()) - distance.begin();
-    kept.push_back(points[next]);
-    for (size_t i = 0; i < points.size(); ++i) {
-      distance[i] = std::min(distance[i], (points[i] - points[next]).squaredNorm());
-    }
-  }
-  return kept;
-}
-
 }  // namespace
-
-StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
-                                       std::string_view what) {
-  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(points, what));
-  ConvexHull hull;
-  hull.vertices.reserve(facets.vertices.size());
-  for (int v : facets.vertices) hull.vertices.push_back(points[v]);
-  if (max_vertices > 0 && static_cast<int>(hull.vertices.size()) > max_vertices) {
-    hull.vertices = FarthestPointSubset(hull.vertices, std::max(max_vertices, 4));
-  }
-  TRAJOPT_RETURN_IF_ERROR(ValidateShape(ConvexMesh{std::make_shared<ConvexHull>(hull)}, what));
-  return hull;
-}
 
 StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
                         int max_hull_vertices) {

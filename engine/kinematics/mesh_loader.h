@@ -22,14 +22,9 @@ namespace trajopt::kinematics {
 // NON_MANIFOLD_MESH (an edge shared by more than two triangles),
 // DEGENERATE_MESH (fewer than 4 non-coplanar points), INVALID_SCALE (an entry
 // <= 0 or not finite), NON_FINITE_VALUE. Messages start with `uri`.
+// The hull is ComputeConvexHull's (engine/common/convex_hull.h) with
+// `max_hull_vertices` (see LoadOptions::max_hull_vertices).
 StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
                         int max_hull_vertices);
-
-// The convex hull of `points` (qhull); at most `max_vertices` vertices when
-// > 0 (farthest-point decimation, see LoadOptions::max_hull_vertices).
-// DEGENERATE_MESH when the points do not span a volume; `what` names the
-// element in messages.
-StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
-                                       std::string_view what);
 
 }  // namespace trajopt::kinematics

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "engine/collision/narrowphase.h"
+#include "tests/collision/hulls.h"
 #include "tests/collision/mbm_scene.h"
 #include "tests/support/shared_data.h"
 
@@ -28,7 +29,7 @@ std::shared_ptr<btConvexHullShape> ScanningHull(const std::vector<Eigen::Vector3
 
 struct NamedHull {
   std::string name;
-  std::vector<Eigen::Vector3d> points;
+  ConvexHull hull;
 };
 
 // Every mesh hull of the Panda's links; empty (and a failure) if it fails to load.
@@ -40,7 +41,7 @@ std::vector<NamedHull> PandaHulls(const std::string& shared) {
   for (const auto& link : (*model)->links()) {
     for (const auto& geometry : link.collision) {
       if (const auto* mesh = std::get_if<Mesh>(&geometry.shape)) {
-        hulls.push_back({link.name, mesh->hull->vertices});
+        hulls.push_back({link.name, *mesh->hull});
       }
     }
   }
@@ -68,7 +69,7 @@ Eigen::Isometry3d RandomPose(std::mt19937& rng, double spread_m) {
 // 1e-12 of |v| times the hull's radius, and the point is one of `points`.
 void ExpectSupportMatchesScan(const std::vector<Eigen::Vector3d>& points, int count,
                               std::mt19937& rng, const std::string& what) {
-  const ConvexHullShape hull(points);
+  const ConvexHullShape hull(*testing::HullOf(points));
   const auto scan = ScanningHull(points);
   double radius = 0;
   for (const auto& p : points) radius = std::max(radius, p.norm());
@@ -98,10 +99,10 @@ TEST(ConvexHullShape, SupportValueEqualsTheLinearScanOnEveryPandaLinkHull) {
   ASSERT_FALSE(hulls.empty());
   std::mt19937 rng(1);
   for (const auto& h : hulls) {
-    const ConvexHullShape hull(h.points);
-    EXPECT_EQ(hull.num_vertices(), static_cast<int>(h.points.size())) << h.name;
+    const ConvexHullShape hull(h.hull);
+    EXPECT_EQ(hull.num_vertices(), static_cast<int>(h.hull.vertices.size())) << h.name;
     EXPECT_EQ(hull.climbs(), hull.num_vertices() >= ConvexHullShape::kMinClimbVertices) << h.name;
-    ExpectSupportMatchesScan(h.points, 5000, rng, h.name);
+    ExpectSupportMatchesScan(h.hull.vertices, 5000, rng, h.name);
   }
 }
 
@@ -136,7 +137,7 @@ TEST(ConvexHullShape, FlatFacesWithManyCoplanarVerticesStillGiveTheMaximum) {
   prism.emplace_back(0, 0, -0.1);
   std::mt19937 rng(3);
   ExpectSupportMatchesScan(prism, 5000, rng, "prism");
-  EXPECT_TRUE(ConvexHullShape(prism).climbs());
+  EXPECT_TRUE(ConvexHullShape(*testing::HullOf(prism)).climbs());
 }
 
 TEST(ConvexHullShape, SmallHullsScanAndDropInteriorPoints) {
@@ -144,7 +145,7 @@ TEST(ConvexHullShape, SmallHullsScanAndDropInteriorPoints) {
   for (int i = 0; i < 8; ++i)
     box.emplace_back(i & 1 ? 0.1 : -0.1, i & 2 ? 0.2 : -0.2, i & 4 ? 0.3 : -0.3);
   box.emplace_back(0, 0, 0);
-  const ConvexHullShape hull(box);
+  const ConvexHullShape hull(*testing::HullOf(box));
   EXPECT_FALSE(hull.climbs());
   EXPECT_EQ(hull.num_vertices(), 8);
   std::mt19937 rng(4);
@@ -155,7 +156,7 @@ TEST(ConvexHullShape, ZeroAndNonFiniteDirectionsReturnAHullVertex) {
   std::mt19937 rng(5);
   std::vector<Eigen::Vector3d> sphere;
   for (int i = 0; i < 200; ++i) sphere.push_back(RandomDirection(rng).normalized());
-  const ConvexHullShape hull(sphere);
+  const ConvexHullShape hull(*testing::HullOf(sphere));
   for (const btVector3& v : {btVector3(0, 0, 0), btVector3(NAN, 0, 1), btVector3(INFINITY, 0, 0)}) {
     const Eigen::Vector3d p = ToEigen(hull.localGetSupportingVertexWithoutMargin(v));
     EXPECT_NE(std::find(sphere.begin(), sphere.end(), p), sphere.end());
@@ -166,7 +167,7 @@ TEST(ConvexHullShape, BatchedSupportsEqualSingleSupports) {
   std::mt19937 rng(6);
   std::vector<Eigen::Vector3d> cloud;
   for (int i = 0; i < 500; ++i) cloud.push_back(RandomDirection(rng));
-  const ConvexHullShape hull(cloud);
+  const ConvexHullShape hull(*testing::HullOf(cloud));
   std::vector<btVector3> directions, supports(100);
   for (int i = 0; i < 100; ++i) directions.push_back(ToBt(RandomDirection(rng).normalized()));
   hull.batchedUnitVectorGetSupportingVertexWithoutMargin(directions.data(), supports.data(), 100);
@@ -179,7 +180,7 @@ TEST(ConvexHullShape, AabbAtAnyPoseEqualsTheScanningHulls) {
   std::mt19937 rng(7);
   std::vector<Eigen::Vector3d> cloud;
   for (int i = 0; i < 500; ++i) cloud.push_back(0.1 * RandomDirection(rng));
-  const ConvexHullShape hull(cloud);
+  const ConvexHullShape hull(*testing::HullOf(cloud));
   const auto scan = ScanningHull(cloud);
   for (int i = 0; i < 100; ++i) {
     const btTransform t = ToBt(RandomPose(rng, 1.0));
@@ -199,8 +200,8 @@ TEST(ConvexHullShape, NarrowphaseDistancesOnPandaHullsAreUnchanged) {
   ASSERT_GE(hulls.size(), 2u);
   std::vector<std::shared_ptr<const btConvexShape>> climbing, scanning;
   for (const auto& h : hulls) {
-    climbing.push_back(std::make_shared<ConvexHullShape>(h.points));
-    scanning.push_back(ScanningHull(h.points));
+    climbing.push_back(std::make_shared<ConvexHullShape>(h.hull));
+    scanning.push_back(ScanningHull(h.hull.vertices));
   }
   std::mt19937 rng(8);
   std::uniform_int_distribution<size_t> pick(0, hulls.size() - 1);

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/collision/hulls.h"
+
 namespace trajopt::collision {
 namespace {
 
@@ -168,11 +170,11 @@ TEST(SignedDistance, CapsuleUsesItsRadiusExactly) {
 }
 
 TEST(SignedDistance, ConvexHullMatchesTheEquivalentBox) {
-  auto hull = std::make_shared<ConvexHull>();
+  std::vector<Eigen::Vector3d> corners;
   for (int i = 0; i < 8; ++i) {
-    hull->vertices.emplace_back(i & 1 ? 0.5 : -0.5, i & 2 ? 0.5 : -0.5, i & 4 ? 0.5 : -0.5);
+    corners.emplace_back(i & 1 ? 0.5 : -0.5, i & 2 ? 0.5 : -0.5, i & 4 ? 0.5 : -0.5);
   }
-  auto cube = Piece(ConvexMesh{hull});
+  auto cube = Piece(ConvexMesh{testing::HullOf(corners)});
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.3, 1.3);
   for (int i = 0; i < 200; ++i) {
@@ -186,12 +188,11 @@ TEST(SignedDistance, ConvexHullMatchesTheEquivalentBox) {
 }
 
 TEST(SignedDistance, BoundedQueriesAreExactBelowTheBoundAndAboveItOtherwise) {
-  auto hull = std::make_shared<ConvexHull>();
+  std::vector<Eigen::Vector3d> cloud;
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(-1, 1);
-  for (int i = 0; i < 60; ++i)
-    hull->vertices.emplace_back(0.2 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
-  const ConvexShapePtr shapes[] = {Piece(ConvexMesh{hull}), Piece(Sphere{0.1}),
+  for (int i = 0; i < 60; ++i) cloud.emplace_back(0.2 * u(rng), 0.1 * u(rng), 0.3 * u(rng));
+  const ConvexShapePtr shapes[] = {Piece(ConvexMesh{testing::HullOf(cloud)}), Piece(Sphere{0.1}),
                                    Piece(Capsule{0.05, 0.2}), UnitBox()};
   int early = 0;
   for (int i = 0; i < 2000; ++i) {
@@ -230,10 +231,8 @@ TEST(MakeConvexPieces, TriangleMeshBecomesOnePiecePerTriangle) {
   auto tri = std::make_shared<TriangleMesh>();
   tri->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   tri->triangles = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
-  auto hull = std::make_shared<ConvexHull>();
-  hull->vertices = tri->vertices;
   mesh.triangles = tri;
-  mesh.hull = hull;
+  mesh.hull = testing::HullOf(tri->vertices);
   auto pieces = MakeConvexPieces(mesh, MeshUse::kTriangles, "tetrahedron");
   ASSERT_TRUE(pieces.ok()) << pieces.status();
   EXPECT_EQ(pieces->size(), 4u);

@@ -29,8 +29,20 @@ TEST(ValidateShape, RejectsCoplanarHulls) {
   hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.5, 0}};
   Status s = ValidateShape(ConvexMesh{hull}, "hull");
   EXPECT_EQ(ReasonOf(s), "DEGENERATE_MESH");
-  hull->vertices.push_back({0, 0, 1});
-  EXPECT_TRUE(ValidateShape(ConvexMesh{hull}, "hull").ok());
+}
+
+TEST(ValidateShape, RejectsHullsWhoseFacetsAreMissingOrIndexNoVertex) {
+  auto hull = std::make_shared<ConvexHull>();
+  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  Status s = ValidateShape(ConvexMesh{hull}, "obstacle 'tet'");
+  EXPECT_EQ(ReasonOf(s), "INVALID_MESH");
+  EXPECT_EQ(s.message(), "obstacle 'tet': convex hull has no facets");
+  hull->triangles = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 4}};
+  s = ValidateShape(ConvexMesh{hull}, "obstacle 'tet'");
+  EXPECT_EQ(ReasonOf(s), "INVALID_MESH");
+  EXPECT_EQ(s.message(), "obstacle 'tet': convex hull facet index 4 out of range [0, 4)");
+  hull->triangles.back() = {1, 2, 3};
+  EXPECT_TRUE(ValidateShape(ConvexMesh{hull}, "obstacle 'tet'").ok());
 }
 
 TEST(ValidatePose, RejectsNonFiniteAndNonOrthonormal) {

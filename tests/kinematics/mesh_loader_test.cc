@@ -135,24 +135,5 @@ TEST(LoadMesh, MergesEveryObjectOfTheFile) {
   EXPECT_DOUBLE_EQ(max_x, 3.5);
 }
 
-TEST(ComputeConvexHull, KeepsOnlyHullVerticesAndHonoursTheBudget) {
-  std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < 400; ++i) {  // a sphere of radius 1 plus interior points
-    const double z = -1 + 2.0 * (i + 0.5) / 400, phi = i * 2.399963;
-    const double r = std::sqrt(1 - z * z);
-    points.emplace_back(r * std::cos(phi), r * std::sin(phi), z);
-    points.push_back(0.5 * points.back());
-  }
-  auto full = ComputeConvexHull(points, 0, "sphere");
-  ASSERT_TRUE(full.ok()) << full.status();
-  EXPECT_EQ(full->vertices.size(), 400u);
-  auto capped = ComputeConvexHull(points, 24, "sphere");
-  ASSERT_TRUE(capped.ok()) << capped.status();
-  ASSERT_EQ(capped->vertices.size(), 24u);
-  double min_radius = 2;
-  for (const auto& v : capped->vertices) min_radius = std::min(min_radius, v.norm());
-  EXPECT_NEAR(min_radius, 1.0, 1e-9);  // every kept vertex is on the hull
-}
-
 }  // namespace
 }  // namespace trajopt::kinematics

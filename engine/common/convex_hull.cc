@@ -1,0 +1,126 @@
+#include "engine/common/convex_hull.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include <fmt/format.h>
+
+// qhull's macros (qh, FORALLfacets) are global: keep them last.
+#include <libqhull_r/qhull_ra.h>
+
+namespace trajopt {
+namespace {
+
+struct HullFacets {
+  std::vector<int> vertices;                  // hull vertices, as indices into the points
+  std::vector<std::array<int, 3>> triangles;  // triangulated facets, same indices
+};
+
+StatusOr<HullFacets> QhullFacets(const std::vector<Eigen::Vector3d>& points,
+                                 std::string_view what) {
+  if (points.size() < 4) {
+    return InvalidArgument(
+        "DEGENERATE_MESH",
+        fmt::format("{}: mesh needs at least 4 non-coplanar points, has {}", what, points.size()));
+  }
+  std::vector<coordT> coords;
+  coords.reserve(points.size() * 3);
+  for (const auto& p : points) coords.insert(coords.end(), {p.x(), p.y(), p.z()});
+
+  // qhull reports into a stream; its first line names the problem.
+  char* err_text = nullptr;
+  size_t err_size = 0;
+  FILE* err_file = open_memstream(&err_text, &err_size);
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  qh_zero(qh, err_file);
+  char options[] = "qhull Qt";
+  const int exit_code = qh_new_qhull(qh, 3, static_cast<int>(points.size()), coords.data(),
+                                     /*ismalloc=*/False, options, nullptr, err_file);
+  HullFacets facets;
+  if (exit_code == 0) {
+    for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
+      facets.vertices.push_back(qh_pointid(qh, vertex->point));
+    }
+    for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
+      std::array<int, 3> t{};
+      int k = 0;
+      vertexT *vertex, **vertexp;
+      FOREACHvertex_(facet->vertices) {
+        if (k < 3) t[k++] = qh_pointid(qh, vertex->point);
+      }
+      if (k == 3) facets.triangles.push_back(t);
+    }
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int cur_long = 0, tot_long = 0;
+  qh_memfreeshort(qh, &cur_long, &tot_long);
+  if (err_file != nullptr) std::fclose(err_file);
+  std::string message = err_text != nullptr ? std::string(err_text, err_size) : "";
+  std::free(err_text);
+  if (exit_code != 0 || facets.triangles.empty()) {
+    return InvalidArgument("DEGENERATE_MESH",
+                           fmt::format("{}: mesh needs at least 4 non-coplanar points (qhull: {})",
+                                       what, message.substr(0, message.find('\n'))));
+  }
+  return facets;
+}
+
+// `count` of `points`: the farthest from their centroid first, then each
+// time the one farthest from those kept.
+std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector3d>& points,
+                                                 int count) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  std::vector<double> distance(points.size());
+  for (size_t i = 0; i < points.size(); ++i) distance[i] = (points[i] - centroid).squaredNorm();
+  std::vector<Eigen::Vector3d> kept;
+  kept.reserve(count);
+  while (static_cast<int>(kept.size()) < count) {
+    const size_t next = std::max_element(distance.begin(), distance.end()) - distance.begin();
+    kept.push_back(points[next]);
+    for (size_t i = 0; i < points.size(); ++i) {
+      distance[i] = std::min(distance[i], (points[i] - points[next]).squaredNorm());
+    }
+  }
+  return kept;
+}
+
+}  // namespace
+
+StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
+                                       std::string_view what) {
+  for (const auto& p : points) {
+    if (!p.allFinite()) {
+      return InvalidArgument("NON_FINITE_VALUE",
+                             fmt::format("{}: mesh has a non-finite vertex", what));
+    }
+  }
+  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(points, what));
+  if (max_vertices > 0 && static_cast<int>(facets.vertices.size()) > max_vertices) {
+    std::vector<Eigen::Vector3d> extreme;
+    extreme.reserve(facets.vertices.size());
+    for (int v : facets.vertices) extreme.push_back(points[v]);
+    // Every vertex of the full hull is extreme in any subset, so the
+    // subset's hull keeps them all.
+    return ComputeConvexHull(FarthestPointSubset(extreme, std::max(max_vertices, 4)), 0, what);
+  }
+  ConvexHull hull;
+  std::vector<int> index_of_point(points.size(), -1);
+  hull.vertices.reserve(facets.vertices.size());
+  for (int v : facets.vertices) {
+    index_of_point[v] = static_cast<int>(hull.vertices.size());
+    hull.vertices.push_back(points[v]);
+  }
+  hull.triangles.reserve(facets.triangles.size());
+  for (const auto& t : facets.triangles) {
+    hull.triangles.push_back({index_of_point[t[0]], index_of_point[t[1]], index_of_point[t[2]]});
+  }
+  return hull;
+}
+
+}  // namespace trajopt

@@ -1,0 +1,75 @@
+#include "engine/common/convex_hull.h"
+
+#include <cmath>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace trajopt {
+namespace {
+
+// 400 points on the unit sphere (a Fibonacci spiral) and each one halved,
+// inside it.
+std::vector<Eigen::Vector3d> SphereAndInterior() {
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 400; ++i) {
+    const double z = -1 + 2.0 * (i + 0.5) / 400, phi = i * 2.399963;
+    const double r = std::sqrt(1 - z * z);
+    points.emplace_back(r * std::cos(phi), r * std::sin(phi), z);
+    points.push_back(0.5 * points.back());
+  }
+  return points;
+}
+
+// The facets index the vertices and close a surface: every edge borders
+// exactly two triangles, and Euler's formula for a triangulated sphere holds.
+void ExpectClosedTriangulation(const ConvexHull& hull) {
+  const int v = static_cast<int>(hull.vertices.size());
+  std::map<std::pair<int, int>, int> edges;
+  for (const auto& t : hull.triangles) {
+    for (int a = 0; a < 3; ++a) {
+      ASSERT_GE(t[a], 0);
+      ASSERT_LT(t[a], v);
+      const int i = t[a], j = t[(a + 1) % 3];
+      ++edges[{std::min(i, j), std::max(i, j)}];
+    }
+  }
+  for (const auto& [edge, count] : edges) EXPECT_EQ(count, 2);
+  EXPECT_EQ(static_cast<int>(hull.triangles.size()), 2 * v - 4);
+}
+
+TEST(ComputeConvexHull, KeepsOnlyHullVerticesWithAClosedTriangulation) {
+  auto hull = ComputeConvexHull(SphereAndInterior(), 0, "sphere");
+  ASSERT_TRUE(hull.ok()) << hull.status();
+  EXPECT_EQ(hull->vertices.size(), 400u);
+  for (const auto& p : hull->vertices) EXPECT_NEAR(p.norm(), 1.0, 1e-12);
+  ExpectClosedTriangulation(*hull);
+}
+
+TEST(ComputeConvexHull, HonoursTheVertexBudgetWithTheHullOfTheKeptVertices) {
+  auto capped = ComputeConvexHull(SphereAndInterior(), 24, "sphere");
+  ASSERT_TRUE(capped.ok()) << capped.status();
+  ASSERT_EQ(capped->vertices.size(), 24u);
+  for (const auto& p : capped->vertices) EXPECT_NEAR(p.norm(), 1.0, 1e-12);
+  ExpectClosedTriangulation(*capped);
+}
+
+TEST(ComputeConvexHull, RejectsCoplanarAndNonFinitePointsNamingTheElement) {
+  const std::vector<Eigen::Vector3d> plate = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+  auto flat = ComputeConvexHull(plate, 0, "obstacle 'plate'");
+  ASSERT_FALSE(flat.ok());
+  EXPECT_EQ(ReasonOf(flat.status()), "DEGENERATE_MESH");
+  EXPECT_EQ(
+      flat.status().message().rfind("obstacle 'plate': mesh needs at least 4 non-coplanar", 0), 0u)
+      << flat.status();
+  auto few = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, 0, "triangle");
+  EXPECT_EQ(ReasonOf(few.status()), "DEGENERATE_MESH");
+  auto nan = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, NAN}}, 0, "tet");
+  EXPECT_EQ(ReasonOf(nan.status()), "NON_FINITE_VALUE");
+  EXPECT_EQ(nan.status().message(), "tet: mesh has a non-finite vertex");
+}
+
+}  // namespace
+}  // namespace trajopt
