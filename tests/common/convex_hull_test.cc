@@ -40,20 +40,21 @@ void ExpectClosedTriangulation(const ConvexHull& hull) {
   EXPECT_EQ(static_cast<int>(hull.triangles.size()), 2 * v - 4);
 }
 
-TEST(ComputeConvexHull, KeepsOnlyHullVerticesWithAClosedTriangulation) {
-  auto hull = ComputeConvexHull(SphereAndInterior(), 0, "sphere");
+// `hull` has `vertex_count` vertices, all on the unit sphere, and a closed
+// triangulation.
+void ExpectSphereHull(const StatusOr<ConvexHull>& hull, size_t vertex_count) {
   ASSERT_TRUE(hull.ok()) << hull.status();
-  EXPECT_EQ(hull->vertices.size(), 400u);
+  EXPECT_EQ(hull->vertices.size(), vertex_count);
   for (const auto& p : hull->vertices) EXPECT_NEAR(p.norm(), 1.0, 1e-12);
   ExpectClosedTriangulation(*hull);
 }
 
+TEST(ComputeConvexHull, KeepsOnlyHullVerticesWithAClosedTriangulation) {
+  ExpectSphereHull(ComputeConvexHull(SphereAndInterior(), 0, "sphere"), 400);
+}
+
 TEST(ComputeConvexHull, HonoursTheVertexBudgetWithTheHullOfTheKeptVertices) {
-  auto capped = ComputeConvexHull(SphereAndInterior(), 24, "sphere");
-  ASSERT_TRUE(capped.ok()) << capped.status();
-  ASSERT_EQ(capped->vertices.size(), 24u);
-  for (const auto& p : capped->vertices) EXPECT_NEAR(p.norm(), 1.0, 1e-12);
-  ExpectClosedTriangulation(*capped);
+  ExpectSphereHull(ComputeConvexHull(SphereAndInterior(), 24, "sphere"), 24);
 }
 
 TEST(ComputeConvexHull, RejectsCoplanarAndNonFinitePointsNamingTheElement) {
