@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <string>
 
 #include <fmt/format.h>
@@ -109,18 +110,21 @@ StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& point
     // subset's hull keeps them all.
     return ComputeConvexHull(FarthestPointSubset(extreme, std::max(max_vertices, 4)), 0, what);
   }
-  ConvexHull hull;
+  auto hull = std::make_shared<ConvexHull>();
   std::vector<int> index_of_point(points.size(), -1);
-  hull.vertices.reserve(facets.vertices.size());
+  hull->vertices.reserve(facets.vertices.size());
   for (int v : facets.vertices) {
-    index_of_point[v] = static_cast<int>(hull.vertices.size());
-    hull.vertices.push_back(points[v]);
+    index_of_point[v] = static_cast<int>(hull->vertices.size());
+    hull->vertices.push_back(points[v]);
   }
-  hull.triangles.reserve(facets.triangles.size());
+  hull->triangles.reserve(facets.triangles.size());
   for (const auto& t : facets.triangles) {
-    hull.triangles.push_back({index_of_point[t[0]], index_of_point[t[1]], index_of_point[t[2]]});
+    hull->triangles.push_back({index_of_point[t[0]], index_of_point[t[1]], index_of_point[t[2]]});
   }
-  return hull;
+  // What ComputeConvexHull returns always passes ValidateShape, whose volume
+  // test is stricter than qhull's for very thin point sets.
+  TRAJOPT_RETURN_IF_ERROR(ValidateShape(ConvexMesh{hull}, what));
+  return std::move(*hull);
 }
 
 }  // namespace trajopt

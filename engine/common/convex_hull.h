@@ -21,7 +21,7 @@ namespace trajopt {
 // name `what`: DEGENERATE_MESH when the points span no volume (fewer than 4,
 // or all coplanar), "<what>: mesh needs at least 4 non-coplanar points
 // (qhull: <qhull's first message line>)"; NON_FINITE_VALUE for a NaN or
-// infinite point.
+// infinite point. A hull it returns passes ValidateShape.
 StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
                                        std::string_view what);
 
