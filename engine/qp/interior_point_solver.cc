@@ -407,8 +407,9 @@ void InteriorPointSolver::Impl::Run() {
   const double q_norm = InfNorm(q);
   const double h_norm = std::max(InfNorm(h), InfNorm(b));
   // The step's vectors, allocated once per Solve.
-  VectorXd Px(n), Gx(mi), Gtz(n), Ety(n), r_d(n), r_e(me), r_i(mi), w(mi), r_c(mi), t(mi);
-  VectorXd rhs(n + me), v(n + me), dz(mi), ds(mi), inv_s(mi), inv_z(mi), base(n), c(mi);
+  VectorXd Px(n), Gx(mi), Gtz(n), Ety(n), r_d(n), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
+  VectorXd base(n), c(mi), r_c(mi), rc_over_s(mi), scratch(mi), rhs(n + me), v(n + me), dz(mi),
+      ds(mi);
   for (int k = 0; k < st.max_iterations; ++k) {
     sol.iterations = k;
     Px.noalias() = P * x;
@@ -461,22 +462,22 @@ void InteriorPointSolver::Impl::Run() {
     // v, dz, ds. The right-hand side -r_d - G'(W r_i - r_c / s) is base +
     // G'(c / s), where base = -r_d - G'W r_i + G'z is the same for the
     // predictor (c = 0) and the corrector.
-    t = w.cwiseProduct(r_i);
-    base.noalias() = Gt * t;
+    scratch = w.cwiseProduct(r_i);
+    base.noalias() = Gt * scratch;
     base = Gtz - r_d - base;
     auto direction = [&](bool corrector) {
       rhs.head(n) = base;
       if (corrector) {
-        t = c.cwiseProduct(inv_s);
-        rhs.head(n).noalias() += Gt * t;
+        scratch = c.cwiseProduct(inv_s);
+        rhs.head(n).noalias() += Gt * scratch;
       }
       r_c = s.cwiseProduct(z);
       if (corrector) r_c += c;
-      t = r_c.cwiseProduct(inv_s);
+      rc_over_s = r_c.cwiseProduct(inv_s);
       rhs.tail(me) = -r_e;
       KktSolve(rhs, &v);
       dz.noalias() = G * v.head(n);
-      dz = w.cwiseProduct(dz + r_i) - t;
+      dz = w.cwiseProduct(dz + r_i) - rc_over_s;
       ds = -(r_c + s.cwiseProduct(dz)).cwiseProduct(inv_z);
     };
     // Predictor (affine scaling), then Mehrotra's centring corrector.
