@@ -56,7 +56,7 @@ struct Outcome {
   // Process CPU time of the plan call: unlike time_s, immune to the
   // preemption of a shared machine (with --threads 1 it is the plan's).
   double cpu_time_s = 0;
-  int iterations = 0, qp_solves = 0;
+  int iterations = 0, qp_solves = 0, qp_iterations = 0;
   std::string termination;
   std::optional<std::string> error;
   double goal_error = 0;
@@ -143,6 +143,7 @@ json ToJson(const Outcome& o) {
             {"path_length_rad", o.path_length_rad},
             {"iterations", o.iterations},
             {"qp_solves", o.qp_solves},
+            {"qp_iterations", o.qp_iterations},
             {"termination", o.termination},
             {"goal_error", o.goal_error},
             {"inits_tried", o.inits_tried}};
@@ -304,6 +305,7 @@ class Runner {
     o->path_length_rad = r.path_length_rad;
     o->iterations = r.iterations;
     o->qp_solves = r.qp_solves;
+    o->qp_iterations = r.qp_iterations;
     o->goal_error = r.goal_error;
     o->inits_tried = r.inits_tried;
     if (r.first_contact) {

@@ -274,6 +274,7 @@ struct Attempt {
   PlanResult result;   // trajectory and checks; timing filled by the caller
   int iterations = 0;  // over the optimization and its refinements
   int qp_solves = 0;
+  int qp_iterations = 0;
 };
 
 }  // namespace
@@ -382,6 +383,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     a.sco = std::move(sco_result);
     a.iterations = static_cast<int>(a.sco.iterations.size());
     a.qp_solves = a.sco.qp_solves;
+    a.qp_iterations = a.sco.qp_iterations;
     PlanResult& out = a.result;
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
@@ -420,13 +422,14 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
       TRAJOPT_ASSIGN_OR_RETURN(Attempt refined, optimize(a.result.trajectory, substep));
       refined.iterations += a.iterations;
       refined.qp_solves += a.qp_solves;
+      refined.qp_iterations += a.qp_iterations;
       a = std::move(refined);
     }
     return a;
   };
 
   std::optional<Attempt> best;
-  int tried = 0, iterations = 0, qp_solves = 0;
+  int tried = 0, iterations = 0, qp_solves = 0, qp_iterations = 0;
   auto better = [](const Attempt& a, const Attempt& b) {
     if (a.result.success != b.result.success) return a.result.success;
     if (a.result.collision_free != b.result.collision_free) return a.result.collision_free;
@@ -460,6 +463,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
       ++tried;
       iterations += a.iterations;
       qp_solves += a.qp_solves;
+      qp_iterations += a.qp_iterations;
       const bool stop = a.result.success || a.sco.termination == sco::Termination::kCancelled ||
                         a.sco.termination == sco::Termination::kTimeLimit;
       if (!best || better(a, *best)) best = std::move(a);
@@ -481,6 +485,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   result.message = sco_result.message;
   result.iterations = iterations;
   result.qp_solves = qp_solves;
+  result.qp_iterations = qp_iterations;
   result.inits_tried = tried;
   result.narrowphase_calls = narrowphase_calls;
   result.optimize_time = optimize_time;

@@ -152,6 +152,7 @@ struct PlanResult {
   std::string message;
   int iterations = 0;
   int qp_solves = 0;
+  int qp_iterations = 0;  // Newton steps over every QP solve
   int inits_tried = 0;
   long long narrowphase_calls = 0;           // collision pair computations over all inits
   std::map<std::string, double> violations;  // term name -> largest violation
