@@ -49,6 +49,9 @@ Status Validate(const InteriorPointSettings& s) {
   }
   if (!(s.dual_regularization > 0)) return bad("dual_regularization", s.dual_regularization, "> 0");
   if (!(s.eps_infeasible > 0)) return bad("eps_infeasible", s.eps_infeasible, "> 0");
+  if (!(s.restart_mu_fraction >= 0 && s.restart_mu_fraction < 1)) {
+    return bad("restart_mu_fraction", s.restart_mu_fraction, "in [0, 1)");
+  }
   return absl::OkStatus();
 }
 
@@ -83,6 +86,13 @@ struct InteriorPointSolver::Impl {
   std::vector<double> in_sign;      // +1: upper side (a'x <= u), -1: lower side
   std::vector<char> kinds;          // row kinds of the current split (see Split)
   bool split_ready = false;
+
+  // A point of the Newton iteration, over the split problem.
+  struct Point {
+    VectorXd x, y, s, z;
+  };
+  Point restart;  // see InteriorPointSettings::restart_mu_fraction
+  bool have_restart = false;
 
   // Variables eliminated from the KKT system before factorizing: those with
   // no P entry and no equality row that share at most one multi-variable G
@@ -125,17 +135,24 @@ struct InteriorPointSolver::Impl {
 
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
   // rebuilds E, G and the KKT pattern only when the row kinds changed.
-  void Split();
+  // True when they did not (the rows are those of the last Solve).
+  bool Split();
   void ChooseEliminated();
   void BuildKktPattern();
   // Factorizes K for the weights w = z / s; false when LDL' fails.
   bool Factorize(const VectorXd& w);
   // Solves K v = rhs (v and rhs over all variables and the equality duals).
   void KktSolve(const VectorXd& rhs, VectorXd* v);
+  // CVXOPT's starting point; false when its factorization fails.
+  bool ColdStart(Point* p);
+  // Newton steps from `p` to the tolerances (or a certificate, or the
+  // iteration limit, or a failed factorization: kIterationLimit), adding
+  // them to `iterations`; with `store_restart`, records the restart point.
+  QpStatus Newton(Point* p, bool store_restart, int* iterations);
   void Run();
 };
 
-void InteriorPointSolver::Impl::Split() {
+bool InteriorPointSolver::Impl::Split() {
   // Row kind bits: 1 equality, 2 finite upper side, 4 finite lower side.
   std::vector<char> new_kinds(m);
   for (int i = 0; i < m; ++i) {
@@ -147,7 +164,7 @@ void InteriorPointSolver::Impl::Split() {
     for (size_t k = 0; k < in_row.size(); ++k) {
       h[k] = in_sign[k] > 0 ? u[in_row[k]] : -l[in_row[k]];
     }
-    return;
+    return true;
   }
   kinds = std::move(new_kinds);
   split_ready = true;
@@ -190,6 +207,7 @@ void InteriorPointSolver::Impl::Split() {
   b = Eigen::Map<VectorXd>(bv.data(), static_cast<Eigen::Index>(bv.size()));
   h = Eigen::Map<VectorXd>(hv.data(), static_cast<Eigen::Index>(hv.size()));
   BuildKktPattern();
+  return false;
 }
 
 void InteriorPointSolver::Impl::ChooseEliminated() {
@@ -364,54 +382,47 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   }
 }
 
-void InteriorPointSolver::Impl::Run() {
-  const auto t0 = Clock::now();
-  Split();
-  const int me = static_cast<int>(E.rows());
-  const int mi = static_cast<int>(G.rows());
-  const InteriorPointSettings& st = settings;
-  QpSolution& sol = solution;
-  sol = QpSolution{};
-
-  VectorXd x = VectorXd::Zero(n), y = VectorXd::Zero(me);
-  VectorXd s, z;
-  // Start (as CVXOPT's coneqp): the solution of the W = I system minimizes
+bool InteriorPointSolver::Impl::ColdStart(Point* p) {
+  // As CVXOPT's coneqp: the solution of the W = I system minimizes
   // 0.5 x'Px + q'x + 0.5 |Gx - h|^2 subject to Ex = b, and z = Gx - h then
   // balances the cost gradient (Px + q + E'y + G'z = 0), so the duals start
   // at the scale of the costs (the l1 penalties of SCO reach 1e5) instead of
   // climbing there over many Newton steps. s = -z; each is shifted into the
   // positive orthant when it is not strictly inside.
-  {
-    if (!Factorize(VectorXd::Ones(mi))) {
-      sol.status = QpStatus::kIterationLimit;
-      return;
-    }
-    VectorXd rhs(n + me);
-    rhs.head(n) = -q + Gt * h;
-    rhs.tail(me) = b;
-    VectorXd v;
-    KktSolve(rhs, &v);
-    x = v.head(n);
-    y = v.tail(me);
-    z = G * x - h;
-    s = -z;
-    auto shift_inside = [](VectorXd* v) {
-      if (v->size() == 0) return;
-      const double t = -v->minCoeff();
-      if (t >= -1e-8 * std::max(1.0, InfNorm(*v))) v->array() += 1.0 + t;
-    };
-    shift_inside(&s);
-    shift_inside(&z);
-  }
+  const int me = static_cast<int>(E.rows());
+  if (!Factorize(VectorXd::Ones(G.rows()))) return false;
+  VectorXd rhs(n + me);
+  rhs.head(n) = -q + Gt * h;
+  rhs.tail(me) = b;
+  VectorXd v;
+  KktSolve(rhs, &v);
+  p->x = v.head(n);
+  p->y = v.tail(me);
+  p->z = G * p->x - h;
+  p->s = -p->z;
+  auto shift_inside = [](VectorXd* v) {
+    if (v->size() == 0) return;
+    const double t = -v->minCoeff();
+    if (t >= -1e-8 * std::max(1.0, InfNorm(*v))) v->array() += 1.0 + t;
+  };
+  shift_inside(&p->s);
+  shift_inside(&p->z);
+  return true;
+}
 
+QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* iterations) {
+  const int me = static_cast<int>(E.rows());
+  const int mi = static_cast<int>(G.rows());
+  const InteriorPointSettings& st = settings;
+  VectorXd &x = p->x, &y = p->y, &s = p->s, &z = p->z;
   const double q_norm = InfNorm(q);
   const double h_norm = std::max(InfNorm(h), InfNorm(b));
-  // The step's vectors, allocated once per Solve.
+  double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
+  // The step's vectors, allocated once per call.
   VectorXd Px(n), Gx(mi), Gtz(n), Ety(n), r_d(n), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
   VectorXd base(n), c(mi), r_c(mi), rc_over_s(mi), scratch(mi), rhs(n + me), v(n + me), dz(mi),
       ds(mi);
-  for (int k = 0; k < st.max_iterations; ++k) {
-    sol.iterations = k;
+  for (int k = 0;; ++k) {
     Px.noalias() = P * x;
     Gtz.noalias() = Gt * z;
     Ety.noalias() = Et * y;
@@ -421,6 +432,14 @@ void InteriorPointSolver::Impl::Run() {
     r_e -= b;
     r_i = Gx + s - h;
     const double mu = mi > 0 ? s.dot(z) / mi : 0.0;
+    if (store_restart) {
+      if (k == 0) {
+        restart_mu = st.restart_mu_fraction * mu;
+      } else if (!have_restart && mu < restart_mu) {
+        restart = *p;
+        have_restart = true;
+      }
+    }
     const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
     const double objective = 0.5 * x.dot(Px) + q.dot(x);
     const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
@@ -430,18 +449,14 @@ void InteriorPointSolver::Impl::Run() {
         std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * primal_scale;
     const bool gap_ok =
         max_complementarity <= st.eps_abs + st.eps_rel * std::max(1.0, std::abs(objective));
-    if (dual_ok && primal_ok && gap_ok) {
-      sol.status = QpStatus::kSolved;
-      break;
-    }
+    if (dual_ok && primal_ok && gap_ok) return QpStatus::kSolved;
     // Infeasibility rays: growing duals with G'z + E'y ~ 0 and h'z + b'y < 0
     // (primal), or a growing x with Px ~ 0, q'x < 0, Ex ~ 0, Gx <= 0 (dual).
     const double dual_size = std::max(InfNorm(z), InfNorm(y));
     if (dual_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * dual_size;
       if (InfNorm(Gtz + Ety) <= tol && h.dot(z) + b.dot(y) < -tol) {
-        sol.status = QpStatus::kPrimalInfeasible;
-        break;
+        return QpStatus::kPrimalInfeasible;
       }
     }
     const double x_size = InfNorm(x);
@@ -449,15 +464,15 @@ void InteriorPointSolver::Impl::Run() {
       const double tol = st.eps_infeasible * x_size;
       if (InfNorm(Px) <= tol && q.dot(x) < -tol && InfNorm(r_e + b) <= tol &&
           (mi == 0 || Gx.maxCoeff() <= tol)) {
-        sol.status = QpStatus::kDualInfeasible;
-        break;
+        return QpStatus::kDualInfeasible;
       }
     }
+    if (k == st.max_iterations) return QpStatus::kIterationLimit;
 
     inv_s = s.cwiseInverse();
     inv_z = z.cwiseInverse();
     w = z.cwiseProduct(inv_s);
-    if (!Factorize(w)) break;
+    if (!Factorize(w)) return QpStatus::kIterationLimit;
     // The direction for the complementarity target r_c = s z + c: dx, dy in
     // v, dz, ds. The right-hand side -r_d - G'(W r_i - r_c / s) is base +
     // G'(c / s), where base = -r_d - G'W r_i + G'z is the same for the
@@ -496,16 +511,38 @@ void InteriorPointSolver::Impl::Run() {
     y += a * v.tail(me);
     z += a * dz;
     s += a * ds;
-    sol.iterations = k + 1;
+    ++*iterations;
   }
+}
 
-  sol.x = x;
+void InteriorPointSolver::Impl::Run() {
+  const auto t0 = Clock::now();
+  QpSolution& sol = solution;
+  sol = QpSolution{};
+  const bool same_rows = Split();
+  Point p;
+  sol.status = QpStatus::kIterationLimit;
+  if (same_rows && have_restart) {
+    p = restart;
+    sol.status = Newton(&p, /*store_restart=*/false, &sol.iterations);
+  }
+  const int me = static_cast<int>(E.rows());
+  const int mi = static_cast<int>(G.rows());
+  if (sol.status != QpStatus::kSolved) {
+    have_restart = false;
+    if (ColdStart(&p)) {
+      sol.status = Newton(&p, settings.restart_mu_fraction > 0, &sol.iterations);
+    } else {  // no Newton step was possible: report x = 0 at the iteration limit
+      p = Point{VectorXd::Zero(n), VectorXd::Zero(me), VectorXd::Zero(mi), VectorXd::Zero(mi)};
+    }
+  }
+  sol.x = p.x;
   sol.y = VectorXd::Zero(m);
-  for (int i = 0; i < me; ++i) sol.y[eq_row[i]] += y[i];
-  for (int i = 0; i < mi; ++i) sol.y[in_row[i]] += in_sign[i] * z[i];
+  for (int i = 0; i < me; ++i) sol.y[eq_row[i]] += p.y[i];
+  for (int i = 0; i < mi; ++i) sol.y[in_row[i]] += in_sign[i] * p.z[i];
   if (sol.status == QpStatus::kPrimalInfeasible) sol.x = VectorXd::Zero(n);
   if (sol.status == QpStatus::kDualInfeasible) {
-    sol.x = x / InfNorm(x);
+    sol.x = p.x / InfNorm(p.x);
     sol.y = VectorXd::Zero(m);
   }
   const VectorXd Ax = A * sol.x;

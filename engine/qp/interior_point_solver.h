@@ -27,8 +27,12 @@
 //   [E                      -de I ] [dy] = [-r_e                        ]
 // The sparsity pattern and its AMD ordering are computed when the row kinds
 // change (Setup, or bounds that turn a row into an equality); every Newton
-// step refactorizes. The start is CVXOPT's, which puts the duals at the scale
-// of the costs: on trajectory QPs 13-17 Newton steps, where unit duals took 41.
+// step refactorizes. The cold start is CVXOPT's, which puts the duals at the
+// scale of the costs: on trajectory QPs 12-17 Newton steps, where unit duals
+// took 41. After UpdateBounds the solve restarts from a still well-centred
+// iterate of the last cold solve (Gondzio and Grothey's warm start for
+// interior-point re-optimization): on trajectory QPs whose trust region is
+// halved or doubled, 8-9 Newton steps instead of 12-13.
 //
 // Not thread safe; one solver per worker.
 
@@ -48,7 +52,7 @@ struct InteriorPointSettings {
   // they are made of).
   double eps_abs = 1e-9;
   double eps_rel = 1e-9;
-  int max_iterations = 100;  // Newton steps per Solve
+  int max_iterations = 100;  // Newton steps per Solve, for the restart and the cold solve each
   // Fraction of the distance to the boundary a step may go (keeps s, z > 0).
   double step_to_boundary = 0.995;
   // Primal and dual regularization of the KKT system (it stays
@@ -61,6 +65,14 @@ struct InteriorPointSettings {
   // its size is below this, with a strictly improving objective, certifies
   // primal (or dual) infeasibility.
   double eps_infeasible = 1e-6;
+  // The restart point of solves after UpdateBounds: the first iterate of the
+  // last cold solve (after Setup, or after bounds that changed a row's kind)
+  // whose mean complementarity s'z / m fell below this fraction of its
+  // starting value. Its products s_i z_i are still far from zero, so the new
+  // bounds' residual does not pin it to the boundary, as it would the final
+  // iterate (which saved at most 2 of 12 Newton steps). A restart that ends
+  // unsolved is followed by a cold solve. 0 solves every time from cold.
+  double restart_mu_fraction = 3e-4;
 };
 
 // "InteriorPointSettings.max_iterations = 0; must be >= 1"; reason "INVALID_QP_SETTINGS".
@@ -83,7 +95,7 @@ struct QpSolution {
   double objective = 0.0;        // 0.5 x'Px + q'x (NaN unless kSolved)
   double primal_residual = 0.0;  // ||Ax - proj_[l,u](Ax)||inf
   double dual_residual = 0.0;    // ||Px + q + A'y||inf
-  int iterations = 0;            // Newton steps in this Solve
+  int iterations = 0;            // Newton steps in this Solve (a restart's and a cold solve's)
   std::chrono::nanoseconds solve_time{0};
 };
 
@@ -96,7 +108,8 @@ class InteriorPointSolver {
 
   // Takes `problem` (validated). Cheap: the factorization happens in Solve.
   Status Setup(const QpProblem& problem, const InteriorPointSettings& settings = {});
-  // New bounds, same rows (an SCO trust-region step).
+  // New bounds, same rows (an SCO trust-region step): the next Solve
+  // restarts from the last cold solve (see restart_mu_fraction).
   Status UpdateBounds(const Eigen::VectorXd& l, const Eigen::VectorXd& u);
 
   // Solves the current problem. Requires a successful Setup.

@@ -265,6 +265,55 @@ TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
   ExpectMatchesIpopt(qp, warm);
 }
 
+// A bounds update restarts from the last cold solve: fewer Newton steps than
+// a fresh solver needs, to the same optimum; restart_mu_fraction = 0 turns
+// the restart off.
+TEST(InteriorPointSolver, RestartsABoundsUpdateFromTheLastColdSolve) {
+  testing::TrajectoryQpShape shape;
+  QpProblem qp = testing::MakeTrajectoryQp(shape);
+  InteriorPointSettings settings;
+  InteriorPointSettings no_restart = settings;
+  no_restart.restart_mu_fraction = 0;
+  InteriorPointSolver solver, cold_solver;
+  ASSERT_TRUE(solver.Setup(qp, settings).ok());
+  ASSERT_TRUE(cold_solver.Setup(qp, no_restart).ok());
+  ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
+  ASSERT_EQ(cold_solver.Solve().status, QpStatus::kSolved);
+  testing::ScaleTrustRegion(shape, 0.5, &qp.l, &qp.u);
+  ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
+  ASSERT_TRUE(cold_solver.UpdateBounds(qp.l, qp.u).ok());
+  const QpSolution restarted = solver.Solve();
+  const QpSolution cold = cold_solver.Solve();
+  auto fresh = SolveQp(qp, settings);
+  ASSERT_TRUE(fresh.ok());
+  ASSERT_EQ(restarted.status, QpStatus::kSolved);
+  EXPECT_LT(restarted.iterations, fresh->iterations);
+  EXPECT_EQ(cold.iterations, fresh->iterations);
+  EXPECT_NEAR(restarted.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
+  ExpectKktSatisfied(qp, restarted, 1e-6);
+}
+
+// Bounds that make the QP infeasible after a solved one: the restart does
+// not solve, so a cold solve certifies the infeasibility.
+TEST(InteriorPointSolver, CertifiesInfeasibilityAfterABoundsUpdate) {
+  // x0 + x1 in [0, 1], then in [2, 3] with x0, x1 in [0, 0.5].
+  QpProblem qp;
+  qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
+  qp.q = VectorXd::Ones(2);
+  qp.A = FromTriplets(3, 2, {{0, 0, 1.0}, {0, 1, 1.0}, {1, 0, 1.0}, {2, 1, 1.0}});
+  qp.l = (VectorXd(3) << 0.0, 0.0, 0.0).finished();
+  qp.u = (VectorXd(3) << 1.0, 0.5, 0.5).finished();
+  InteriorPointSolver solver;
+  ASSERT_TRUE(solver.Setup(qp).ok());
+  ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
+  qp.l[0] = 2.0;
+  qp.u[0] = 3.0;
+  ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
+  const QpSolution& sol = solver.Solve();
+  EXPECT_EQ(sol.status, QpStatus::kPrimalInfeasible);
+  EXPECT_EQ(testing::SolveWithIpopt(qp).outcome, IpoptResult::Outcome::kInfeasible);
+}
+
 TEST(InteriorPointSolver, SolvesAnUnconstrainedQp) {
   QpProblem qp;
   qp.P = FromTriplets(2, 2, {{0, 0, 2.0}, {1, 1, 4.0}});
@@ -295,6 +344,10 @@ TEST(InteriorPointSolver, ValidateNamesTheBadSettingsField) {
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(ReasonOf(status), "INVALID_QP_SETTINGS");
   EXPECT_EQ(status.message(), "InteriorPointSettings.step_to_boundary = 1.5; must be in (0, 1)");
+  settings = {};
+  settings.restart_mu_fraction = 1;
+  EXPECT_EQ(Validate(settings).message(),
+            "InteriorPointSettings.restart_mu_fraction = 1; must be in [0, 1)");
 }
 
 TEST(InteriorPointSolver, SetupRejectsBoundsThatAreNotAnInterval) {
