@@ -32,10 +32,7 @@ int Slice(double u, int cells) {
 
 }  // namespace
 
-ConvexHullShape::ConvexHullShape(const ConvexHull& hull) {
-  m_shapeType = CUSTOM_CONVEX_SHAPE_TYPE;
-  m_collisionMargin = 0;
-
+ConvexHullShape::ConvexHullShape(const ConvexHull& hull) : SupportShape(0) {
   vertices_.reserve(hull.vertices.size());
   for (const auto& p : hull.vertices) vertices_.emplace_back(p.x(), p.y(), p.z());
   aabb_min_ = aabb_max_ = vertices_.front();
@@ -115,19 +112,9 @@ btVector3 ConvexHullShape::localGetSupportingVertexWithoutMargin(const btVector3
   return vertices_[SupportIndex(v)];
 }
 
-void ConvexHullShape::batchedUnitVectorGetSupportingVertexWithoutMargin(const btVector3* vectors,
-                                                                        btVector3* supports,
-                                                                        int count) const {
-  for (int i = 0; i < count; ++i) supports[i] = vertices_[SupportIndex(vectors[i])];
-}
-
 void ConvexHullShape::getAabb(const btTransform& t, btVector3& aabb_min,
                               btVector3& aabb_max) const {
   btTransformAabb(aabb_min_, aabb_max_, 0, t, aabb_min, aabb_max);
-}
-
-void ConvexHullShape::calculateLocalInertia(btScalar, btVector3& inertia) const {
-  inertia.setZero();
 }
 
 }  // namespace trajopt::collision

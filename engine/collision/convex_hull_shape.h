@@ -26,13 +26,12 @@
 
 #include <vector>
 
-#include <BulletCollision/CollisionShapes/btConvexInternalShape.h>
-
+#include "engine/collision/support_shape.h"
 #include "engine/common/geometry.h"
 
 namespace trajopt::collision {
 
-class ConvexHullShape final : public btConvexInternalShape {
+class ConvexHullShape final : public SupportShape {
  public:
   BT_DECLARE_ALIGNED_ALLOCATOR();
 
@@ -49,14 +48,8 @@ class ConvexHullShape final : public btConvexInternalShape {
   bool climbs() const { return !start_.empty(); }
 
   btVector3 localGetSupportingVertexWithoutMargin(const btVector3& v) const override;
-  void batchedUnitVectorGetSupportingVertexWithoutMargin(const btVector3* vectors,
-                                                         btVector3* supports,
-                                                         int count) const override;
   void getAabb(const btTransform& t, btVector3& aabb_min, btVector3& aabb_max) const override;
-  // A collision-only shape: like SweptConvexShape, it has no mass properties.
-  void calculateLocalInertia(btScalar mass, btVector3& inertia) const override;
   const char* getName() const override { return "ConvexHull"; }
-  void setMargin(btScalar) override {}
 
  private:
   int SupportIndex(const btVector3& v) const;

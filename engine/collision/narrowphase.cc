@@ -218,21 +218,12 @@ SweptDistanceResult SweptSignedDistance(const btConvexShape& a, const Eigen::Iso
 
 SweptConvexShape::SweptConvexShape(const btConvexShape& base, const Eigen::Isometry3d& X_W0,
                                    const Eigen::Isometry3d& X_W1)
-    : base_(&base), X_W0_(ToBt(X_W0)), X_W1_(ToBt(X_W1)) {
-  m_shapeType = CUSTOM_CONVEX_SHAPE_TYPE;
-  m_collisionMargin = base.getMargin();
-}
+    : SupportShape(base.getMargin()), base_(&base), X_W0_(ToBt(X_W0)), X_W1_(ToBt(X_W1)) {}
 
 btVector3 SweptConvexShape::localGetSupportingVertexWithoutMargin(const btVector3& v) const {
   const btVector3 s0 = X_W0_ * base_->localGetSupportingVertexWithoutMargin(v * X_W0_.getBasis());
   const btVector3 s1 = X_W1_ * base_->localGetSupportingVertexWithoutMargin(v * X_W1_.getBasis());
   return s0.dot(v) >= s1.dot(v) ? s0 : s1;  // Eq. 22
-}
-
-void SweptConvexShape::batchedUnitVectorGetSupportingVertexWithoutMargin(const btVector3* vectors,
-                                                                         btVector3* supports,
-                                                                         int count) const {
-  for (int i = 0; i < count; ++i) supports[i] = localGetSupportingVertexWithoutMargin(vectors[i]);
 }
 
 void SweptConvexShape::getAabb(const btTransform& t, btVector3& aabb_min,
@@ -244,10 +235,6 @@ void SweptConvexShape::getAabb(const btTransform& t, btVector3& aabb_min,
   aabb_min.setMin(min1);
   aabb_max = max0;
   aabb_max.setMax(max1);
-}
-
-void SweptConvexShape::calculateLocalInertia(btScalar, btVector3& inertia) const {
-  inertia.setZero();
 }
 
 }  // namespace trajopt::collision

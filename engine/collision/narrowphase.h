@@ -14,9 +14,9 @@
 #include <string_view>
 #include <vector>
 
-#include <BulletCollision/CollisionShapes/btConvexInternalShape.h>
 #include <Eigen/Geometry>
 
+#include "engine/collision/support_shape.h"
 #include "engine/common/geometry.h"
 #include "engine/common/status.h"
 
@@ -81,7 +81,7 @@ Eigen::Vector3d SupportPoint(const btConvexShape& shape, const Eigen::Isometry3d
 // frame (use it at the identity pose). Its support mapping is the better of
 // the two posed supports (Eq. 22), so GJK/EPA run on it without building the
 // hull. Holds a pointer to `base`, which must outlive it.
-class SweptConvexShape final : public btConvexInternalShape {
+class SweptConvexShape final : public SupportShape {
  public:
   BT_DECLARE_ALIGNED_ALLOCATOR();
 
@@ -89,14 +89,8 @@ class SweptConvexShape final : public btConvexInternalShape {
                    const Eigen::Isometry3d& X_W1);
 
   btVector3 localGetSupportingVertexWithoutMargin(const btVector3& v) const override;
-  void batchedUnitVectorGetSupportingVertexWithoutMargin(const btVector3* vectors,
-                                                         btVector3* supports,
-                                                         int count) const override;
   void getAabb(const btTransform& t, btVector3& aabb_min, btVector3& aabb_max) const override;
-  void calculateLocalInertia(btScalar mass, btVector3& inertia) const override;
   const char* getName() const override { return "SweptConvex"; }
-  // The margin belongs to the base shape (a sphere's radius), not the hull.
-  void setMargin(btScalar) override {}
 
  private:
   const btConvexShape* base_;

@@ -176,6 +176,18 @@ TEST(ConvexHullShape, BatchedSupportsEqualSingleSupports) {
   }
 }
 
+TEST(ConvexHullShape, KeepsMarginZeroAndHasNoInertia) {
+  std::mt19937 rng(8);
+  std::vector<Eigen::Vector3d> cloud;
+  for (int i = 0; i < 30; ++i) cloud.push_back(RandomDirection(rng));
+  ConvexHullShape hull(*testing::HullOf(cloud));
+  hull.setMargin(0.04);  // Bullet's default, which would inflate an exact hull
+  EXPECT_EQ(hull.getMargin(), 0.0);
+  btVector3 inertia(1, 1, 1);
+  hull.calculateLocalInertia(1.0, inertia);
+  EXPECT_EQ(inertia, btVector3(0, 0, 0));
+}
+
 TEST(ConvexHullShape, AabbAtAnyPoseEqualsTheScanningHulls) {
   std::mt19937 rng(7);
   std::vector<Eigen::Vector3d> cloud;
