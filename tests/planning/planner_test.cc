@@ -149,24 +149,23 @@ TEST(Planner, BadRequestsNameTheField) {
   EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
 }
 
-StatusOr<std::shared_ptr<const kinematics::RobotModel>> LoadPanda(const std::string& dir) {
-  TRAJOPT_ASSIGN_OR_RETURN(
-      auto source, kinematics::RobotSourceFromFiles(dir + "/panda.urdf", dir + "/panda.srdf"));
-  return kinematics::RobotModel::Load(source);
-}
-
-// Problem `id` of a MotionBenchMaker scene folder: its scene and request.
+// Problem `id` of a MotionBenchMaker scene folder, for the Panda of
+// `panda_dir`: the robot, the scene and the request.
 struct MbmCase {
+  std::shared_ptr<const kinematics::RobotModel> model;
   collision::Scene scene;
   PlanRequest request;
 };
-StatusOr<MbmCase> LoadMbmCase(const kinematics::RobotModel& model, const std::string& dir,
+StatusOr<MbmCase> LoadMbmCase(const std::string& panda_dir, const std::string& dir,
                               const std::string& id) {
   MbmCase c;
+  TRAJOPT_ASSIGN_OR_RETURN(auto source, kinematics::RobotSourceFromFiles(
+                                            panda_dir + "/panda.urdf", panda_dir + "/panda.srdf"));
+  TRAJOPT_ASSIGN_OR_RETURN(c.model, kinematics::RobotModel::Load(source));
   TRAJOPT_ASSIGN_OR_RETURN(c.scene, io::LoadPlanningSceneYaml(dir + "/scene" + id + ".yaml"));
   TRAJOPT_ASSIGN_OR_RETURN(io::MotionPlanRequest mpr,
                            io::LoadMotionPlanRequestYaml(dir + "/request" + id + ".yaml"));
-  TRAJOPT_ASSIGN_OR_RETURN(c.request, io::ToPlanRequest(mpr, model, "request" + id + ".yaml"));
+  TRAJOPT_ASSIGN_OR_RETURN(c.request, io::ToPlanRequest(mpr, *c.model, "request" + id + ".yaml"));
   return c;
 }
 
@@ -177,11 +176,8 @@ StatusOr<MbmCase> LoadMbmCase(const kinematics::RobotModel& model, const std::st
 TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
-  auto model = LoadPanda(panda);
-  ASSERT_TRUE(model.ok()) << model.status();
-  auto problem = LoadMbmCase(**model, dir, "0002");
+  auto problem = LoadMbmCase(panda, dir, "0002");
   ASSERT_TRUE(problem.ok()) << problem.status();
-  const collision::Scene& scene = problem->scene;
   PlanRequest* request = &problem->request;
   request->init = InitKind::kStraightLine;
   // 20 waypoints and the paper's 0.1 rad trust region, the settings under
@@ -190,13 +186,13 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   request->num_steps = 20;
   request->sco.initial_trust_region = 0.1;
   ASSERT_FALSE(request->collision.swept_self_collision);
-  Planner planner(*model);
-  auto at_waypoints = planner.Plan(scene, *request);
+  Planner planner(problem->model);
+  auto at_waypoints = planner.Plan(problem->scene, *request);
   ASSERT_TRUE(at_waypoints.ok()) << at_waypoints.status();
   EXPECT_TRUE(at_waypoints->success) << at_waypoints->message;
 
   request->collision.swept_self_collision = true;
-  auto swept = planner.Plan(scene, *request);
+  auto swept = planner.Plan(problem->scene, *request);
   ASSERT_TRUE(swept.ok()) << swept.status();
   EXPECT_FALSE(swept->success);
   EXPECT_GT(swept->violations.at("collision"), request->sco.constraint_tolerance);
@@ -208,14 +204,10 @@ class MbmProblem : public ::testing::TestWithParam<const char*> {};
 TEST_P(MbmProblem, MultiInitPlanIsValidatedCollisionFree) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, std::string("benchmarks/mbm_panda/") + GetParam());
-  auto model = LoadPanda(panda);
-  ASSERT_TRUE(model.ok()) << model.status();
-  auto problem = LoadMbmCase(**model, dir, "0001");
+  auto problem = LoadMbmCase(panda, dir, "0001");
   ASSERT_TRUE(problem.ok()) << problem.status();
-  const collision::Scene& scene = problem->scene;
-  PlanRequest* request = &problem->request;
-  Planner planner(*model);
-  auto result = planner.Plan(scene, *request);
+  Planner planner(problem->model);
+  auto result = planner.Plan(problem->scene, problem->request);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_TRUE(result->success) << result->message << " inits " << result->inits_tried;
   EXPECT_TRUE(result->collision_free);
