@@ -72,15 +72,7 @@ StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshU
       pieces.push_back(MakeHull(*mesh->hull));
     } else {
       const auto& v = mesh->triangles->vertices;
-      const int num_vertices = static_cast<int>(v.size());
       for (const auto& t : mesh->triangles->triangles) {
-        for (int i : t) {
-          if (i < 0 || i >= num_vertices) {
-            return InvalidArgument(
-                "INVALID_MESH",
-                fmt::format("{}: triangle index {} out of range [0, {})", what, i, num_vertices));
-          }
-        }
         // A triangle of zero area adds nothing a closed mesh does not already cover.
         if ((v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).norm() <= 1e-14) continue;
         auto s = std::make_shared<btTriangleShape>(ToBt(v[t[0]]), ToBt(v[t[1]]), ToBt(v[t[2]]));

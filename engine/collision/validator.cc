@@ -52,16 +52,6 @@ StatusOr<GeometryPtr> MakeFclGeometry(const Shape& shape, std::string_view what)
     return GeometryPtr(std::make_shared<fcl::Capsuled>(cap->radius_m, cap->length_m));
   }
   if (const auto* mesh = std::get_if<Mesh>(&shape)) {
-    const int n = static_cast<int>(mesh->triangles->vertices.size());
-    for (const auto& t : mesh->triangles->triangles) {
-      for (int i : t) {
-        if (i < 0 || i >= n) {
-          return InvalidArgument(
-              "INVALID_MESH",
-              fmt::format("{}: triangle index {} out of range [0, {})", what, i, n));
-        }
-      }
-    }
     return MakeBvh(mesh->triangles->vertices, mesh->triangles->triangles);
   }
   const auto& hull = *std::get<ConvexMesh>(shape).hull;

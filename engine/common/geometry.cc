@@ -24,6 +24,21 @@ bool SpansVolume(const std::vector<Eigen::Vector3d>& points) {
   return ev(2) > 0 && ev(0) > 1e-12 * ev(2);
 }
 
+// Every index of `triangles` names one of `num_vertices` vertices;
+// `element` says what a triangle is ("triangle", "convex hull facet").
+Status CheckTriangleIndices(const std::vector<std::array<int, 3>>& triangles, int num_vertices,
+                            std::string_view element, std::string_view what) {
+  for (const auto& t : triangles) {
+    for (int i : t) {
+      if (i < 0 || i >= num_vertices) {
+        return InvalidArgument("INVALID_MESH", fmt::format("{}: {} index {} out of range [0, {})",
+                                                           what, element, i, num_vertices));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
 Status CheckHull(const ConvexHull* hull, std::string_view what) {
   if (hull == nullptr || hull->vertices.empty()) {
     return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no vertices", what));
@@ -41,17 +56,8 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
   if (hull->triangles.empty()) {
     return InvalidArgument("INVALID_MESH", fmt::format("{}: convex hull has no facets", what));
   }
-  const int n = static_cast<int>(hull->vertices.size());
-  for (const auto& t : hull->triangles) {
-    for (int i : t) {
-      if (i < 0 || i >= n) {
-        return InvalidArgument(
-            "INVALID_MESH",
-            fmt::format("{}: convex hull facet index {} out of range [0, {})", what, i, n));
-      }
-    }
-  }
-  return absl::OkStatus();
+  return CheckTriangleIndices(hull->triangles, static_cast<int>(hull->vertices.size()),
+                              "convex hull facet", what);
 }
 
 }  // namespace
@@ -77,6 +83,9 @@ Status ValidateShape(const Shape& shape, std::string_view what) {
     if (mesh->triangles == nullptr || mesh->triangles->triangles.empty()) {
       return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", what));
     }
+    TRAJOPT_RETURN_IF_ERROR(CheckTriangleIndices(
+        mesh->triangles->triangles, static_cast<int>(mesh->triangles->vertices.size()), "triangle",
+        what));
     return CheckHull(mesh->hull.get(), what);
   } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {
     return CheckHull(convex->hull.get(), what);

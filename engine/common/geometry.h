@@ -72,7 +72,7 @@ struct ConvexMesh {
 using Shape = std::variant<Box, Sphere, Cylinder, Capsule, Mesh, ConvexMesh>;
 
 // Checks sizes are positive and finite, hulls have >= 4 non-coplanar points
-// and facets that index their vertices;
+// and facets that index their vertices, and mesh triangles index theirs;
 // `what` names the element in the error message.
 Status ValidateShape(const Shape& shape, std::string_view what);
 

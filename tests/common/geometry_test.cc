@@ -45,6 +45,21 @@ TEST(ValidateShape, RejectsHullsWhoseFacetsAreMissingOrIndexNoVertex) {
   EXPECT_TRUE(ValidateShape(ConvexMesh{hull}, "obstacle 'tet'").ok());
 }
 
+TEST(ValidateShape, RejectsMeshTrianglesThatIndexNoVertex) {
+  auto hull = std::make_shared<ConvexHull>();
+  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  hull->triangles = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
+  auto triangles = std::make_shared<TriangleMesh>();
+  triangles->vertices = hull->vertices;
+  triangles->triangles = {{0, 1, 2}, {0, 1, -1}};
+  const Mesh mesh{triangles, hull, "tet.stl"};
+  const Status s = ValidateShape(mesh, "link 'l' collision #0");
+  EXPECT_EQ(ReasonOf(s), "INVALID_MESH");
+  EXPECT_EQ(s.message(), "link 'l' collision #0: triangle index -1 out of range [0, 4)");
+  triangles->triangles.back() = {0, 1, 3};
+  EXPECT_TRUE(ValidateShape(mesh, "link 'l' collision #0").ok());
+}
+
 TEST(ValidatePose, RejectsNonFiniteAndNonOrthonormal) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   EXPECT_TRUE(ValidatePose(X, "p").ok());
