@@ -249,20 +249,33 @@ TEST_P(TrajectoryQpZoo, MatchesIpoptOnBandedTrajectoryShapedQps) {
 
 INSTANTIATE_TEST_SUITE_P(Steps, TrajectoryQpZoo, ::testing::Values(11, 21, 41));
 
+// Scaled bounds keep the scaled feasible point feasible: tighter, like a
+// rejected trust-region step, and looser, like an accepted one. Each update
+// (restarted from the first solve) matches a fresh solver and Ipopt.
 TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
-  QpProblem qp = RandomQp(5, false);
-  InteriorPointSolver solver;
-  ASSERT_TRUE(solver.Setup(qp).ok());
-  ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
-  qp.l *= 0.3;  // a tighter box around the feasible point, like a trust region
-  qp.u *= 0.3;
-  ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
-  const QpSolution warm = solver.Solve();
-  auto fresh = SolveQp(qp);
-  ASSERT_TRUE(fresh.ok());
-  ASSERT_EQ(warm.status, QpStatus::kSolved);
-  EXPECT_NEAR(warm.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
-  ExpectMatchesIpopt(qp, warm);
+  for (std::uint32_t seed : {3u, 5u, 8u}) {
+    for (bool singular_p : {false, true}) {
+      const QpProblem original = RandomQp(seed, singular_p);
+      InteriorPointSolver solver;
+      ASSERT_TRUE(solver.Setup(original).ok());
+      ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
+      for (double factor : {0.3, 0.8, 1.7}) {
+        SCOPED_TRACE(::testing::Message() << "seed " << seed << " singular " << singular_p
+                                          << " factor " << factor);
+        QpProblem qp = original;
+        qp.l *= factor;
+        qp.u *= factor;
+        ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
+        const QpSolution warm = solver.Solve();
+        auto fresh = SolveQp(qp);
+        ASSERT_TRUE(fresh.ok());
+        ASSERT_EQ(warm.status, QpStatus::kSolved);
+        EXPECT_NEAR(warm.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
+        ExpectKktSatisfied(qp, warm, 1e-6);
+        ExpectMatchesIpopt(qp, warm);
+      }
+    }
+  }
 }
 
 // A bounds update restarts from the last cold solve: fewer Newton steps than
