@@ -268,13 +268,24 @@ double GoalError(const kinematics::RobotModel& model, const PlanRequest& request
   return std::max(position, rotation);
 }
 
+// SCO iterations, QP solves and Newton steps, summed over optimizations.
+struct Effort {
+  int iterations = 0;
+  int qp_solves = 0;
+  int qp_iterations = 0;
+  Effort& operator+=(const Effort& other) {
+    iterations += other.iterations;
+    qp_solves += other.qp_solves;
+    qp_iterations += other.qp_iterations;
+    return *this;
+  }
+};
+
 // One optimization from one initial trajectory, validated.
 struct Attempt {
   sco::ScoResult sco;
-  PlanResult result;   // trajectory and checks; timing filled by the caller
-  int iterations = 0;  // over the optimization and its refinements
-  int qp_solves = 0;
-  int qp_iterations = 0;
+  PlanResult result;  // trajectory and checks; timing filled by the caller
+  Effort effort;      // over the optimization and its refinements
 };
 
 }  // namespace
@@ -381,9 +392,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     const Clock::time_point validate_start = Clock::now();
     Attempt a;
     a.sco = std::move(sco_result);
-    a.iterations = static_cast<int>(a.sco.iterations.size());
-    a.qp_solves = a.sco.qp_solves;
-    a.qp_iterations = a.sco.qp_iterations;
+    a.effort = {static_cast<int>(a.sco.iterations.size()), a.sco.qp_solves, a.sco.qp_iterations};
     PlanResult& out = a.result;
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
@@ -420,16 +429,15 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
         break;
       }
       TRAJOPT_ASSIGN_OR_RETURN(Attempt refined, optimize(a.result.trajectory, substep));
-      refined.iterations += a.iterations;
-      refined.qp_solves += a.qp_solves;
-      refined.qp_iterations += a.qp_iterations;
+      refined.effort += a.effort;
       a = std::move(refined);
     }
     return a;
   };
 
   std::optional<Attempt> best;
-  int tried = 0, iterations = 0, qp_solves = 0, qp_iterations = 0;
+  int tried = 0;
+  Effort effort;
   auto better = [](const Attempt& a, const Attempt& b) {
     if (a.result.success != b.result.success) return a.result.success;
     if (a.result.collision_free != b.result.collision_free) return a.result.collision_free;
@@ -461,9 +469,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
       if (!attempt->ok()) return attempt->status();
       Attempt& a = **attempt;
       ++tried;
-      iterations += a.iterations;
-      qp_solves += a.qp_solves;
-      qp_iterations += a.qp_iterations;
+      effort += a.effort;
       const bool stop = a.result.success || a.sco.termination == sco::Termination::kCancelled ||
                         a.sco.termination == sco::Termination::kTimeLimit;
       if (!best || better(a, *best)) best = std::move(a);
@@ -483,9 +489,9 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   result.path_length_rad = PathLength(result.trajectory);
   result.termination = sco_result.termination;
   result.message = sco_result.message;
-  result.iterations = iterations;
-  result.qp_solves = qp_solves;
-  result.qp_iterations = qp_iterations;
+  result.iterations = effort.iterations;
+  result.qp_solves = effort.qp_solves;
+  result.qp_iterations = effort.qp_iterations;
   result.inits_tried = tried;
   result.narrowphase_calls = narrowphase_calls;
   result.optimize_time = optimize_time;

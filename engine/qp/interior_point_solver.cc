@@ -521,7 +521,6 @@ void InteriorPointSolver::Impl::Run() {
   sol = QpSolution{};
   const bool same_rows = Split();
   Point p;
-  sol.status = QpStatus::kIterationLimit;
   if (same_rows && have_restart) {
     p = restart;
     sol.status = Newton(&p, /*store_restart=*/false, &sol.iterations);
