@@ -77,11 +77,31 @@ struct InteriorPointSolver::Impl {
   VectorXd q;
   RowMajorMatrix A;  // row access for splitting
   VectorXd l, u;
+  std::vector<int> row_var;  // the one variable of a single-variable row of A, or -1
   QpSolution solution;
 
-  // The split problem of the current bounds.
-  SparseMatrix E, G, Et, Gt;
-  VectorXd b, h;
+  // The split problem of the current bounds, over the free variables. A
+  // variable with exactly one single-variable equality row (SCO's start and
+  // goal waypoints) is fixed: it is substituted out, so it has no column in
+  // the KKT system and its row no equality dual in it (28 of K's 91 rows on
+  // the T = 11 benchmark QP), and its row's dual is recovered after the solve.
+  struct Fixed {
+    int var = 0;
+    int row = 0;
+    double coef = 0;  // A(row, var)
+  };
+  std::vector<Fixed> fixed;
+  std::vector<int> free_vars;  // split variable -> variable of the problem
+  int nf = 0;                  // free variables
+  // Products with a matrix run over its rows (a dot product per entry of the
+  // result, no scatter): A x with the row-major copy, A'y as the transpose
+  // of the column-major one, P x as P'x (symmetric).
+  SparseMatrix Pf, E, G;
+  RowMajorMatrix Er, Gr;
+  SparseMatrix PF, EF, GF;  // the columns of the fixed variables in P, E and G
+  VectorXd qf, b, h;        // with the fixed variables' terms moved into them
+  VectorXd fixed_value;
+  double objective_offset = 0;      // the objective's part in the fixed variables alone
   std::vector<int> eq_row, in_row;  // source row of each E / G row
   std::vector<double> in_sign;      // +1: upper side (a'x <= u), -1: lower side
   std::vector<char> kinds;          // row kinds of the current split (see Split)
@@ -109,7 +129,6 @@ struct InteriorPointSolver::Impl {
   std::vector<Eliminated> eliminated;
   std::vector<int> kept_of;    // variable -> index among the kept ones, or -1
   std::vector<int> kept_vars;  // kept index -> variable
-  RowMajorMatrix Gr;           // G by rows
   VectorXd elim_d, elim_c;     // d_j and c_j = w_r g_rj of the current weights
   VectorXd row_weight;         // w with the eliminations folded in
 
@@ -137,6 +156,10 @@ struct InteriorPointSolver::Impl {
   // rebuilds E, G and the KKT pattern only when the row kinds changed.
   // True when they did not (the rows are those of the last Solve).
   bool Split();
+  // b, h, qf and the fixed values for the current bounds.
+  void SetRightHandSides();
+  // The solution of the problem of Setup from the split problem's point `p`.
+  void Recover(const Point& p);
   void ChooseEliminated();
   void BuildKktPattern();
   // Factorizes K for the weights w = z / s; false when LDL' fails.
@@ -160,64 +183,125 @@ bool InteriorPointSolver::Impl::Split() {
         l[i] == u[i] ? 1 : static_cast<char>((u[i] < kInf ? 2 : 0) | (l[i] > -kInf ? 4 : 0));
   }
   if (split_ready && new_kinds == kinds) {
-    for (size_t k = 0; k < eq_row.size(); ++k) b[k] = u[eq_row[k]];
-    for (size_t k = 0; k < in_row.size(); ++k) {
-      h[k] = in_sign[k] > 0 ? u[in_row[k]] : -l[in_row[k]];
-    }
+    SetRightHandSides();
     return true;
   }
   kinds = std::move(new_kinds);
   split_ready = true;
-  std::vector<Eigen::Triplet<double>> te, tg;
+  std::vector<int> fixing_rows(n, 0);
+  for (int i = 0; i < m; ++i) {
+    if (kinds[i] == 1 && row_var[i] >= 0) ++fixing_rows[row_var[i]];
+  }
+  // column[j]: the split index of a free variable j, or -1 - its fixed index.
+  std::vector<int> column(n);
+  fixed.clear();
+  free_vars.clear();
+  for (int j = 0; j < n; ++j) {
+    if (fixing_rows[j] == 1) {
+      column[j] = -1 - static_cast<int>(fixed.size());
+      fixed.push_back(Fixed{j, -1, 0.0});
+    } else {
+      column[j] = static_cast<int>(free_vars.size());
+      free_vars.push_back(j);
+    }
+  }
+  nf = static_cast<int>(free_vars.size());
+  const int nfix = static_cast<int>(fixed.size());
+  // Each entry of a row goes to the free part (E, G, P) or the fixed one.
+  using Triplets = std::vector<Eigen::Triplet<double>>;
+  auto add = [&](Triplets* free_part, Triplets* fixed_part, int row, int var, double value) {
+    if (column[var] >= 0) {
+      free_part->emplace_back(row, column[var], value);
+    } else {
+      fixed_part->emplace_back(row, -1 - column[var], value);
+    }
+  };
+  Triplets te, tef, tg, tgf, tp, tpf;
   eq_row.clear();
   in_row.clear();
   in_sign.clear();
-  std::vector<double> bv, hv;
   for (int i = 0; i < m; ++i) {
-    auto add_row = [&](std::vector<Eigen::Triplet<double>>* t, int row, double sign) {
+    auto add_row = [&](Triplets* t, Triplets* tf, int row, double sign) {
       for (RowMajorMatrix::InnerIterator it(A, i); it; ++it) {
-        t->emplace_back(row, static_cast<int>(it.col()), sign * it.value());
+        add(t, tf, row, static_cast<int>(it.col()), sign * it.value());
       }
     };
-    if (l[i] == u[i]) {
-      add_row(&te, static_cast<int>(eq_row.size()), 1.0);
+    if (kinds[i] == 1) {
+      const int var = row_var[i];
+      if (var >= 0 && column[var] < 0) {
+        Fixed& f = fixed[-1 - column[var]];
+        f.row = i;
+        f.coef = A.coeff(i, var);
+        continue;
+      }
+      add_row(&te, &tef, static_cast<int>(eq_row.size()), 1.0);
       eq_row.push_back(i);
-      bv.push_back(u[i]);
       continue;
     }
     if (u[i] < kInf) {
-      add_row(&tg, static_cast<int>(in_row.size()), 1.0);
+      add_row(&tg, &tgf, static_cast<int>(in_row.size()), 1.0);
       in_row.push_back(i);
       in_sign.push_back(1.0);
-      hv.push_back(u[i]);
     }
     if (l[i] > -kInf) {
-      add_row(&tg, static_cast<int>(in_row.size()), -1.0);
+      add_row(&tg, &tgf, static_cast<int>(in_row.size()), -1.0);
       in_row.push_back(i);
       in_sign.push_back(-1.0);
-      hv.push_back(-l[i]);
     }
   }
-  E.resize(static_cast<int>(eq_row.size()), n);
-  E.setFromTriplets(te.begin(), te.end());
-  G.resize(static_cast<int>(in_row.size()), n);
-  G.setFromTriplets(tg.begin(), tg.end());
-  Et = E.transpose();
-  Gt = G.transpose();
-  b = Eigen::Map<VectorXd>(bv.data(), static_cast<Eigen::Index>(bv.size()));
-  h = Eigen::Map<VectorXd>(hv.data(), static_cast<Eigen::Index>(hv.size()));
+  for (int j = 0; j < n; ++j) {
+    if (column[j] < 0) continue;
+    for (SparseMatrix::InnerIterator it(P, j); it; ++it) {
+      add(&tp, &tpf, column[j], static_cast<int>(it.row()), it.value());
+    }
+  }
+  auto build = [](SparseMatrix* M, int rows, int cols, const Triplets& t) {
+    M->resize(rows, cols);
+    M->setFromTriplets(t.begin(), t.end());
+  };
+  const int me = static_cast<int>(eq_row.size());
+  const int mi = static_cast<int>(in_row.size());
+  build(&E, me, nf, te);
+  build(&EF, me, nfix, tef);
+  build(&G, mi, nf, tg);
+  build(&GF, mi, nfix, tgf);
+  build(&Pf, nf, nf, tp);
+  build(&PF, nf, nfix, tpf);
+  Er = E;
+  Gr = G;
+  SetRightHandSides();
   BuildKktPattern();
   return false;
 }
 
+void InteriorPointSolver::Impl::SetRightHandSides() {
+  fixed_value.resize(static_cast<Eigen::Index>(fixed.size()));
+  VectorXd fixed_x = VectorXd::Zero(n);
+  for (size_t k = 0; k < fixed.size(); ++k) {
+    fixed_value[k] = u[fixed[k].row] / fixed[k].coef;
+    fixed_x[fixed[k].var] = fixed_value[k];
+  }
+  objective_offset = 0.5 * fixed_x.dot(P * fixed_x) + q.dot(fixed_x);
+  qf.resize(nf);
+  for (int k = 0; k < nf; ++k) qf[k] = q[free_vars[k]];
+  qf.noalias() += PF * fixed_value;
+  b.resize(static_cast<Eigen::Index>(eq_row.size()));
+  for (size_t k = 0; k < eq_row.size(); ++k) b[k] = u[eq_row[k]];
+  b.noalias() -= EF * fixed_value;
+  h.resize(static_cast<Eigen::Index>(in_row.size()));
+  for (size_t k = 0; k < in_row.size(); ++k) {
+    h[k] = in_sign[k] > 0 ? u[in_row[k]] : -l[in_row[k]];
+  }
+  h.noalias() -= GF * fixed_value;
+}
+
 void InteriorPointSolver::Impl::ChooseEliminated() {
-  Gr = G;
   eliminated.clear();
-  kept_of.assign(n, -1);
+  kept_of.assign(nf, -1);
   kept_vars.clear();
   std::vector<char> row_taken(G.rows(), 0);
-  for (int j = 0; j < n; ++j) {
-    bool eliminate = P.col(j).nonZeros() == 0 && E.col(j).nonZeros() == 0;
+  for (int j = 0; j < nf; ++j) {
+    bool eliminate = Pf.col(j).nonZeros() == 0 && E.col(j).nonZeros() == 0;
     Eliminated e{j, -1, 0.0};
     for (SparseMatrix::InnerIterator g(G, j); g && eliminate; ++g) {
       if (Gr.row(g.row()).nonZeros() == 1) continue;  // a bound of x_j
@@ -260,7 +344,7 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
       inner.push_back(i);
     };
     add(j);
-    for (SparseMatrix::InnerIterator it(P, var); it; ++it) {
+    for (SparseMatrix::InnerIterator it(Pf, var); it; ++it) {
       if (it.row() >= var) add(kept_of[it.row()]);
     }
     for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
@@ -273,7 +357,7 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     for (int k = begin; k < static_cast<int>(inner.size()); ++k) position[inner[k]] = k;
     base.resize(inner.size(), 0.0);
     base[position[j]] += dx;
-    for (SparseMatrix::InnerIterator it(P, var); it; ++it) {
+    for (SparseMatrix::InnerIterator it(Pf, var); it; ++it) {
       if (it.row() >= var) base[position[kept_of[it.row()]]] += it.value();
     }
     for (SparseMatrix::InnerIterator it(E, var); it; ++it) {
@@ -359,7 +443,7 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   const int size = static_cast<int>(kkt_position.size());
   VectorXd& work = kkt_work;
   for (int k = 0; k < nk; ++k) work[kkt_position[k]] = rhs[kept_vars[k]];
-  for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[n + k - nk];
+  for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[nf + k - nk];
   for (size_t i = 0; i < eliminated.size(); ++i) {
     const double f = elim_c[i] * rhs[eliminated[i].var] / elim_d[i];
     for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
@@ -371,7 +455,7 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   ldlt.matrixU().solveInPlace(work);
   v->resize(rhs.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
-  for (int k = nk; k < size; ++k) (*v)[n + k - nk] = work[kkt_position[k]];
+  for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
   for (size_t i = 0; i < eliminated.size(); ++i) {
     double coupling = 0;
     for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
@@ -391,14 +475,14 @@ bool InteriorPointSolver::Impl::ColdStart(Point* p) {
   // positive orthant when it is not strictly inside.
   const int me = static_cast<int>(E.rows());
   if (!Factorize(VectorXd::Ones(G.rows()))) return false;
-  VectorXd rhs(n + me);
-  rhs.head(n) = -q + Gt * h;
+  VectorXd rhs(nf + me);
+  rhs.head(nf) = -qf + G.transpose() * h;
   rhs.tail(me) = b;
   VectorXd v;
   KktSolve(rhs, &v);
-  p->x = v.head(n);
+  p->x = v.head(nf);
   p->y = v.tail(me);
-  p->z = G * p->x - h;
+  p->z = Gr * p->x - h;
   p->s = -p->z;
   auto shift_inside = [](VectorXd* v) {
     if (v->size() == 0) return;
@@ -415,20 +499,20 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   const int mi = static_cast<int>(G.rows());
   const InteriorPointSettings& st = settings;
   VectorXd &x = p->x, &y = p->y, &s = p->s, &z = p->z;
-  const double q_norm = InfNorm(q);
+  const double q_norm = InfNorm(qf);
   const double h_norm = std::max(InfNorm(h), InfNorm(b));
   double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
   // The step's vectors, allocated once per call.
-  VectorXd Px(n), Gx(mi), Gtz(n), Ety(n), r_d(n), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
-  VectorXd base(n), c(mi), r_c(mi), rc_over_s(mi), scratch(mi), rhs(n + me), v(n + me), dz(mi),
+  VectorXd Px(nf), Gx(mi), Gtz(nf), Ety(nf), r_d(nf), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
+  VectorXd base(nf), c(mi), r_c(mi), rc_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi),
       ds(mi);
   for (int k = 0;; ++k) {
-    Px.noalias() = P * x;
-    Gtz.noalias() = Gt * z;
-    Ety.noalias() = Et * y;
-    Gx.noalias() = G * x;
-    r_d = Px + q + Ety + Gtz;
-    r_e.noalias() = E * x;
+    Px.noalias() = Pf.transpose() * x;
+    Gtz.noalias() = G.transpose() * z;
+    Ety.noalias() = E.transpose() * y;
+    Gx.noalias() = Gr * x;
+    r_d = Px + qf + Ety + Gtz;
+    r_e.noalias() = Er * x;
     r_e -= b;
     r_i = Gx + s - h;
     const double mu = mi > 0 ? s.dot(z) / mi : 0.0;
@@ -441,7 +525,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
       }
     }
     const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
-    const double objective = 0.5 * x.dot(Px) + q.dot(x);
+    const double objective = 0.5 * x.dot(Px) + qf.dot(x) + objective_offset;
     const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
     const double primal_scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
     const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;
@@ -462,7 +546,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     const double x_size = InfNorm(x);
     if (x_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * x_size;
-      if (InfNorm(Px) <= tol && q.dot(x) < -tol && InfNorm(r_e + b) <= tol &&
+      if (InfNorm(Px) <= tol && qf.dot(x) < -tol && InfNorm(r_e + b) <= tol &&
           (mi == 0 || Gx.maxCoeff() <= tol)) {
         return QpStatus::kDualInfeasible;
       }
@@ -478,20 +562,20 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     // G'(c / s), where base = -r_d - G'W r_i + G'z is the same for the
     // predictor (c = 0) and the corrector.
     scratch = w.cwiseProduct(r_i);
-    base.noalias() = Gt * scratch;
+    base.noalias() = G.transpose() * scratch;
     base = Gtz - r_d - base;
     auto direction = [&](bool corrector) {
-      rhs.head(n) = base;
+      rhs.head(nf) = base;
       if (corrector) {
         scratch = c.cwiseProduct(inv_s);
-        rhs.head(n).noalias() += Gt * scratch;
+        rhs.head(nf).noalias() += G.transpose() * scratch;
       }
       r_c = s.cwiseProduct(z);
       if (corrector) r_c += c;
       rc_over_s = r_c.cwiseProduct(inv_s);
       rhs.tail(me) = -r_e;
       KktSolve(rhs, &v);
-      dz.noalias() = G * v.head(n);
+      dz.noalias() = Gr * v.head(nf);
       dz = w.cwiseProduct(dz + r_i) - rc_over_s;
       ds = -(r_c + s.cwiseProduct(dz)).cwiseProduct(inv_z);
     };
@@ -507,7 +591,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     }
     const double a =
         std::min(1.0, st.step_to_boundary * std::min(MaxStep(inv_s, ds), MaxStep(inv_z, dz)));
-    x += a * v.head(n);
+    x += a * v.head(nf);
     y += a * v.tail(me);
     z += a * dz;
     s += a * ds;
@@ -525,31 +609,46 @@ void InteriorPointSolver::Impl::Run() {
     p = restart;
     sol.status = Newton(&p, /*store_restart=*/false, &sol.iterations);
   }
-  const int me = static_cast<int>(E.rows());
-  const int mi = static_cast<int>(G.rows());
   if (sol.status != QpStatus::kSolved) {
     have_restart = false;
     if (ColdStart(&p)) {
       sol.status = Newton(&p, settings.restart_mu_fraction > 0, &sol.iterations);
     } else {  // no Newton step was possible: report x = 0 at the iteration limit
-      p = Point{VectorXd::Zero(n), VectorXd::Zero(me), VectorXd::Zero(mi), VectorXd::Zero(mi)};
+      const Eigen::Index mi = G.rows();
+      p = Point{VectorXd::Zero(nf), VectorXd::Zero(E.rows()), VectorXd::Zero(mi),
+                VectorXd::Zero(mi)};
     }
   }
-  sol.x = p.x;
-  sol.y = VectorXd::Zero(m);
-  for (int i = 0; i < me; ++i) sol.y[eq_row[i]] += p.y[i];
-  for (int i = 0; i < mi; ++i) sol.y[in_row[i]] += in_sign[i] * p.z[i];
-  if (sol.status == QpStatus::kPrimalInfeasible) sol.x = VectorXd::Zero(n);
-  if (sol.status == QpStatus::kDualInfeasible) {
-    sol.x = p.x / InfNorm(p.x);
-    sol.y = VectorXd::Zero(m);
-  }
+  Recover(p);
   const VectorXd Ax = A * sol.x;
   sol.primal_residual = InfNorm(Ax - Ax.cwiseMax(l).cwiseMin(u));
   sol.dual_residual = InfNorm(P * sol.x + q + A.transpose() * sol.y);
   sol.objective = sol.status == QpStatus::kSolved ? 0.5 * sol.x.dot(P * sol.x) + q.dot(sol.x)
                                                   : std::numeric_limits<double>::quiet_NaN();
   sol.solve_time = Clock::now() - t0;
+}
+
+void InteriorPointSolver::Impl::Recover(const Point& p) {
+  QpSolution& sol = solution;
+  sol.x = VectorXd::Zero(n);
+  sol.y = VectorXd::Zero(m);
+  if (sol.status == QpStatus::kDualInfeasible) {  // the ray, normalized; y = 0
+    const double size = InfNorm(p.x);
+    for (int k = 0; k < nf; ++k) sol.x[free_vars[k]] = p.x[k] / size;
+    return;
+  }
+  if (sol.status != QpStatus::kPrimalInfeasible) {  // else x = 0 and y is the ray
+    for (int k = 0; k < nf; ++k) sol.x[free_vars[k]] = p.x[k];
+    for (size_t k = 0; k < fixed.size(); ++k) sol.x[fixed[k].var] = fixed_value[k];
+  }
+  for (size_t i = 0; i < eq_row.size(); ++i) sol.y[eq_row[i]] += p.y[i];
+  for (size_t i = 0; i < in_row.size(); ++i) sol.y[in_row[i]] += in_sign[i] * p.z[i];
+  if (fixed.empty()) return;
+  // A fixing row's dual zeroes its variable's dual residual (for a ray, the
+  // residual A'y of the ray).
+  VectorXd residual = A.transpose() * sol.y;
+  if (sol.status != QpStatus::kPrimalInfeasible) residual += P * sol.x + q;
+  for (const Fixed& f : fixed) sol.y[f.row] = -residual[f.var] / f.coef;
 }
 
 InteriorPointSolver::InteriorPointSolver() : impl_(std::make_unique<Impl>()) {}
@@ -571,6 +670,13 @@ Status InteriorPointSolver::Setup(const QpProblem& problem, const InteriorPointS
   s.P = upper + SparseMatrix(strict.transpose());
   s.q = problem.q;
   s.A = problem.A;
+  s.row_var.assign(s.m, -1);
+  for (int i = 0; i < s.m; ++i) {
+    RowMajorMatrix::InnerIterator it(s.A, i);
+    if (!it || it.value() == 0) continue;
+    const int var = static_cast<int>(it.col());
+    if (!++it) s.row_var[i] = var;
+  }
   s.l = problem.l;
   s.u = problem.u;
   s.split_ready = false;  // a new A: the next Solve rebuilds the split and the KKT pattern

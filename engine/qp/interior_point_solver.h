@@ -21,7 +21,9 @@
 //
 // Form solved (rows of l <= Ax <= u split by kind):
 //   minimize 0.5 x'Px + q'x  s.t.  E x = b (rows with l == u),
-//                                   G x + s = h, s >= 0 (each finite side).
+//                                   G x + s = h, s >= 0 (each finite side),
+// over the free variables: a variable with exactly one single-variable
+// equality row (SCO's fixed start and goal) is substituted out first.
 // Newton system per step, reduced to x and the equality duals:
 //   [P + G' (Z/S) G + dx I    E'  ] [dx]   [-r_d - G'((Z/S) r_i - r_c/S)]
 //   [E                      -de I ] [dy] = [-r_e                        ]

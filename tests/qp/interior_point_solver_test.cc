@@ -23,6 +23,18 @@ SparseMatrix FromTriplets(int rows, int cols, const Triplets& t) {
   return M;
 }
 
+// minimize 0.5 |x|^2 + q'x over two variables s.t. l <= Ax <= u.
+QpProblem TwoVariableQp(const VectorXd& q, const Triplets& a, const VectorXd& l,
+                        const VectorXd& u) {
+  QpProblem qp;
+  qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
+  qp.q = q;
+  qp.A = FromTriplets(static_cast<int>(l.size()), 2, a);
+  qp.l = l;
+  qp.u = u;
+  return qp;
+}
+
 // The KKT conditions of the returned solution, unscaled, relative to the data.
 void ExpectKktSatisfied(const QpProblem& qp, const QpSolution& sol, double tol) {
   const VectorXd Ax = qp.A * sol.x;
@@ -198,12 +210,9 @@ TEST(InteriorPointSolver, MatchesIpoptWhenTheOptimumIsNotUnique) {
 
 TEST(InteriorPointSolver, ReportsPrimalInfeasibilityWithACertificate) {
   // x0 + x1 <= 1 and x0 + x1 >= 2.
-  QpProblem qp;
-  qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
-  qp.q = VectorXd::Zero(2);
-  qp.A = FromTriplets(2, 2, {{0, 0, 1.0}, {0, 1, 1.0}, {1, 0, 1.0}, {1, 1, 1.0}});
-  qp.l = (VectorXd(2) << -INFINITY, 2.0).finished();
-  qp.u = (VectorXd(2) << 1.0, INFINITY).finished();
+  const QpProblem qp = TwoVariableQp(
+      VectorXd::Zero(2), {{0, 0, 1.0}, {0, 1, 1.0}, {1, 0, 1.0}, {1, 1, 1.0}},
+      (VectorXd(2) << -INFINITY, 2.0).finished(), (VectorXd(2) << 1.0, INFINITY).finished());
   auto sol = SolveQp(qp);
   ASSERT_TRUE(sol.ok());
   EXPECT_EQ(sol->status, QpStatus::kPrimalInfeasible);
@@ -260,8 +269,8 @@ TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
       ASSERT_TRUE(solver.Setup(original).ok());
       ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
       for (double factor : {0.3, 0.8, 1.7}) {
-        SCOPED_TRACE(::testing::Message() << "seed " << seed << " singular " << singular_p
-                                          << " factor " << factor);
+        SCOPED_TRACE(::testing::Message()
+                     << "seed " << seed << " singular " << singular_p << " factor " << factor);
         QpProblem qp = original;
         qp.l *= factor;
         qp.u *= factor;
@@ -276,6 +285,82 @@ TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
       }
     }
   }
+}
+
+// Variables fixed by a single-variable equality row (SCO's start and goal)
+// are substituted out of the Newton system. Here: five box rows become
+// equalities at the optimum of the unfixed problem, one of them with the
+// coefficient 2 (a row 2 x_j = 2 v added; its box row then constrains a fixed
+// variable only), and one variable gets two single-variable equality rows,
+// which keep it free. The fixing rows' duals come back with the solution (the
+// KKT check includes them, and for a convex QP proves the optimum), and a
+// bounds update that moves the fixed values matches a fresh solve. (Ipopt
+// stops in restoration on the duplicate equality rows, so it is no reference
+// here.)
+TEST(InteriorPointSolver, SubstitutesFixedVariablesAndRecoversTheirDuals) {
+  const QpProblem original = RandomQp(5, /*singular_p=*/true);
+  auto unfixed = SolveQp(original);
+  ASSERT_TRUE(unfixed.ok());
+  ASSERT_EQ(unfixed->status, QpStatus::kSolved);
+  const int n = original.num_variables(), m = original.num_constraints();
+  const int box = m - n;  // the box row of variable j is box + j
+  QpProblem qp = original;
+  Triplets a_t;
+  for (int k = 0; k < qp.A.outerSize(); ++k) {
+    for (SparseMatrix::InnerIterator it(qp.A, k); it; ++it) {
+      a_t.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
+    }
+  }
+  a_t.emplace_back(m, 5, 2.0);  // 2 x5 = 2 v5
+  a_t.emplace_back(m + 1, 6, 1.0);
+  a_t.emplace_back(m + 2, 6, 1.0);  // x6 = v6 twice
+  qp.A = FromTriplets(m + 3, n, a_t);
+  qp.l.conservativeResize(m + 3);
+  qp.u.conservativeResize(m + 3);
+  const VectorXd& v = unfixed->x;
+  for (int j = 0; j < 5; ++j) qp.l[box + j] = qp.u[box + j] = v[j];
+  qp.l[m] = qp.u[m] = 2.0 * v[5];
+  qp.l[m + 1] = qp.u[m + 1] = qp.l[m + 2] = qp.u[m + 2] = v[6];
+
+  InteriorPointSolver solver;
+  ASSERT_TRUE(solver.Setup(qp).ok());
+  const QpSolution sol = solver.Solve();
+  ASSERT_EQ(sol.status, QpStatus::kSolved);
+  ExpectKktSatisfied(qp, sol, 1e-6);
+  EXPECT_NEAR(sol.objective, unfixed->objective, 1e-7 * (1.0 + std::abs(unfixed->objective)));
+  for (int j = 0; j < 5; ++j) EXPECT_EQ(sol.x[j], v[j]) << "fixed variable " << j;
+  EXPECT_EQ(sol.x[5], 2.0 * v[5] / 2.0);
+
+  // New fixed values, inside the other rows' slack: halfway to zero.
+  for (int j = 0; j < 5; ++j) qp.l[box + j] = qp.u[box + j] = 0.5 * v[j];
+  qp.l[m] = qp.u[m] = v[5];
+  ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
+  const QpSolution moved = solver.Solve();
+  auto fresh = SolveQp(qp);
+  ASSERT_TRUE(fresh.ok());
+  ASSERT_EQ(fresh->status, QpStatus::kSolved);
+  ASSERT_EQ(moved.status, QpStatus::kSolved);
+  EXPECT_NEAR(moved.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
+  ExpectKktSatisfied(qp, moved, 1e-6);
+}
+
+// A fixed variable that no other row admits: x0 = 1 (a fixing row) with
+// x0 + x1 <= 0 and x1 >= 0. The certificate covers the fixing row.
+TEST(InteriorPointSolver, CertifiesInfeasibilityThroughAFixedVariable) {
+  const QpProblem qp =
+      TwoVariableQp(VectorXd::Zero(2), {{0, 0, 1.0}, {1, 0, 1.0}, {1, 1, 1.0}, {2, 1, 1.0}},
+                    (VectorXd(3) << 1.0, -INFINITY, 0.0).finished(),
+                    (VectorXd(3) << 1.0, 0.0, INFINITY).finished());
+  auto sol = SolveQp(qp);
+  ASSERT_TRUE(sol.ok());
+  ASSERT_EQ(sol->status, QpStatus::kPrimalInfeasible);
+  // Farkas: A'y = 0 and sum over rows of (u_i y_i if y_i > 0, l_i y_i if y_i < 0) < 0.
+  const VectorXd& y = sol->y;
+  EXPECT_LE((qp.A.transpose() * y).lpNorm<Eigen::Infinity>(), 1e-6 * y.lpNorm<Eigen::Infinity>());
+  double support = 0;
+  for (int i = 0; i < 3; ++i) support += y[i] > 0 ? qp.u[i] * y[i] : qp.l[i] * y[i];
+  EXPECT_LT(support, 0.0);
+  EXPECT_EQ(testing::SolveWithIpopt(qp).outcome, IpoptResult::Outcome::kInfeasible);
 }
 
 // A bounds update restarts from the last cold solve: fewer Newton steps than
@@ -310,12 +395,9 @@ TEST(InteriorPointSolver, RestartsABoundsUpdateFromTheLastColdSolve) {
 // not solve, so a cold solve certifies the infeasibility.
 TEST(InteriorPointSolver, CertifiesInfeasibilityAfterABoundsUpdate) {
   // x0 + x1 in [0, 1], then in [2, 3] with x0, x1 in [0, 0.5].
-  QpProblem qp;
-  qp.P = FromTriplets(2, 2, {{0, 0, 1.0}, {1, 1, 1.0}});
-  qp.q = VectorXd::Ones(2);
-  qp.A = FromTriplets(3, 2, {{0, 0, 1.0}, {0, 1, 1.0}, {1, 0, 1.0}, {2, 1, 1.0}});
-  qp.l = (VectorXd(3) << 0.0, 0.0, 0.0).finished();
-  qp.u = (VectorXd(3) << 1.0, 0.5, 0.5).finished();
+  QpProblem qp =
+      TwoVariableQp(VectorXd::Ones(2), {{0, 0, 1.0}, {0, 1, 1.0}, {1, 0, 1.0}, {2, 1, 1.0}},
+                    VectorXd::Zero(3), (VectorXd(3) << 1.0, 0.5, 0.5).finished());
   InteriorPointSolver solver;
   ASSERT_TRUE(solver.Setup(qp).ok());
   ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
