@@ -158,7 +158,8 @@ struct InteriorPointSolver::Impl {
   bool Split();
   // b, h, qf and the fixed values for the current bounds.
   void SetRightHandSides();
-  // The solution of the problem of Setup from the split problem's point `p`.
+  // x and y of the problem of Setup from the split problem's point `p`, but
+  // for the fixing rows' duals (Run sets them).
   void Recover(const Point& p);
   void ChooseEliminated();
   void BuildKktPattern();
@@ -621,9 +622,22 @@ void InteriorPointSolver::Impl::Run() {
   }
   Recover(p);
   const VectorXd Ax = A * sol.x;
+  const VectorXd Px = P * sol.x;
+  VectorXd dual = A.transpose() * sol.y;  // the fixing rows' duals are still 0
+  dual += Px + q;
+  if (sol.status != QpStatus::kDualInfeasible) {
+    // A fixing row's dual zeroes its variable's entry of Px + q + A'y (of
+    // A'y for a primal ray, whose x = 0 and Px = 0).
+    for (const Fixed& f : fixed) {
+      const double entry =
+          sol.status == QpStatus::kPrimalInfeasible ? dual[f.var] - q[f.var] : dual[f.var];
+      sol.y[f.row] = -entry / f.coef;
+      dual[f.var] += f.coef * sol.y[f.row];
+    }
+  }
   sol.primal_residual = InfNorm(Ax - Ax.cwiseMax(l).cwiseMin(u));
-  sol.dual_residual = InfNorm(P * sol.x + q + A.transpose() * sol.y);
-  sol.objective = sol.status == QpStatus::kSolved ? 0.5 * sol.x.dot(P * sol.x) + q.dot(sol.x)
+  sol.dual_residual = InfNorm(dual);
+  sol.objective = sol.status == QpStatus::kSolved ? 0.5 * sol.x.dot(Px) + q.dot(sol.x)
                                                   : std::numeric_limits<double>::quiet_NaN();
   sol.solve_time = Clock::now() - t0;
 }
@@ -643,12 +657,6 @@ void InteriorPointSolver::Impl::Recover(const Point& p) {
   }
   for (size_t i = 0; i < eq_row.size(); ++i) sol.y[eq_row[i]] += p.y[i];
   for (size_t i = 0; i < in_row.size(); ++i) sol.y[in_row[i]] += in_sign[i] * p.z[i];
-  if (fixed.empty()) return;
-  // A fixing row's dual zeroes its variable's dual residual (for a ray, the
-  // residual A'y of the ray).
-  VectorXd residual = A.transpose() * sol.y;
-  if (sol.status != QpStatus::kPrimalInfeasible) residual += P * sol.x + q;
-  for (const Fixed& f : fixed) sol.y[f.row] = -residual[f.var] / f.coef;
 }
 
 InteriorPointSolver::InteriorPointSolver() : impl_(std::make_unique<Impl>()) {}
