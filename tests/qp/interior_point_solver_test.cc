@@ -288,15 +288,14 @@ TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
 }
 
 // Variables fixed by a single-variable equality row (SCO's start and goal)
-// are substituted out of the Newton system. Here: five box rows become
-// equalities at the optimum of the unfixed problem, one of them with the
-// coefficient 2 (a row 2 x_j = 2 v added; its box row then constrains a fixed
-// variable only), and one variable gets two single-variable equality rows,
-// which keep it free. The fixing rows' duals come back with the solution (the
-// KKT check includes them, and for a convex QP proves the optimum), and a
-// bounds update that moves the fixed values matches a fresh solve. (Ipopt
-// stops in restoration on the duplicate equality rows, so it is no reference
-// here.)
+// are substituted out of the Newton system. Here the box rows of five
+// variables become equalities at the optimum of the unfixed problem, a sixth
+// is fixed by an added row 2 x_j = 2 v_j (its box row then constrains a fixed
+// variable only), and a seventh gets two single-variable equality rows, which
+// keep it free. The fixing rows' duals come back with the solution (the KKT
+// check includes them, and for a convex QP proves the optimum), and a bounds
+// update that moves the fixed values matches a fresh solve. (Ipopt stops in
+// restoration on the duplicate equality rows, so it is no reference here.)
 TEST(InteriorPointSolver, SubstitutesFixedVariablesAndRecoversTheirDuals) {
   const QpProblem original = RandomQp(5, /*singular_p=*/true);
   auto unfixed = SolveQp(original);
@@ -342,6 +341,26 @@ TEST(InteriorPointSolver, SubstitutesFixedVariablesAndRecoversTheirDuals) {
   ASSERT_EQ(moved.status, QpStatus::kSolved);
   EXPECT_NEAR(moved.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
   ExpectKktSatisfied(qp, moved, 1e-6);
+}
+
+// The random QPs with every fourth variable fixed (its box row an equality
+// at the unfixed optimum) against Ipopt.
+TEST(InteriorPointSolver, MatchesIpoptWithFixedVariables) {
+  for (std::uint32_t seed : {3u, 5u, 8u}) {
+    for (bool singular_p : {false, true}) {
+      SCOPED_TRACE(::testing::Message() << "seed " << seed << " singular " << singular_p);
+      QpProblem qp = RandomQp(seed, singular_p);
+      auto unfixed = SolveQp(qp);
+      ASSERT_TRUE(unfixed.ok());
+      ASSERT_EQ(unfixed->status, QpStatus::kSolved);
+      const int n = qp.num_variables(), box = qp.num_constraints() - n;
+      for (int j = 0; j < n; j += 4) qp.l[box + j] = qp.u[box + j] = unfixed->x[j];
+      auto sol = SolveQp(qp);
+      ASSERT_TRUE(sol.ok());
+      ExpectMatchesIpopt(qp, *sol);
+      ExpectKktSatisfied(qp, *sol, 1e-6);
+    }
+  }
 }
 
 // A fixed variable that no other row admits: x0 = 1 (a fixing row) with
