@@ -363,6 +363,33 @@ TEST(InteriorPointSolver, MatchesIpoptWithFixedVariables) {
   }
 }
 
+// Every variable fixed: the Newton system has no variable left, and the rows
+// on fixed variables alone are checked through their slacks and duals.
+TEST(InteriorPointSolver, SolvesAQpWhoseVariablesAreAllFixed) {
+  // x0 = 1, x1 = 2 (fixing rows), x0 + x1 <= 4 and x0 - x1 = -1.
+  QpProblem qp =
+      TwoVariableQp((VectorXd(2) << 1.0, -1.0).finished(),
+                    {{0, 0, 1.0}, {1, 1, 1.0}, {2, 0, 1.0}, {2, 1, 1.0}, {3, 0, 1.0}, {3, 1, -1.0}},
+                    (VectorXd(4) << 1.0, 2.0, -INFINITY, -1.0).finished(),
+                    (VectorXd(4) << 1.0, 2.0, 4.0, -1.0).finished());
+  auto sol = SolveQp(qp);
+  ASSERT_TRUE(sol.ok());
+  ASSERT_EQ(sol->status, QpStatus::kSolved);
+  EXPECT_EQ(sol->x, (VectorXd(2) << 1.0, 2.0).finished());
+  EXPECT_NEAR(sol->objective, 1.5, 1e-12);
+  ExpectKktSatisfied(qp, *sol, 1e-6);  // (Ipopt fails here: three equalities in two variables)
+  // x0 + x1 = 3 > 2.5, then x0 - x1 = 0 instead of -1: both infeasible.
+  qp.u[2] = 2.5;
+  auto over = SolveQp(qp);
+  ASSERT_TRUE(over.ok());
+  EXPECT_EQ(over->status, QpStatus::kPrimalInfeasible);
+  qp.u[2] = 4.0;
+  qp.l[3] = qp.u[3] = 0.0;
+  auto inconsistent = SolveQp(qp);
+  ASSERT_TRUE(inconsistent.ok());
+  EXPECT_EQ(inconsistent->status, QpStatus::kPrimalInfeasible);
+}
+
 // A fixed variable that no other row admits: x0 = 1 (a fixing row) with
 // x0 + x1 <= 0 and x1 >= 0. The certificate covers the fixing row.
 TEST(InteriorPointSolver, CertifiesInfeasibilityThroughAFixedVariable) {
