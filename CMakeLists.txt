@@ -12,7 +12,8 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 # Eigen at -O0 is 20-50x slower, which makes planning tests crawl; -O1 keeps
-# debug builds debuggable and asserts on. Their debug information is line
+# debug builds debuggable and asserts on (executables' own sources are the
+# exception: see trajopt_executable). Their debug information is line
 # tables only (-g1): sanitizer reports and backtraces need no more, and it
 # halves the compile time of the template-heavy files under ASan
 # (interior_point_solver.cc 42 -> 22 s, trajopt_bench.cc 101 -> 65 s).
@@ -67,6 +68,15 @@ if(TRAJOPT_SANITIZE)
   # uninitialized memory are what the sanitizers themselves catch.
   target_compile_options(trajopt_warnings INTERFACE -Wno-maybe-uninitialized)
 endif()
+
+# What every executable (main, test, benchmark) links instead of
+# trajopt_warnings. Its own sources only drive work that the libraries do, so
+# Debug builds compile them at -O0: under ASan + UBSan, -O1 took 2.2x as long
+# on these template-heavy files (client/main.cc 59 -> 26 s, trajopt_bench.cc
+# 82 -> 36 s, deploy_files_test.cc 68 -> 31 s; a CLI11 main alone 33 -> 11 s).
+add_library(trajopt_executable INTERFACE)
+target_link_libraries(trajopt_executable INTERFACE trajopt_warnings)
+target_compile_options(trajopt_executable INTERFACE $<$<CONFIG:Debug>:-O0>)
 
 # trajopt_library(NAME SOURCES ... DEPS ...): one static library per folder.
 function(trajopt_library name)

@@ -6,7 +6,7 @@ function(trajopt_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark trajopt_warnings)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark trajopt_executable)
 endfunction()
 
 # One line per layer below; each owner edits only its own line.
@@ -21,7 +21,7 @@ target_link_libraries(trajopt_ompl_rrtconnect PUBLIC trajopt_planning trajopt_co
 add_executable(trajopt-bench trajopt_bench.cc)
 target_compile_definitions(trajopt-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io CLI11::CLI11
-                      nlohmann_json::nlohmann_json trajopt_warnings)
+                      nlohmann_json::nlohmann_json trajopt_executable)
 trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
 trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib trajopt_client trajopt_io)
 # It plans the demo robot, which building trajopt-server copies beside the binaries.

@@ -8,5 +8,5 @@ trajopt_library(trajopt_client
 
 add_executable(trajopt main.cc)
 target_link_libraries(trajopt PRIVATE trajopt_client trajopt_server_lib CLI11::CLI11
-                      nlohmann_json::nlohmann_json trajopt_warnings)
+                      nlohmann_json::nlohmann_json trajopt_executable)
 install(TARGETS trajopt RUNTIME DESTINATION bin)

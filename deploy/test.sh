@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds trajopt-service for testing and runs the whole suite with CTest.
 # Installs the Debian packages it needs first (deploy/install-deps.sh).
-#   build dir: build-test/ (Debug, -O1 -g1, AddressSanitizer + UBSan)
+#   build dir: build-test/ (Debug: libraries -O1, executables -O0, -g1; ASan + UBSan)
 # Data-dependent tests use ../shared (or $TRAJOPT_SHARED_DIR) and skip without it.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -8,7 +8,7 @@ trajopt_library(trajopt_server_lib
        spdlog::spdlog nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)
 
 add_executable(trajopt-server main.cc)
-target_link_libraries(trajopt-server PRIVATE trajopt_server_lib CLI11::CLI11 trajopt_warnings)
+target_link_libraries(trajopt-server PRIVATE trajopt_server_lib CLI11::CLI11 trajopt_executable)
 
 # The demo robot goes beside the binary (bin/../share/trajopt/models), in the
 # build tree as in an install, so the default --model-dir finds it.

@@ -7,7 +7,7 @@ function(trajopt_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} trajopt_test_support GTest::gtest_main
-                        GTest::gmock trajopt_warnings)
+                        GTest::gmock trajopt_executable)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "TRAJOPT_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
 endfunction()
