@@ -87,7 +87,7 @@ struct InteriorPointSolver::Impl {
   // the T = 11 benchmark QP), and its row's dual is recovered after the solve.
   struct Fixed {
     int var = 0;
-    int row = 0;
+    int row = -1;     // its fixing row, set when the rows are split
     double coef = 0;  // A(row, var)
   };
   std::vector<Fixed> fixed;
@@ -127,7 +127,7 @@ struct InteriorPointSolver::Impl {
     double g = 0;  // G(row, var)
   };
   std::vector<Eliminated> eliminated;
-  std::vector<int> kept_of;    // variable -> index among the kept ones, or -1
+  std::vector<int> kept_of;    // split variable -> index among the kept ones, or -1
   std::vector<int> kept_vars;  // kept index -> variable
   VectorXd elim_d, elim_c;     // d_j and c_j = w_r g_rj of the current weights
   VectorXd row_weight;         // w with the eliminations folded in
@@ -200,7 +200,7 @@ bool InteriorPointSolver::Impl::Split() {
   for (int j = 0; j < n; ++j) {
     if (fixing_rows[j] == 1) {
       column[j] = -1 - static_cast<int>(fixed.size());
-      fixed.push_back(Fixed{j, -1, 0.0});
+      fixed.push_back(Fixed{j});
     } else {
       column[j] = static_cast<int>(free_vars.size());
       free_vars.push_back(j);
