@@ -10,7 +10,8 @@ function(trajopt_benchmark name)
 endfunction()
 
 # One line per layer below; each owner edits only its own line.
-trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc DEPS trajopt_collision trajopt_io trajopt_test_support)
+trajopt_benchmark(collision_bench SOURCES collision_bench.cc ../tests/collision/mbm_scene.cc
+                  ../tests/collision/terrain.cc DEPS trajopt_collision trajopt_io trajopt_test_support)
 # The planning benchmark runner and its OMPL baseline. OMPL's pkg-config
 # file adds -std=c++14 and a bogus -L, so only its headers and library are used.
 add_library(trajopt_ompl_rrtconnect STATIC ompl_rrtconnect.cc)

@@ -2,7 +2,7 @@
 // bookshelf_tall obstacles (MotionBenchMaker problem 0001, 15 objects), per
 // time step, with the btDbvt broadphase. States are spaced along the straight
 // line from the problem's start to its goal, which sweeps the arm through
-// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR).
+// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR), except BM_BuildMeshWorld.
 //
 // Counters: narrowphase = convex pair computations per query, contacts =
 // pairs reported per query (d_check = 0.06 m: d_safe 0.01 + 0.05).
@@ -17,6 +17,7 @@
 #include "engine/collision/validator.h"
 #include "engine/kinematics/kinematics_state.h"
 #include "tests/collision/mbm_scene.h"
+#include "tests/collision/terrain.h"
 #include "tests/support/shared_data.h"
 
 namespace trajopt::collision {
@@ -142,6 +143,20 @@ void BM_ValidateStraightLine(benchmark::State& state) {
       states_checked * 1e-6, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_ValidateStraightLine)->Unit(benchmark::kMillisecond);
+
+// Building the optimizer's world of a scene with one mesh obstacle of
+// 2 n^2 triangles (tests/collision/terrain.h), each a convex piece.
+void BM_BuildMeshWorld(benchmark::State& state) {
+  Scene scene;
+  scene.objects.push_back(testing::Terrain(static_cast<int>(state.range(0))));
+  for (auto _ : state) {
+    StatusOr<CollisionWorld> world = CollisionWorld::FromScene(scene);
+    if (!world.ok()) state.SkipWithError("FromScene failed");
+    benchmark::DoNotOptimize(world);
+  }
+  state.counters["triangles"] = 2.0 * state.range(0) * state.range(0);
+}
+BENCHMARK(BM_BuildMeshWorld)->ArgName("n")->Arg(50)->Arg(150)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace trajopt::collision

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <limits>
+#include <random>
 
 #include <gtest/gtest.h>
+
+#include "tests/collision/terrain.h"
 
 namespace trajopt::collision {
 namespace {
@@ -67,6 +70,44 @@ TEST(CollisionWorld, CopiesShareShapesButMoveIndependently) {
   EXPECT_EQ(IdsNear(original, Eigen::Vector3d::Zero(), 0), std::vector<std::string>{"crate"});
   EXPECT_TRUE(IdsNear(copy, Eigen::Vector3d::Zero(), 0).empty());
   EXPECT_EQ(original.piece(0).shape.get(), copy.piece(0).shape.get());
+}
+
+TEST(CollisionWorld, MeshBroadphaseFindsExactlyTheTrianglesItShould) {
+  Scene scene;
+  scene.objects = {testing::Terrain(40), BoxAt("crate", 0.3, 0.1, -0.4)};
+  auto built = CollisionWorld::FromScene(scene);
+  ASSERT_TRUE(built.ok()) << built.status();
+  const CollisionWorld& world = *built;
+  const CollisionWorld copy = world;  // rebuilds its tree
+  // Every piece whose AABB overlaps the query box, by brute force.
+  const int num_pieces = 2 * 40 * 40 + 1;
+  auto brute_force = [&](const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+    std::vector<int> expected;
+    for (int p = 0; p < num_pieces; ++p) {
+      btVector3 plo, phi;
+      world.piece(p).shape->getAabb(ToBt(world.X_WO(world.piece(p).object)), plo, phi);
+      bool overlap = true;
+      for (int k = 0; k < 3; ++k) overlap = overlap && plo[k] <= hi[k] && phi[k] >= lo[k];
+      if (overlap) expected.push_back(p);
+    }
+    return expected;
+  };
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> coordinate(-1.2, 1.2), size(0.0, 0.3);
+  int found = 0;
+  for (int query = 0; query < 200; ++query) {
+    const Eigen::Vector3d lo(coordinate(random), coordinate(random), -0.6 + 0.2 * size(random));
+    const Eigen::Vector3d hi = lo + Eigen::Vector3d(size(random), size(random), size(random));
+    const std::vector<int> expected = brute_force(lo, hi);
+    for (const CollisionWorld* w : {&world, &copy}) {
+      std::vector<int> pieces;
+      w->PiecesNear(lo, hi, 0.0, &pieces);
+      std::sort(pieces.begin(), pieces.end());
+      ASSERT_EQ(pieces, expected) << "query " << query;
+    }
+    found += static_cast<int>(expected.size());
+  }
+  EXPECT_GT(found, 200);  // the queries do reach the terrain
 }
 
 TEST(CollisionWorld, RejectsBadInputNamingTheObject) {
