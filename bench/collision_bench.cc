@@ -2,7 +2,7 @@
 // bookshelf_tall obstacles (MotionBenchMaker problem 0001, 15 objects), per
 // time step, with the btDbvt broadphase. States are spaced along the straight
 // line from the problem's start to its goal, which sweeps the arm through
-// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR), except BM_BuildMeshWorld.
+// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR), except BM_BuildMesh*.
 //
 // Counters: narrowphase = convex pair computations per query, contacts =
 // pairs reported per query (d_check = 0.06 m: d_safe 0.01 + 0.05).
@@ -125,17 +125,18 @@ void BM_InCollision(benchmark::State& state) {
 BENCHMARK(BM_InCollision)->Unit(benchmark::kMicrosecond);
 
 // The validator on the straight-line path: dense FCL checks (0.005 rad) until
-// the first contact, on the original meshes.
+// the first contact, on the original meshes (the scene's FCL world built once).
 void BM_ValidateStraightLine(benchmark::State& state) {
   FIXTURE_OR_SKIP(f);
   auto robot = ValidatorRobot::Build(f->model);
-  if (!robot.ok()) {
-    state.SkipWithError("validator robot failed to build");
+  auto scene = ValidatorScene::Build(f->scene);
+  if (!robot.ok() || !scene.ok()) {
+    state.SkipWithError("validator robot or scene failed to build");
     return;
   }
   double states_checked = 0;
   for (auto _ : state) {
-    auto verdict = ValidateTrajectory(**robot, f->scene, f->path);
+    auto verdict = ValidateTrajectory(**robot, **scene, f->path);
     states_checked += verdict.ok() ? verdict->states_checked : 0;
   }
   state.counters["states"] = states_checked / static_cast<double>(state.iterations());
@@ -144,19 +145,32 @@ void BM_ValidateStraightLine(benchmark::State& state) {
 }
 BENCHMARK(BM_ValidateStraightLine)->Unit(benchmark::kMillisecond);
 
-// Building the optimizer's world of a scene with one mesh obstacle of
-// 2 n^2 triangles (tests/collision/terrain.h), each a convex piece.
-void BM_BuildMeshWorld(benchmark::State& state) {
+// Building the worlds of a scene with one mesh obstacle of 2 n^2 triangles
+// (tests/collision/terrain.h): the optimizer's (a convex piece per triangle)
+// and the validator's (a BVH of them).
+template <typename Build>
+void BuildMeshScene(benchmark::State& state, Build build) {
   Scene scene;
   scene.objects.push_back(testing::Terrain(static_cast<int>(state.range(0))));
   for (auto _ : state) {
-    StatusOr<CollisionWorld> world = CollisionWorld::FromScene(scene);
-    if (!world.ok()) state.SkipWithError("FromScene failed");
-    benchmark::DoNotOptimize(world);
+    auto built = build(scene);
+    if (!built.ok()) state.SkipWithError("build failed");
+    benchmark::DoNotOptimize(built);
   }
   state.counters["triangles"] = 2.0 * state.range(0) * state.range(0);
 }
+void BM_BuildMeshWorld(benchmark::State& state) {
+  BuildMeshScene(state, [](const Scene& s) { return CollisionWorld::FromScene(s); });
+}
+void BM_BuildMeshValidatorScene(benchmark::State& state) {
+  BuildMeshScene(state, [](const Scene& s) { return ValidatorScene::Build(s); });
+}
 BENCHMARK(BM_BuildMeshWorld)->ArgName("n")->Arg(50)->Arg(150)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BuildMeshValidatorScene)
+    ->ArgName("n")
+    ->Arg(50)
+    ->Arg(150)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace trajopt::collision

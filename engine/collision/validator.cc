@@ -154,13 +154,46 @@ StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
   return std::shared_ptr<const ValidatorRobot>(std::move(robot));
 }
 
-StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+struct ValidatorScene::Impl {
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;  // user data: the index
+  std::vector<std::string> ids;                                   // per obstacle
+  fcl::DynamicAABBTreeCollisionManagerd manager;
+};
+
+ValidatorScene::~ValidatorScene() = default;
+
+StatusOr<std::shared_ptr<const ValidatorScene>> ValidatorScene::Build(const Scene& scene) {
+  TRAJOPT_RETURN_IF_ERROR(ValidateScene(scene));
+  auto impl = std::make_unique<Impl>();
+  try {
+    std::vector<fcl::CollisionObjectd*> obstacle_ptrs;
+    for (const SceneObject& object : scene.objects) {
+      TRAJOPT_ASSIGN_OR_RETURN(
+          GeometryPtr geometry,
+          MakeFclGeometry(object.shape, fmt::format("scene object '{}'", object.id)));
+      impl->obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(geometry, object.X_WO));
+      impl->obstacles.back()->setUserData(reinterpret_cast<void*>(impl->ids.size()));
+      impl->ids.push_back(object.id);
+      obstacle_ptrs.push_back(impl->obstacles.back().get());
+    }
+    impl->manager.registerObjects(obstacle_ptrs);
+    impl->manager.setup();
+  } catch (const std::exception& e) {
+    return absl::InternalError(fmt::format("validator scene: FCL: {}", e.what()));
+  }
+  std::shared_ptr<ValidatorScene> built(new ValidatorScene());
+  built->impl_ = std::move(impl);
+  return std::shared_ptr<const ValidatorScene>(std::move(built));
+}
+
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
+                                              const ValidatorScene& scene,
                                               const std::vector<Eigen::VectorXd>& waypoints,
                                               const ValidationOptions& options) {
   const kinematics::RobotModel& model = robot.model();
   const ValidatorRobot::Impl& impl = robot.impl();
+  const fcl::DynamicAABBTreeCollisionManagerd& manager = scene.impl().manager;
   TRAJOPT_RETURN_IF_ERROR(CheckWaypoints(model, waypoints, options));
-  TRAJOPT_RETURN_IF_ERROR(ValidateScene(scene));
 
   ValidationResult result;
   for (size_t t = 0; t < waypoints.size() && !result.first_limit_violation; ++t) {
@@ -177,21 +210,6 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const
   }
 
   try {
-    std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;
-    std::vector<fcl::CollisionObjectd*> obstacle_ptrs;
-    for (size_t i = 0; i < scene.objects.size(); ++i) {
-      const SceneObject& object = scene.objects[i];
-      TRAJOPT_ASSIGN_OR_RETURN(
-          GeometryPtr geometry,
-          MakeFclGeometry(object.shape, fmt::format("scene object '{}'", object.id)));
-      obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(geometry, object.X_WO));
-      obstacles.back()->setUserData(const_cast<SceneObject*>(&object));
-      obstacle_ptrs.push_back(obstacles.back().get());
-    }
-    fcl::DynamicAABBTreeCollisionManagerd manager;
-    manager.registerObjects(obstacle_ptrs);
-    manager.setup();
-
     std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts;
     for (const auto& g : impl.geometries) {
       parts.push_back(std::make_unique<fcl::CollisionObjectd>(g.geometry));
@@ -211,10 +229,10 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const
         WorldHit hit{parts[g].get(), nullptr};
         manager.collide(parts[g].get(), &hit, FirstWorldHit);
         if (hit.obstacle != nullptr) {
-          result.first_contact =
-              TrajectoryContact{time, links[impl.geometries[g].link].name,
-                                static_cast<const SceneObject*>(hit.obstacle->getUserData())->id,
-                                false, DeepestPenetration(parts[g].get(), hit.obstacle)};
+          result.first_contact = TrajectoryContact{
+              time, links[impl.geometries[g].link].name,
+              scene.impl().ids[reinterpret_cast<size_t>(hit.obstacle->getUserData())], false,
+              DeepestPenetration(parts[g].get(), hit.obstacle)};
           return true;
         }
       }
@@ -255,13 +273,22 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const
   return result;
 }
 
-StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
+                                              const ValidatorScene& scene,
                                               const Eigen::MatrixXd& waypoints,
                                               const ValidationOptions& options) {
   std::vector<Eigen::VectorXd> rows;
   rows.reserve(waypoints.rows());
   for (Eigen::Index t = 0; t < waypoints.rows(); ++t) rows.emplace_back(waypoints.row(t));
   return ValidateTrajectory(robot, scene, rows, options);
+}
+
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+                                              const std::vector<Eigen::VectorXd>& waypoints,
+                                              const ValidationOptions& options) {
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const ValidatorScene> built,
+                           ValidatorScene::Build(scene));
+  return ValidateTrajectory(robot, *built, waypoints, options);
 }
 
 }  // namespace trajopt::collision

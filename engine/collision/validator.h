@@ -81,17 +81,42 @@ class ValidatorRobot {
   std::unique_ptr<const Impl> impl_;
 };
 
+// A scene's obstacles as FCL geometry in FCL's dynamic AABB tree, built once
+// per scene: a mesh's BVH takes about 75 ms per 45,000 triangles to build.
+// Validation only reads it, so threads share one.
+class ValidatorScene {
+ public:
+  // Fails, naming the object, on an invalid scene (see ValidateScene).
+  static StatusOr<std::shared_ptr<const ValidatorScene>> Build(const Scene& scene);
+  ~ValidatorScene();
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  ValidatorScene() = default;
+  std::unique_ptr<const Impl> impl_;
+};
+
 // Validates a trajectory of full configurations (each model.num_dofs() long)
-// in `scene`. Bad input (wrong sizes, non-finite values, invalid scene, a
-// non-positive max_step) is an error status; a colliding or out-of-limits
-// trajectory is an OK result saying so. Stops at the first contact.
-StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+// in `scene`. Bad input (wrong sizes, non-finite values, a non-positive
+// max_step) is an error status; a colliding or out-of-limits trajectory is
+// an OK result saying so. Stops at the first contact.
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
+                                              const ValidatorScene& scene,
                                               const std::vector<Eigen::VectorXd>& waypoints,
                                               const ValidationOptions& options = {});
 
 // The same with waypoint t in row t.
-StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
+                                              const ValidatorScene& scene,
                                               const Eigen::MatrixXd& waypoints,
+                                              const ValidationOptions& options = {});
+
+// Convenience for a single validation: builds the ValidatorScene of `scene`
+// (whose errors it returns) and validates against it.
+StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
+                                              const std::vector<Eigen::VectorXd>& waypoints,
                                               const ValidationOptions& options = {});
 
 }  // namespace trajopt::collision

@@ -318,6 +318,9 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
   TRAJOPT_RETURN_IF_ERROR(EnsureRobotGeometry());
   TRAJOPT_ASSIGN_OR_RETURN(collision::CollisionWorld world,
                            collision::CollisionWorld::FromScene(scene));
+  // One FCL world for every init's validation.
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const collision::ValidatorScene> validator_scene,
+                           collision::ValidatorScene::Build(scene));
 
   const int T = request.num_steps;
   const TrajectoryLayout layout(T, r.group->dofs, r.fixed_q);
@@ -397,8 +400,9 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
     for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
-    TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v,
-                             collision::ValidateTrajectory(*validator_robot_, scene, full));
+    TRAJOPT_ASSIGN_OR_RETURN(
+        collision::ValidationResult v,
+        collision::ValidateTrajectory(*validator_robot_, *validator_scene, full));
     const Clock::time_point validate_end = Clock::now();
     out.collision_free = v.collision_free;
     out.within_limits = v.within_limits;

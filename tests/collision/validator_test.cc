@@ -1,5 +1,7 @@
 #include "engine/collision/validator.h"
 
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "engine/collision/robot_checker.h"
@@ -87,6 +89,42 @@ TEST(ValidateTrajectory, FindsAThinWallCrossedBetweenTwoWaypoints) {
   EXPECT_LT(deepest, -0.01);
 }
 
+// One ValidatorScene, read by four threads at once, gives each the verdict a
+// scene built for it alone gives.
+TEST(ValidateTrajectory, OneSceneServesConcurrentValidations) {
+  auto model = DemoArm();
+  ASSERT_NE(model, nullptr);
+  auto robot = ValidatorRobot::Build(model);
+  ASSERT_TRUE(robot.ok()) << robot.status();
+  const Scene scene = ThinWall();
+  auto shared = ValidatorScene::Build(scene);
+  ASSERT_TRUE(shared.ok()) << shared.status();
+  const auto through = SwingThroughWall(*model);
+  const std::vector<Eigen::VectorXd> beside = {through[0], through[0]};
+  const std::vector<std::vector<Eigen::VectorXd>> trajectories = {through, beside, through, beside};
+  std::vector<StatusOr<ValidationResult>> verdicts(trajectories.size(), ValidationResult{});
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < trajectories.size(); ++i) {
+    threads.emplace_back([&, i] {
+      for (int repeat = 0; repeat < 20 && verdicts[i].ok(); ++repeat) {
+        verdicts[i] = ValidateTrajectory(**robot, **shared, trajectories[i]);
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (size_t i = 0; i < trajectories.size(); ++i) {
+    auto alone = ValidateTrajectory(**robot, scene, trajectories[i]);
+    ASSERT_TRUE(alone.ok() && verdicts[i].ok());
+    EXPECT_EQ(verdicts[i]->collision_free, i % 2 == 1);
+    EXPECT_EQ(verdicts[i]->collision_free, alone->collision_free);
+    EXPECT_EQ(verdicts[i]->states_checked, alone->states_checked);
+    if (!alone->collision_free) {
+      EXPECT_EQ(verdicts[i]->first_contact->time, alone->first_contact->time);
+      EXPECT_EQ(verdicts[i]->first_contact->other, "wall");
+    }
+  }
+}
+
 TEST(ValidateTrajectory, ReportsTheFirstWaypointOutsideTheJointLimits) {
   auto model = DemoArm();
   ASSERT_NE(model, nullptr);
@@ -96,7 +134,9 @@ TEST(ValidateTrajectory, ReportsTheFirstWaypointOutsideTheJointLimits) {
   Eigen::MatrixXd waypoints = Eigen::MatrixXd::Zero(3, model->num_dofs());
   waypoints(1, dof) = model->upper_limits()(dof) + 1e-7;  // inside the tolerance
   waypoints(2, dof) = model->upper_limits()(dof) + 0.01;
-  auto verdict = ValidateTrajectory(**robot, Scene{}, waypoints);
+  auto empty = ValidatorScene::Build(Scene{});
+  ASSERT_TRUE(empty.ok()) << empty.status();
+  auto verdict = ValidateTrajectory(**robot, **empty, waypoints);
   ASSERT_TRUE(verdict.ok()) << verdict.status();
   EXPECT_FALSE(verdict->within_limits);
   ASSERT_TRUE(verdict->first_limit_violation.has_value());
