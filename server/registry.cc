@@ -201,7 +201,9 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene scene) {
   auto stored = std::make_shared<StoredScene>();
-  TRAJOPT_ASSIGN_OR_RETURN(stored->world, ToWorld(scene.frame(), scene.objects(), "scene."));
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
+                           ToWorld(scene.frame(), scene.objects(), "scene."));
+  TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
   scene.set_version(1);
   stored->scene = std::move(scene);
@@ -220,7 +222,8 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
     const v1::UpdateSceneRequest& request) {
   auto stored = std::make_shared<StoredScene>();
-  TRAJOPT_ASSIGN_OR_RETURN(stored->world, ToWorld(request.frame(), request.objects(), ""));
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world, ToWorld(request.frame(), request.objects(), ""));
+  TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   std::lock_guard lock(mu_);
   auto it = scenes_.find(request.scene_id());
   if (it == scenes_.end()) {

@@ -2,8 +2,8 @@
 // The models the server keeps in memory. Robots are immutable and shared
 // (shared_ptr<const RobotModel>); scenes are replaced whole on update, so a
 // plan that looked one up keeps a consistent snapshot. The mutex guards the
-// maps only: it is held for lookups and inserts, never while loading a robot
-// or planning.
+// maps only: it is held for lookups and inserts, never while loading a robot,
+// building a scene's collision worlds or planning.
 
 #include <cstdint>
 #include <map>
@@ -15,6 +15,7 @@
 #include "engine/collision/scene.h"
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
+#include "engine/planning/planner.h"
 #include "trajopt/v1/trajopt.pb.h"
 
 namespace trajopt::server {
@@ -65,8 +66,10 @@ class RobotRegistry {
 };
 
 struct StoredScene {
-  v1::Scene scene;         // as given (objects in the scene's frame), with id and version
-  collision::Scene world;  // objects posed in the world, ready for the planner
+  v1::Scene scene;  // as given (objects in the scene's frame), with id and version
+  // The objects posed in the world, with the planner's collision worlds
+  // built once, when the scene is stored, for every plan in it.
+  std::shared_ptr<const planning::PreparedScene> world;
 };
 
 class SceneRegistry {

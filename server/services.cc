@@ -195,14 +195,10 @@ struct PlanInputs {
   std::string request_id;
   std::shared_ptr<const RegisteredRobot> robot;
   std::shared_ptr<const StoredScene> stored_scene;  // null for inline scenes
-  collision::Scene inline_scene;
+  collision::Scene inline_scene;                    // prepared by the worker
   planning::PlanRequest request;
   std::chrono::system_clock::time_point deadline;  // max(): none
   Clock::time_point received;
-
-  const collision::Scene& scene() const {
-    return stored_scene ? stored_scene->world : inline_scene;
-  }
 };
 
 Status Prepare(const ServiceContext& context, const v1::PlanRequest& wire, PlanInputs* inputs) {
@@ -299,12 +295,14 @@ void RunPlan(PlanSink* sink, PlannerCache& planners) {
     }
   }
   planning::Planner& planner = planners.For(inputs.robot->model);
-  auto result =
-      planner.Plan(inputs.scene(), inputs.request, [sink](const sco::IterationSummary& s) {
-        if (sink->cancelled()) return false;
-        sink->Progress(s);
-        return true;
-      });
+  const planning::ProgressCallback progress = [sink](const sco::IterationSummary& s) {
+    if (sink->cancelled()) return false;
+    sink->Progress(s);
+    return true;
+  };
+  auto result = inputs.stored_scene
+                    ? planner.Plan(*inputs.stored_scene->world, inputs.request, progress)
+                    : planner.Plan(inputs.inline_scene, inputs.request, progress);
   if (!result.ok()) return sink->Complete(result.status(), nullptr);
   if (result->termination == sco::Termination::kCancelled ||
       (deadline_bound && result->termination == sco::Termination::kTimeLimit)) {

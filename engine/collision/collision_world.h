@@ -4,10 +4,12 @@
 // d_check of a robot link (Sec. IV-A: only pairs closer than d_check are
 // linearized).
 //
-// One world per worker: the Bullet shapes are immutable and shared between
-// copies (a copy costs one shared_ptr per piece plus rebuilding the tree), so
-// the service builds a world once per scene and each worker copies it.
-// Queries are const and allocate nothing once the output vector has grown.
+// Queries are const, safe from many threads at once, and allocate nothing
+// once the output vector has grown: the service builds a world once per
+// stored scene (planning::PreparedScene) and every plan in it reads that one.
+// The Bullet shapes are immutable and shared between copies (a copy costs
+// one shared_ptr per piece plus rebuilding the tree), for a caller that
+// wants to move or remove obstacles in its own copy.
 
 #include <memory>
 #include <optional>

@@ -310,17 +310,31 @@ Status Planner::EnsureRobotGeometry() {
   return absl::OkStatus();
 }
 
+StatusOr<std::shared_ptr<const PreparedScene>> PreparedScene::Build(const collision::Scene& scene) {
+  auto prepared = std::make_shared<PreparedScene>();
+  TRAJOPT_ASSIGN_OR_RETURN(prepared->world, collision::CollisionWorld::FromScene(scene));
+  TRAJOPT_ASSIGN_OR_RETURN(prepared->validator, collision::ValidatorScene::Build(scene));
+  return std::shared_ptr<const PreparedScene>(std::move(prepared));
+}
+
 StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequest& request,
+                                   const ProgressCallback& progress) {
+  const Clock::time_point start_time = Clock::now();
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const PreparedScene> prepared,
+                           PreparedScene::Build(scene));
+  const Clock::duration prepare_time = Clock::now() - start_time;
+  TRAJOPT_ASSIGN_OR_RETURN(PlanResult result, Plan(*prepared, request, progress));
+  result.total_time += prepare_time;
+  return result;
+}
+
+StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest& request,
                                    const ProgressCallback& progress) {
   const Clock::time_point start_time = Clock::now();
   const kinematics::RobotModel& model = *model_;
   TRAJOPT_ASSIGN_OR_RETURN(Resolved r, Resolve(model, request));
   TRAJOPT_RETURN_IF_ERROR(EnsureRobotGeometry());
-  TRAJOPT_ASSIGN_OR_RETURN(collision::CollisionWorld world,
-                           collision::CollisionWorld::FromScene(scene));
-  // One FCL world for every init's validation.
-  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const collision::ValidatorScene> validator_scene,
-                           collision::ValidatorScene::Build(scene));
+  const collision::CollisionWorld& world = scene.world;
 
   const int T = request.num_steps;
   const TrajectoryLayout layout(T, r.group->dofs, r.fixed_q);
@@ -402,7 +416,7 @@ StatusOr<PlanResult> Planner::Plan(const collision::Scene& scene, const PlanRequ
     for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
     TRAJOPT_ASSIGN_OR_RETURN(
         collision::ValidationResult v,
-        collision::ValidateTrajectory(*validator_robot_, *validator_scene, full));
+        collision::ValidateTrajectory(*validator_robot_, *scene.validator, full));
     const Clock::time_point validate_end = Clock::now();
     out.collision_free = v.collision_free;
     out.within_limits = v.within_limits;

@@ -162,6 +162,20 @@ struct PlanResult {
   std::chrono::duration<double> total_time{0};
 };
 
+// A scene ready to plan in: the optimizer's broadphase world and the
+// validator's FCL world, built from it once. Planning only reads them, so one
+// PreparedScene serves any number of plans, concurrent ones included; the
+// service keeps one per stored scene. Their cost grows with the meshes: for a
+// 45,000-triangle mesh about 70 ms (world) and 90 ms (FCL), per plan when
+// they were built per plan.
+struct PreparedScene {
+  // Fails, naming the object, on an invalid scene (see ValidateScene).
+  static StatusOr<std::shared_ptr<const PreparedScene>> Build(const collision::Scene& scene);
+
+  collision::CollisionWorld world;
+  std::shared_ptr<const collision::ValidatorScene> validator;
+};
+
 // Receives each SCO iteration; returning false stops the plan (kCancelled).
 using ProgressCallback = std::function<bool(const sco::IterationSummary&)>;
 
@@ -173,6 +187,10 @@ class Planner {
   // Plans `request` in `scene`. Bad input (unknown group or link, wrong sizes,
   // non-finite values, start or goal outside limits) is an error status naming
   // the field; not converging is an OK result with an honest termination.
+  StatusOr<PlanResult> Plan(const PreparedScene& scene, const PlanRequest& request,
+                            const ProgressCallback& progress = {});
+  // The same for a single plan in `scene`: prepares it first (its errors are
+  // returned), and total_time includes that.
   StatusOr<PlanResult> Plan(const collision::Scene& scene, const PlanRequest& request,
                             const ProgressCallback& progress = {});
 

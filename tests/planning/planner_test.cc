@@ -121,7 +121,9 @@ TEST(Planner, SameRequestGivesBitIdenticalTrajectories) {
 TEST(Planner, BadRequestsNameTheField) {
   auto model = LoadDemoArm();
   Planner planner(model);
-  auto reason_of = [&](const PlanRequest& r) { return ReasonOf(planner.Plan({}, r).status()); };
+  auto reason_of = [&](const PlanRequest& r) {
+    return ReasonOf(planner.Plan(collision::Scene{}, r).status());
+  };
   PlanRequest good = SweepRequest(*model, 10);
 
   PlanRequest r = good;
@@ -132,7 +134,7 @@ TEST(Planner, BadRequestsNameTheField) {
   EXPECT_EQ(reason_of(r), "WRONG_JOINT_COUNT");
   r = good;
   r.start(2) = std::nan("");
-  Status s = planner.Plan({}, r).status();
+  Status s = planner.Plan(collision::Scene{}, r).status();
   EXPECT_EQ(ReasonOf(s), "NON_FINITE_VALUE");
   EXPECT_NE(s.message().find("PlanRequest.start"), std::string::npos) << s.message();
   r = good;
