@@ -82,7 +82,7 @@ class ValidatorRobot {
 };
 
 // A scene's obstacles as FCL geometry in FCL's dynamic AABB tree, built once
-// per scene: a mesh's BVH takes about 75 ms per 45,000 triangles to build.
+// per scene: the BVH of a 45,000-triangle mesh takes about 85 ms to build.
 // Validation only reads it, so threads share one.
 class ValidatorScene {
  public:

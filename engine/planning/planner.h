@@ -165,9 +165,9 @@ struct PlanResult {
 // A scene ready to plan in: the optimizer's broadphase world and the
 // validator's FCL world, built from it once. Planning only reads them, so one
 // PreparedScene serves any number of plans, concurrent ones included; the
-// service keeps one per stored scene. Their cost grows with the meshes: for a
-// 45,000-triangle mesh about 70 ms (world) and 90 ms (FCL), per plan when
-// they were built per plan.
+// service keeps one per stored scene. Their cost grows with the meshes (a
+// 45,000-triangle mesh: about 0.1 s each), which is why a scene planned in
+// more than once is prepared once.
 struct PreparedScene {
   // Fails, naming the object, on an invalid scene (see ValidateScene).
   static StatusOr<std::shared_ptr<const PreparedScene>> Build(const collision::Scene& scene);
