@@ -100,6 +100,59 @@ TEST_F(ServiceTest, PlansTheDemoProblemCollisionFree) {
   EXPECT_FALSE(response->request_id().empty());
 }
 
+// A stored scene's collision worlds are built when it is stored: plans in it
+// match plans given the same objects inline, and after an update they see
+// the new objects, and after another the old ones again.
+TEST_F(ServiceTest, PlansSeeTheSceneVersionTheyName) {
+  Start({"--workers=2"});
+  Problem problem = RegisterDemo(*client_);
+  auto positions = [](const v1::PlanResult& result) {
+    std::vector<double> all;
+    for (const auto& point : result.trajectory().points()) {
+      all.insert(all.end(), point.positions().begin(), point.positions().end());
+    }
+    return all;
+  };
+  auto stored = client_->Plan(problem.request);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  ASSERT_TRUE(stored->result().collision_free());
+
+  v1::PlanRequest inline_request = problem.request;
+  *inline_request.mutable_inline_scene()->mutable_frame() = problem.scene.frame();
+  *inline_request.mutable_inline_scene()->mutable_objects() = problem.scene.objects();
+  auto given_inline = client_->Plan(inline_request);
+  ASSERT_TRUE(given_inline.ok()) << given_inline.status();
+  EXPECT_EQ(positions(given_inline->result()), positions(stored->result()));
+
+  // Version 2 encloses the whole arm in a solid box: no plan is collision-free.
+  v1::UpdateSceneRequest update;
+  update.set_scene_id(problem.scene.scene_id());
+  update.set_expected_version(problem.scene.version());
+  *update.mutable_frame() = problem.scene.frame();
+  *update.mutable_objects() = problem.scene.objects();
+  v1::SceneObject* box = update.add_objects();
+  box->set_id("enclosure");
+  box->mutable_box()->mutable_size_m()->set_x(4);
+  box->mutable_box()->mutable_size_m()->set_y(4);
+  box->mutable_box()->mutable_size_m()->set_z(4);
+  box->mutable_pose()->mutable_orientation()->set_w(1);
+  ASSERT_TRUE(client_->UpdateScene(update).ok());
+  auto enclosed = client_->Plan(problem.request);  // version 0: the current one
+  ASSERT_TRUE(enclosed.ok()) << enclosed.status();
+  EXPECT_FALSE(enclosed->result().collision_free());
+
+  // Version 3 has the original objects again, and the original plan.
+  update.set_expected_version(problem.scene.version() + 1);
+  *update.mutable_objects() = problem.scene.objects();
+  ASSERT_TRUE(client_->UpdateScene(update).ok());
+  v1::PlanRequest current = problem.request;
+  current.mutable_scene()->set_version(problem.scene.version() + 2);
+  auto again = client_->Plan(current);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_TRUE(again->result().collision_free());
+  EXPECT_EQ(positions(again->result()), positions(stored->result()));
+}
+
 TEST_F(ServiceTest, PlansAPandaMotionBenchMakerProblemCollisionFree) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(mbm, "benchmarks/mbm_panda/bookshelf_small_panda");
