@@ -115,7 +115,11 @@ Status CheckWaypoints(const kinematics::RobotModel& model,
 struct ValidatorRobot::Impl {
   struct Geometry {
     int link = -1;
-    GeometryPtr geometry;
+    // Built here, once: FCL's CollisionObject constructor writes its
+    // geometry's local AABB, so validations running at once on different
+    // threads copy this object rather than construct one on the shared
+    // geometry.
+    std::unique_ptr<const fcl::CollisionObjectd> prototype;
     Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
   };
   std::vector<Geometry> geometries;
@@ -135,7 +139,8 @@ StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
         TRAJOPT_RETURN_IF_ERROR(ValidatePose(links[l].collision[i].X_LG, what));
         TRAJOPT_ASSIGN_OR_RETURN(GeometryPtr geometry,
                                  MakeFclGeometry(links[l].collision[i].shape, what));
-        impl->geometries.push_back({l, std::move(geometry), links[l].collision[i].X_LG});
+        impl->geometries.push_back({l, std::make_unique<const fcl::CollisionObjectd>(geometry),
+                                    links[l].collision[i].X_LG});
       }
     }
   } catch (const std::exception& e) {
@@ -212,7 +217,7 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
   try {
     std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts;
     for (const auto& g : impl.geometries) {
-      parts.push_back(std::make_unique<fcl::CollisionObjectd>(g.geometry));
+      parts.push_back(std::make_unique<fcl::CollisionObjectd>(*g.prototype));
     }
     kinematics::KinematicsState state(model);
     const auto& links = model.links();

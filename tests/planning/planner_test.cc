@@ -200,6 +200,32 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   EXPECT_GT(swept->violations.at("collision"), request->sco.constraint_tolerance);
 }
 
+// A problem the straight line does not solve, so that inits run in
+// parallel batches: the answer is the same with 1, 2 and 4 threads, in one
+// prepared scene shared by every thread, and twice in a row.
+TEST(Planner, ParallelInitsGiveTheSameAnswerAsOneThread) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
+  auto problem = LoadMbmCase(panda, dir, "0019");
+  ASSERT_TRUE(problem.ok()) << problem.status();
+  auto scene = PreparedScene::Build(problem->scene);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  Planner planner(problem->model);
+  auto one = planner.Plan(**scene, problem->request);
+  ASSERT_TRUE(one.ok()) << one.status();
+  ASSERT_TRUE(one->success) << one->message;
+  ASSERT_GT(one->inits_tried, 1);
+  for (int threads : {2, 4, 2}) {
+    PlanRequest request = problem->request;
+    request.threads = threads;
+    auto parallel = planner.Plan(**scene, request);
+    ASSERT_TRUE(parallel.ok()) << parallel.status();
+    EXPECT_EQ(parallel->trajectory, one->trajectory) << threads << " threads";
+    EXPECT_EQ(parallel->inits_tried, one->inits_tried) << threads << " threads";
+    EXPECT_TRUE(parallel->collision_free);
+  }
+}
+
 // One problem from every MotionBenchMaker scene, planned as the benchmark does.
 class MbmProblem : public ::testing::TestWithParam<const char*> {};
 
