@@ -95,12 +95,7 @@ std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector
 
 StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
                                        std::string_view what) {
-  for (const auto& p : points) {
-    if (!p.allFinite()) {
-      return InvalidArgument("NON_FINITE_VALUE",
-                             fmt::format("{}: mesh has a non-finite vertex", what));
-    }
-  }
+  for (const auto& p : points) TRAJOPT_RETURN_IF_ERROR(ValidatePoint(p, what));
   TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(points, what));
   if (max_vertices > 0 && static_cast<int>(facets.vertices.size()) > max_vertices) {
     std::vector<Eigen::Vector3d> extreme;

@@ -8,7 +8,7 @@
 namespace trajopt {
 namespace {
 
-bool Positive(double v) { return std::isfinite(v) && v > 0; }
+bool Positive(double v) { return std::isfinite(v) && v > 0 && v <= kMaxCoordinateM; }
 
 // True when the points span three dimensions (not all on one plane), judged
 // relative to the extent of the set.
@@ -43,12 +43,7 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
   if (hull == nullptr || hull->vertices.empty()) {
     return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no vertices", what));
   }
-  for (const auto& v : hull->vertices) {
-    if (!v.allFinite()) {
-      return InvalidArgument("NON_FINITE_VALUE",
-                             fmt::format("{}: mesh has a non-finite vertex", what));
-    }
-  }
+  for (const auto& v : hull->vertices) TRAJOPT_RETURN_IF_ERROR(ValidatePoint(v, what));
   if (!SpansVolume(hull->vertices)) {
     return InvalidArgument("DEGENERATE_MESH",
                            fmt::format("{}: mesh needs at least 4 non-coplanar points", what));
@@ -65,7 +60,8 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
 Status ValidateShape(const Shape& shape, std::string_view what) {
   auto bad_size = [&](std::string_view field) {
     return InvalidArgument("INVALID_SHAPE_SIZE",
-                           fmt::format("{}: {} must be positive and finite", what, field));
+                           fmt::format("{}: {} must be positive, finite and at most {:g} m", what,
+                                       field, kMaxCoordinateM));
   };
   if (const auto* box = std::get_if<Box>(&shape)) {
     for (int i = 0; i < 3; ++i) {
@@ -78,17 +74,31 @@ Status ValidateShape(const Shape& shape, std::string_view what) {
     if (!Positive(cyl->length_m)) return bad_size("cylinder length");
   } else if (const auto* cap = std::get_if<Capsule>(&shape)) {
     if (!Positive(cap->radius_m)) return bad_size("capsule radius");
-    if (!(std::isfinite(cap->length_m) && cap->length_m >= 0)) return bad_size("capsule length");
+    if (!(cap->length_m == 0 || Positive(cap->length_m))) return bad_size("capsule length");
   } else if (const auto* mesh = std::get_if<Mesh>(&shape)) {
     if (mesh->triangles == nullptr || mesh->triangles->triangles.empty()) {
       return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", what));
     }
-    TRAJOPT_RETURN_IF_ERROR(CheckTriangleIndices(
-        mesh->triangles->triangles, static_cast<int>(mesh->triangles->vertices.size()), "triangle",
-        what));
+    TRAJOPT_RETURN_IF_ERROR(CheckTriangleIndices(mesh->triangles->triangles,
+                                                 static_cast<int>(mesh->triangles->vertices.size()),
+                                                 "triangle", what));
     return CheckHull(mesh->hull.get(), what);
   } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {
     return CheckHull(convex->hull.get(), what);
+  }
+  return absl::OkStatus();
+}
+
+Status ValidatePoint(const Eigen::Vector3d& p, std::string_view what) {
+  if (!p.allFinite()) {
+    return InvalidArgument("NON_FINITE_VALUE",
+                           fmt::format("{}: mesh has a non-finite vertex", what));
+  }
+  if (p.lpNorm<Eigen::Infinity>() > kMaxCoordinateM) {
+    return InvalidArgument("COORDINATE_OUT_OF_RANGE",
+                           fmt::format("{}: mesh vertex ({:g}, {:g}, {:g}) is farther than {:g} m "
+                                       "from the origin",
+                                       what, p.x(), p.y(), p.z(), kMaxCoordinateM));
   }
   return absl::OkStatus();
 }
@@ -97,6 +107,13 @@ Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what) {
   if (!X.matrix().allFinite()) {
     return InvalidArgument("NON_FINITE_VALUE",
                            fmt::format("{}: pose has a non-finite entry", what));
+  }
+  const Eigen::Vector3d p = X.translation();
+  if (p.lpNorm<Eigen::Infinity>() > kMaxCoordinateM) {
+    return InvalidArgument("COORDINATE_OUT_OF_RANGE",
+                           fmt::format("{}: position ({:g}, {:g}, {:g}) is farther than {:g} m "
+                                       "from the origin",
+                                       what, p.x(), p.y(), p.z(), kMaxCoordinateM));
   }
   const Eigen::Matrix3d R = X.linear();
   if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || R.determinant() < 0) {

@@ -71,12 +71,25 @@ struct ConvexMesh {
 
 using Shape = std::variant<Box, Sphere, Cylinder, Capsule, Mesh, ConvexMesh>;
 
-// Checks sizes are positive and finite, hulls have >= 4 non-coplanar points
-// and facets that index their vertices, and mesh triangles index theirs;
-// `what` names the element in the error message.
+// The largest size, position or mesh coordinate a shape or pose may have:
+// 1,000 km. No workspace is larger, and far below where the collision
+// libraries break: FCL's AABB tree dereferences null once the squared
+// extents of an obstacle overflow (a box at 1e160 m crashed the server),
+// while obstacles up to 1e12 m were still detected exactly.
+inline constexpr double kMaxCoordinateM = 1e6;
+
+// Checks a point (a mesh vertex) is finite ("NON_FINITE_VALUE") and within
+// kMaxCoordinateM of the origin in every axis ("COORDINATE_OUT_OF_RANGE").
+Status ValidatePoint(const Eigen::Vector3d& p, std::string_view what);
+
+// Checks sizes are positive, finite and at most kMaxCoordinateM, hulls have
+// >= 4 non-coplanar points (valid as ValidatePoint) and facets that index
+// their vertices, and mesh triangles index theirs; `what` names the element
+// in the error message.
 Status ValidateShape(const Shape& shape, std::string_view what);
 
-// Checks every entry of a pose is finite and its rotation orthonormal.
+// Checks every entry of a pose is finite, its position within
+// kMaxCoordinateM ("COORDINATE_OUT_OF_RANGE") and its rotation orthonormal.
 Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what);
 
 }  // namespace trajopt

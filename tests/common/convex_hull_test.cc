@@ -70,6 +70,10 @@ TEST(ComputeConvexHull, RejectsCoplanarAndNonFinitePointsNamingTheElement) {
   auto nan = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, NAN}}, 0, "tet");
   EXPECT_EQ(ReasonOf(nan.status()), "NON_FINITE_VALUE");
   EXPECT_EQ(nan.status().message(), "tet: mesh has a non-finite vertex");
+  // An interior point counts too: it is checked before the hull is taken.
+  auto far =
+      ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1e200, 0, 0}}, 0, "tet");
+  EXPECT_EQ(ReasonOf(far.status()), "COORDINATE_OUT_OF_RANGE");
 }
 
 }  // namespace

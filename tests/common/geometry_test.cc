@@ -24,6 +24,22 @@ TEST(ValidateShape, RejectsZeroNegativeAndNonFiniteSizesNamingTheElement) {
   EXPECT_FALSE(ValidateShape(Sphere{std::numeric_limits<double>::infinity()}, "s").ok());
 }
 
+TEST(ValidateShape, RejectsSizesAndVerticesBeyondTheLargestCoordinate) {
+  EXPECT_TRUE(ValidateShape(Box{Eigen::Vector3d(kMaxCoordinateM, 1, 1)}, "box").ok());
+  const Status s = ValidateShape(Box{Eigen::Vector3d(1, 2 * kMaxCoordinateM, 1)}, "object 'wall'");
+  EXPECT_EQ(ReasonOf(s), "INVALID_SHAPE_SIZE");
+  EXPECT_EQ(s.message(), "object 'wall': box size must be positive, finite and at most 1e+06 m");
+  EXPECT_EQ(ReasonOf(ValidateShape(Sphere{1e160}, "s")), "INVALID_SHAPE_SIZE");
+  EXPECT_EQ(ReasonOf(ValidateShape(Capsule{0.1, 1e300}, "cap")), "INVALID_SHAPE_SIZE");
+  auto hull = std::make_shared<ConvexHull>();
+  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, -1e160}};
+  hull->triangles = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
+  const Status v = ValidateShape(ConvexMesh{hull}, "object 'spike'");
+  EXPECT_EQ(ReasonOf(v), "COORDINATE_OUT_OF_RANGE");
+  EXPECT_EQ(v.message(),
+            "object 'spike': mesh vertex (0, 0, -1e+160) is farther than 1e+06 m from the origin");
+}
+
 TEST(ValidateShape, RejectsCoplanarHulls) {
   auto hull = std::make_shared<ConvexHull>();
   hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.5, 0}};
@@ -68,6 +84,18 @@ TEST(ValidatePose, RejectsNonFiniteAndNonOrthonormal) {
   X = Eigen::Isometry3d::Identity();
   X.linear()(0, 0) = 2;
   EXPECT_EQ(ReasonOf(ValidatePose(X, "p")), "INVALID_POSE");
+}
+
+TEST(ValidatePose, RejectsPositionsBeyondTheLargestCoordinate) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(-kMaxCoordinateM, 0, kMaxCoordinateM);
+  EXPECT_TRUE(ValidatePose(X, "p").ok());
+  X.translation().y() = 1e160;
+  const Status s = ValidatePose(X, "object 'far'");
+  EXPECT_EQ(ReasonOf(s), "COORDINATE_OUT_OF_RANGE");
+  EXPECT_EQ(
+      s.message(),
+      "object 'far': position (-1e+06, 1e+160, 1e+06) is farther than 1e+06 m from the origin");
 }
 
 }  // namespace

@@ -412,6 +412,27 @@ TEST_F(BadInputTest, InfiniteObstaclePoseIsInvalidArgument) {
             std::make_pair(kInvalid, std::string("NON_FINITE_VALUE")));
 }
 
+// Found by fuzzing: FCL's AABB tree dereferenced null on an obstacle this
+// far out, which took the whole server down.
+TEST_F(BadInputTest, ObstacleBeyondTheLargestCoordinateIsInvalidArgumentAndTheServerLives) {
+  v1::Scene scene;
+  for (const char* id : {"near", "far", "other"}) {
+    v1::SceneObject* box = scene.add_objects();
+    box->set_id(id);
+    box->mutable_box()->mutable_size_m()->set_x(0.1);
+    box->mutable_box()->mutable_size_m()->set_y(0.1);
+    box->mutable_box()->mutable_size_m()->set_z(0.1);
+    box->mutable_pose()->mutable_position_m()->set_x(std::string(id) == "far" ? 1e160 : 1);
+  }
+  auto created = client_->CreateScene(scene);
+  EXPECT_EQ(CodeAndReason(created.status()),
+            std::make_pair(kInvalid, std::string("COORDINATE_OUT_OF_RANGE")));
+  EXPECT_NE(created.status().message().find("scene object 'far'"), std::string::npos)
+      << created.status();
+  scene.mutable_objects(1)->mutable_pose()->mutable_position_m()->set_x(2);
+  EXPECT_TRUE(client_->CreateScene(scene).ok());
+}
+
 TEST_F(BadInputTest, WrongJointCountIsInvalidArgument) {
   v1::PlanRequest request = problem_.request;
   request.mutable_start()->clear_joint_names();
