@@ -101,15 +101,8 @@ Status CheckManifold(const TriangleMesh& mesh, std::string_view uri) {
 
 }  // namespace
 
-StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
-                        int max_hull_vertices) {
-  for (int i = 0; i < 3; ++i) {
-    if (!std::isfinite(scale(i)) || scale(i) <= 0) {
-      return InvalidArgument("INVALID_SCALE",
-                             fmt::format("{}: mesh scale ({}, {}, {}) must be positive and finite",
-                                         uri, scale.x(), scale.y(), scale.z()));
-    }
-  }
+StatusOr<TriangleMesh> ParseMeshFile(std::string_view bytes, std::string_view uri,
+                                     const Eigen::Vector3d& scale) {
   const std::string hint = ExtensionOf(uri);
   Assimp::Importer importer;
   const aiScene* scene = nullptr;
@@ -126,13 +119,20 @@ StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eige
   }
   MeshMerger merger(*scene, scale);
   merger.Add(*scene->mRootNode, aiMatrix4x4());
-  TriangleMesh& triangles = merger.mesh();
-  for (const auto& v : triangles.vertices) {
-    if (!v.allFinite()) {
-      return InvalidArgument("NON_FINITE_VALUE",
-                             fmt::format("{}: mesh has a non-finite vertex", uri));
+  return std::move(merger.mesh());
+}
+
+StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
+                        int max_hull_vertices, const MeshParser& parse) {
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(scale(i)) || scale(i) <= 0) {
+      return InvalidArgument("INVALID_SCALE",
+                             fmt::format("{}: mesh scale ({}, {}, {}) must be positive and finite",
+                                         uri, scale.x(), scale.y(), scale.z()));
     }
   }
+  TRAJOPT_ASSIGN_OR_RETURN(TriangleMesh triangles, parse(bytes, uri, scale));
+  for (const auto& v : triangles.vertices) TRAJOPT_RETURN_IF_ERROR(ValidatePoint(v, uri));
   if (triangles.triangles.empty()) {
     return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", uri));
   }

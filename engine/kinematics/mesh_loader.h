@@ -3,6 +3,7 @@
 // TriangleMesh plus its convex hull. Used by RobotModel::Load for URDF meshes;
 // scene importers can use it for mesh obstacles.
 
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,17 +15,34 @@
 
 namespace trajopt::kinematics {
 
-// Parses `bytes` with assimp, using the extension of `uri` as the format hint.
-// All meshes of the file are merged, each moved by its node's transform
-// (except the root node's, which assimp uses for the Collada up-axis and
-// unit conversion; ROS tools ignore it too), then scaled per axis by `scale`.
-// Errors (reasons): MESH_PARSE_ERROR, EMPTY_MESH (no triangles),
-// NON_MANIFOLD_MESH (an edge shared by more than two triangles),
-// DEGENERATE_MESH (fewer than 4 non-coplanar points), INVALID_SCALE (an entry
-// <= 0 or not finite), NON_FINITE_VALUE. Messages start with `uri`.
+// Reads the triangles of a mesh file with assimp, using the extension of
+// `uri` as the format hint: all meshes of the file are merged, each moved by
+// its node's transform (except the root node's, which assimp uses for the
+// Collada up-axis and unit conversion; ROS tools ignore it too), then scaled
+// per axis by `scale`, with vertices at equal positions welded. Fails with
+// MESH_PARSE_ERROR (messages start with `uri`).
+//
+// This is the step that reads untrusted bytes, and assimp is not hardened
+// against them: a Collada <p> with a letter among its indices makes it
+// allocate until memory runs out. A service therefore runs it in a
+// resource-limited child process (server/mesh_sandbox.h).
+StatusOr<TriangleMesh> ParseMeshFile(std::string_view bytes, std::string_view uri,
+                                     const Eigen::Vector3d& scale);
+
+// What LoadMesh reads a file's triangles with: ParseMeshFile, or a wrapper of
+// it with the same contract.
+using MeshParser = std::function<StatusOr<TriangleMesh>(
+    std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale)>;
+
+// A collision mesh from a file's bytes: `parse` reads the triangles, then
+// they are checked and their convex hull taken. Errors (reasons):
+// INVALID_SCALE (an entry <= 0 or not finite), those of `parse`, EMPTY_MESH
+// (no triangles), NON_MANIFOLD_MESH (an edge shared by more than two
+// triangles), DEGENERATE_MESH (fewer than 4 non-coplanar points),
+// NON_FINITE_VALUE, COORDINATE_OUT_OF_RANGE. Messages start with `uri`.
 // The hull is ComputeConvexHull's (engine/common/convex_hull.h) with
 // `max_hull_vertices` (see LoadOptions::max_hull_vertices).
 StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,
-                        int max_hull_vertices);
+                        int max_hull_vertices, const MeshParser& parse = ParseMeshFile);
 
 }  // namespace trajopt::kinematics

@@ -390,7 +390,8 @@ class RobotModelBuilder {
         }
         auto bytes = source_.read_mesh(mesh.filename);
         if (!bytes.ok()) return Annotate(bytes.status(), prefix);
-        auto loaded = LoadMesh(*bytes, mesh.filename, scale, options_.max_hull_vertices);
+        auto loaded =
+            LoadMesh(*bytes, mesh.filename, scale, options_.max_hull_vertices, options_.parse_mesh);
         if (!loaded.ok()) return Annotate(loaded.status(), prefix);
         mesh_cache_.emplace(key, *loaded);
         return Shape(*std::move(loaded));
@@ -662,6 +663,9 @@ StatusOr<std::shared_ptr<const RobotModel>> RobotModel::Load(const RobotSource& 
     return InvalidArgument(
         "INVALID_OPTIONS",
         fmt::format("LoadOptions.max_hull_vertices = {}; must be >= 0", options.max_hull_vertices));
+  }
+  if (!options.parse_mesh) {
+    return InvalidArgument("INVALID_OPTIONS", "LoadOptions.parse_mesh is empty");
   }
   try {
     return RobotModelBuilder(source, options).Build();

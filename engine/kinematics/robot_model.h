@@ -21,6 +21,7 @@
 
 #include "engine/common/geometry.h"
 #include "engine/common/status.h"
+#include "engine/kinematics/mesh_loader.h"
 
 namespace trajopt::kinematics {
 
@@ -105,6 +106,9 @@ struct LoadOptions {
   // "table_link"); true skips pairs naming a link the URDF lacks instead of
   // failing with UNKNOWN_LINK.
   bool skip_unknown_disabled_pairs = false;
+  // Reads a mesh file's triangles (engine/kinematics/mesh_loader.h): assimp
+  // in this process by default; the service passes its sandboxed parser.
+  MeshParser parse_mesh = ParseMeshFile;
 };
 
 // An SRDF <virtual_joint>, as written (type: "fixed", "planar", "floating").
