@@ -16,6 +16,7 @@
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
 #include "engine/planning/planner.h"
+#include "server/mesh_sandbox.h"
 #include "trajopt/v1/trajopt.pb.h"
 
 namespace trajopt::server {
@@ -23,6 +24,7 @@ namespace trajopt::server {
 struct RobotLimits {
   int64_t max_total_bytes = 256ll << 20;  // URDF + SRDF + meshes
   int max_mesh_count = 512;
+  MeshSandboxLimits mesh_parser;  // each mesh file is parsed in a child process
 };
 
 struct RegisteredRobot {

@@ -1,11 +1,13 @@
 # The service over loopback: real trajopt-server processes (found through
-# TRAJOPT_BIN_DIR), the C++ client, a Python client and the Prometheus tools.
+# TRAJOPT_BIN_DIR), the C++ client, a Python client and the Prometheus tools;
+# and the server's mesh sandbox, in process.
 add_library(trajopt_server_test_support STATIC server_process.cc)
 target_link_libraries(trajopt_server_test_support PUBLIC trajopt_client trajopt_test_support
                       PkgConfig::HTTPLIB PRIVATE trajopt_io trajopt_warnings)
 
 trajopt_test(service_test SOURCES service_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json)
+trajopt_test(mesh_sandbox_test SOURCES mesh_sandbox_test.cc DEPS trajopt_server_lib)
 trajopt_test(metrics_test SOURCES metrics_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
 # The tests start the binaries; build them with the tests.

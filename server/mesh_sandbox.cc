@@ -1,0 +1,218 @@
+#include "server/mesh_sandbox.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <string>
+#include <string_view>
+
+#include <fmt/format.h>
+
+namespace trajopt::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The child's answer on the pipe, in host byte order (the reader is the
+// writer's parent): a tag byte, then for kTriangles the vertex and triangle
+// counts (uint64) and their coordinates (double) and indices (int32), for
+// kError the message.
+constexpr char kTriangles = 'T';
+constexpr char kError = 'E';
+
+template <typename T>
+void Append(std::string* out, const T& value) {
+  out->append(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+std::string Encode(const StatusOr<TriangleMesh>& parsed) {
+  std::string out;
+  if (!parsed.ok()) {
+    out.push_back(kError);
+    const absl::string_view message = parsed.status().message();
+    out.append(message.data(), message.size());
+    return out;
+  }
+  out.push_back(kTriangles);
+  Append(&out, static_cast<uint64_t>(parsed->vertices.size()));
+  Append(&out, static_cast<uint64_t>(parsed->triangles.size()));
+  for (const auto& v : parsed->vertices) {
+    for (int i = 0; i < 3; ++i) Append(&out, v[i]);
+  }
+  for (const auto& t : parsed->triangles) {
+    for (int i : t) Append(&out, static_cast<int32_t>(i));
+  }
+  return out;
+}
+
+Status ParseError(std::string_view uri, std::string_view cause) {
+  return InvalidArgument("MESH_PARSE_ERROR",
+                         fmt::format("{}: cannot read the mesh: {}", uri, cause));
+}
+
+// The answer is checked as untrusted input: the child ran assimp on hostile
+// bytes, so its memory may be anything.
+StatusOr<TriangleMesh> Decode(std::string_view in, std::string_view uri) {
+  const Status malformed = ParseError(uri, "the parser's answer is malformed");
+  if (in.empty()) return malformed;
+  if (in[0] == kError) return InvalidArgument("MESH_PARSE_ERROR", in.substr(1));
+  if (in[0] != kTriangles) return malformed;
+  size_t at = 1;
+  auto read = [&](auto* value) {
+    if (in.size() - at < sizeof(*value)) return false;
+    std::memcpy(value, in.data() + at, sizeof(*value));
+    at += sizeof(*value);
+    return true;
+  };
+  uint64_t num_vertices = 0, num_triangles = 0;
+  if (!read(&num_vertices) || !read(&num_triangles)) return malformed;
+  const uint64_t rest = in.size() - at;
+  if (num_vertices > rest / 24 || num_triangles > rest / 12 ||
+      num_vertices * 24 + num_triangles * 12 != rest) {
+    return malformed;
+  }
+  TriangleMesh mesh;
+  mesh.vertices.resize(num_vertices);
+  for (auto& v : mesh.vertices) {
+    for (int i = 0; i < 3; ++i) read(&v[i]);
+  }
+  mesh.triangles.resize(num_triangles);
+  for (auto& t : mesh.triangles) {
+    for (int& i : t) {
+      int32_t index = 0;
+      read(&index);
+      if (index < 0 || static_cast<uint64_t>(index) >= num_vertices) return malformed;
+      i = index;
+    }
+  }
+  return mesh;
+}
+
+// The address space mapped now, in bytes (/proc/self/statm counts pages).
+int64_t MappedBytes() {
+  FILE* statm = std::fopen("/proc/self/statm", "r");
+  long long pages = 0;
+  if (statm != nullptr) {
+    if (std::fscanf(statm, "%lld", &pages) != 1) pages = 0;
+    std::fclose(statm);
+  }
+  return pages * sysconf(_SC_PAGESIZE);
+}
+
+// Writes `answer` to `fd` and ends the child.
+[[noreturn]] void Answer(int fd, std::string_view answer) {
+  for (size_t done = 0; done < answer.size();) {
+    const ssize_t n = write(fd, answer.data() + done, answer.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) _exit(3);
+    done += static_cast<size_t>(n);
+  }
+  _exit(0);
+}
+
+// The child's answer once an allocation fails at the memory limit, composed
+// before parsing starts (no memory is left to compose it then). The child
+// runs one thread, so plain globals serve operator new's handler.
+int g_answer_fd = -1;
+std::string* g_out_of_memory_answer = nullptr;
+[[noreturn]] void AnswerOutOfMemory() { Answer(g_answer_fd, *g_out_of_memory_answer); }
+
+[[noreturn]] void RunChild(int out_fd, std::string_view bytes, std::string_view uri,
+                           const Eigen::Vector3d& scale, const MeshSandboxLimits& limits,
+                           int64_t memory_limit) {
+  const rlim_t cpu = static_cast<rlim_t>(limits.max_cpu_time.count());
+  const rlimit cpu_limit{cpu, cpu + 1};  // SIGXCPU at the soft limit, SIGKILL one second later
+  const rlimit memory{static_cast<rlim_t>(memory_limit), static_cast<rlim_t>(memory_limit)};
+  if (setrlimit(RLIMIT_CPU, &cpu_limit) != 0 || setrlimit(RLIMIT_AS, &memory) != 0) _exit(2);
+  g_answer_fd = out_fd;
+  g_out_of_memory_answer =
+      new std::string(Encode(ParseError(uri, fmt::format("the parser exceeded its {} MiB of memory",
+                                                         limits.max_memory_bytes >> 20))));
+  std::set_new_handler(AnswerOutOfMemory);
+  Answer(out_fd, Encode(kinematics::ParseMeshFile(bytes, uri, scale)));
+}
+
+// Reads `fd` to its end, or until `deadline`: false on timeout.
+bool ReadAll(int fd, Clock::time_point deadline, std::string* out) {
+  char buffer[1 << 16];
+  for (;;) {
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+    if (left <= 0) return false;
+    pollfd p{fd, POLLIN, 0};
+    const int ready = poll(&p, 1, static_cast<int>(std::min<long long>(left, 1000)));
+    if (ready < 0 && errno != EINTR) return true;  // the answer so far is judged as it is
+    if (ready <= 0) continue;
+    const ssize_t n = read(fd, buffer, sizeof(buffer));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return true;
+    out->append(buffer, static_cast<size_t>(n));
+  }
+}
+
+StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri,
+                                    const Eigen::Vector3d& scale, const MeshSandboxLimits& limits) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) {
+    return WithReason(absl::UnavailableError(fmt::format("{}: cannot start the mesh parser: {}",
+                                                         uri, std::strerror(errno))),
+                      "MESH_PARSER_UNAVAILABLE");
+  }
+  const int64_t memory_limit = MappedBytes() + limits.max_memory_bytes;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    RunChild(fds[1], bytes, uri, scale, limits, memory_limit);
+  }
+  close(fds[1]);
+  if (pid < 0) {
+    const int error = errno;
+    close(fds[0]);
+    return WithReason(absl::UnavailableError(fmt::format("{}: cannot start the mesh parser: {}",
+                                                         uri, std::strerror(error))),
+                      "MESH_PARSER_UNAVAILABLE");
+  }
+  std::string answer;
+  const bool in_time = ReadAll(fds[0], Clock::now() + limits.timeout, &answer);
+  close(fds[0]);
+  if (!in_time) kill(pid, SIGKILL);
+  int wait_status = 0;
+  while (waitpid(pid, &wait_status, 0) < 0 && errno == EINTR) {
+  }
+  if (!in_time) {
+    return ParseError(uri, fmt::format("the parser took longer than {} s and was stopped",
+                                       limits.timeout.count()));
+  }
+  if (WIFSIGNALED(wait_status)) {
+    const int signal = WTERMSIG(wait_status);
+    if (signal == SIGXCPU || signal == SIGKILL) {
+      return ParseError(uri, fmt::format("the parser exceeded its {} s of CPU time",
+                                         limits.max_cpu_time.count()));
+    }
+    return ParseError(uri, fmt::format("the parser crashed ({})", strsignal(signal)));
+  }
+  if (!WIFEXITED(wait_status) || WEXITSTATUS(wait_status) != 0) {
+    return ParseError(uri, fmt::format("the parser failed (exit status {})",
+                                       WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : -1));
+  }
+  return Decode(answer, uri);
+}
+
+}  // namespace
+
+kinematics::MeshParser SandboxedMeshParser(MeshSandboxLimits limits) {
+  return [limits](std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale) {
+    return ParseInChild(bytes, uri, scale, limits);
+  };
+}
+
+}  // namespace trajopt::server

@@ -1,0 +1,39 @@
+#pragma once
+// Mesh files from clients are parsed in a child process with limits on its
+// memory, CPU time and wall time, so that a hostile file costs one failed
+// RegisterRobot instead of the server. assimp is not hardened against such
+// files: a Collada <p> with a letter among its indices makes it allocate
+// without end, which in the server's own process ended in the OOM killer.
+//
+// The child is a fork() of the server that runs kinematics::ParseMeshFile on
+// the bytes it inherited, writes the triangles to a pipe and _exits; it
+// starts no threads and touches no gRPC state. glibc keeps malloc usable
+// after fork in a threaded process. Running it as a separate executable
+// would add a binary to every deployment for no added isolation that the
+// limits below do not give.
+
+#include <chrono>
+#include <cstdint>
+
+#include "engine/kinematics/mesh_loader.h"
+
+namespace trajopt::server {
+
+struct MeshSandboxLimits {
+  // Address space the child may map beyond what it inherits (RLIMIT_AS).
+  // Past it, assimp's allocations fail and the parse ends MESH_PARSE_ERROR.
+  int64_t max_memory_bytes = int64_t{2} << 30;
+  // CPU time of the child (RLIMIT_CPU): SIGXCPU ends it.
+  std::chrono::seconds max_cpu_time{30};
+  // Wall time before the server kills the child (a parse that sleeps or
+  // waits on a lock would not use CPU time).
+  std::chrono::seconds timeout{60};
+};
+
+// A MeshParser with ParseMeshFile's contract whose parsing runs in a child
+// as described above. A child that is killed, crashes or writes a malformed
+// answer is MESH_PARSE_ERROR naming the cause ("the parser exceeded its 30 s
+// of CPU time"); a failed fork is UNAVAILABLE / MESH_PARSER_UNAVAILABLE.
+kinematics::MeshParser SandboxedMeshParser(MeshSandboxLimits limits = {});
+
+}  // namespace trajopt::server

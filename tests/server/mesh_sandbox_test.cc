@@ -1,0 +1,87 @@
+// The service's mesh parser: assimp in a forked, resource-limited child.
+
+#include "server/mesh_sandbox.h"
+
+#include <chrono>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/support/mesh_files.h"
+
+namespace trajopt::server {
+namespace {
+
+using ::testing::HasSubstr;
+
+void ExpectSameTriangles(const TriangleMesh& a, const TriangleMesh& b) {
+  ASSERT_EQ(a.vertices.size(), b.vertices.size());
+  for (size_t i = 0; i < a.vertices.size(); ++i) EXPECT_EQ(a.vertices[i], b.vertices[i]) << i;
+  EXPECT_EQ(a.triangles, b.triangles);
+}
+
+TEST(SandboxedMeshParser, GivesExactlyWhatParsingInProcessGives) {
+  const kinematics::MeshParser sandboxed = SandboxedMeshParser();
+  const Eigen::Vector3d scale(2, 1, 0.5);
+  for (const auto& [bytes, uri] : {std::pair{testing::CubeObj(0.1, 0.2, 0.3), "cube.obj"},
+                                   std::pair{testing::CubeStl(), "cube.stl"},
+                                   std::pair{testing::TetrahedronDae(), "tet.dae"}}) {
+    SCOPED_TRACE(uri);
+    auto in_process = kinematics::ParseMeshFile(bytes, uri, scale);
+    auto in_child = sandboxed(bytes, uri, scale);
+    ASSERT_TRUE(in_process.ok()) << in_process.status();
+    ASSERT_TRUE(in_child.ok()) << in_child.status();
+    ExpectSameTriangles(*in_child, *in_process);
+  }
+}
+
+TEST(SandboxedMeshParser, PassesTheParsersErrorOn) {
+  auto parsed =
+      SandboxedMeshParser()("solid x\nfacet\n", "package://r/broken.stl", Eigen::Vector3d::Ones());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_EQ(ReasonOf(parsed.status()), "MESH_PARSE_ERROR");
+  EXPECT_EQ(parsed.status().message(),
+            kinematics::ParseMeshFile("solid x\nfacet\n", "package://r/broken.stl",
+                                      Eigen::Vector3d::Ones())
+                .status()
+                .message());
+}
+
+// In this process the file below allocates until the OOM killer ends the
+// process; in the child it ends at a limit.
+TEST(SandboxedMeshParser, AFileThatExhaustsMemoryFailsAloneAtTheLimits) {
+  MeshSandboxLimits limits;
+  limits.max_memory_bytes = int64_t{256} << 20;
+  limits.max_cpu_time = std::chrono::seconds(3);
+  const auto start = std::chrono::steady_clock::now();
+  auto parsed = SandboxedMeshParser(limits)(testing::HostileDae(), "package://r/tet.dae",
+                                            Eigen::Vector3d::Ones());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_EQ(ReasonOf(parsed.status()), "MESH_PARSE_ERROR");
+#ifdef __SANITIZE_ADDRESS__
+  // AddressSanitizer's allocator ends the process at the limit instead of
+  // failing the allocation.
+  EXPECT_EQ(parsed.status().message(),
+            "package://r/tet.dae: cannot read the mesh: the parser failed (exit status 1)");
+#else
+  EXPECT_EQ(parsed.status().message(),
+            "package://r/tet.dae: cannot read the mesh: the parser exceeded its 256 MiB of memory");
+#endif
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
+}
+
+TEST(SandboxedMeshParser, StopsAParserThatOutlivesItsWallTime) {
+  MeshSandboxLimits limits;
+  limits.max_memory_bytes = int64_t{8} << 30;  // about 1 GiB is reached in the second it has
+  limits.max_cpu_time = std::chrono::seconds(30);
+  limits.timeout = std::chrono::seconds(1);
+  auto parsed =
+      SandboxedMeshParser(limits)(testing::HostileDae(), "tet.dae", Eigen::Vector3d::Ones());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_THAT(std::string(parsed.status().message()),
+              HasSubstr("the parser took longer than 1 s and was stopped"));
+}
+
+}  // namespace
+}  // namespace trajopt::server
