@@ -26,7 +26,52 @@ grpc::StatusCode ToGrpcCode(absl::StatusCode code) {
   return static_cast<grpc::StatusCode>(static_cast<int>(code));
 }
 
+// The length of the valid UTF-8 sequence at the start of `s` (1-4), or 0.
+size_t Utf8SequenceLength(std::string_view s) {
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(s[i]); };
+  const unsigned char lead = byte(0);
+  if (lead < 0x80) return 1;
+  size_t length = 0;
+  unsigned min = 0;
+  if (lead >= 0xC2 && lead <= 0xDF) {
+    length = 2, min = 0x80;
+  } else if (lead >= 0xE0 && lead <= 0xEF) {
+    length = 3, min = 0x800;
+  } else if (lead >= 0xF0 && lead <= 0xF4) {
+    length = 4, min = 0x10000;
+  } else {
+    return 0;
+  }
+  if (s.size() < length) return 0;
+  unsigned code_point = lead & (0x7F >> length);
+  for (size_t i = 1; i < length; ++i) {
+    if ((byte(i) & 0xC0) != 0x80) return 0;
+    code_point = (code_point << 6) | (byte(i) & 0x3F);
+  }
+  const bool surrogate = code_point >= 0xD800 && code_point <= 0xDFFF;
+  return code_point < min || code_point > 0x10FFFF || surrogate ? 0 : length;
+}
+
 }  // namespace
+
+std::string ClientMessage(std::string_view message) {
+  std::string out;
+  size_t i = 0;
+  while (i < message.size()) {
+    const size_t length = Utf8SequenceLength(message.substr(i));
+    const size_t taken = length == 0 ? 1 : length;
+    if (out.size() + taken > kMaxClientMessageBytes) break;
+    const unsigned char c = static_cast<unsigned char>(message[i]);
+    if (length == 0 || c < 0x20 || c == 0x7F) {
+      out.push_back('?');
+    } else {
+      out.append(message.substr(i, length));
+    }
+    i += taken;
+  }
+  if (i < message.size()) out += fmt::format(" ... ({} more bytes)", message.size() - i);
+  return out;
+}
 
 Status WithField(Status status, std::string_view field) {
   status.SetPayload(kFieldPayloadUrl, absl::Cord(ToAbsl(field)));
@@ -64,7 +109,8 @@ std::string ReasonOrDefault(const Status& status) {
 
 grpc::Status ToGrpcStatus(const Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  const std::string message(status.message());
+  const absl::string_view raw = status.message();
+  const std::string message = ClientMessage({raw.data(), raw.size()});
 
   google::rpc::ErrorInfo info;
   info.set_reason(ReasonOrDefault(status));

@@ -7,6 +7,13 @@
 // engine attached (engine/common/status.h ReasonOf) or a fallback per code,
 // and metadata["field"] when the request field at fault is known.
 // RESOURCE_EXHAUSTED carries a google.rpc.RetryInfo as well.
+//
+// The message travels three times in the response headers (grpc-message,
+// the details' message and a BadRequest description), which gRPC clients
+// accept up to 8 KiB in all by default; over that, the client sees
+// RESOURCE_EXHAUSTED "received initial metadata size exceeds limit" instead
+// of the error. Messages can quote client input (an object id, a parser's
+// view of a mesh file), so they leave as ClientMessage makes them.
 
 #include <chrono>
 #include <string>
@@ -34,6 +41,13 @@ Status ResourceExhausted(std::string_view reason, std::string_view message,
 
 // The gRPC status for `status` (OK stays OK).
 grpc::Status ToGrpcStatus(const Status& status);
+
+// At most kMaxClientMessageBytes of `message`, cut at a character boundary
+// and followed by " ... (N more bytes)" when cut, with every byte that is
+// not part of valid UTF-8 (a protobuf string must be) or is a control
+// character replaced by '?'.
+inline constexpr size_t kMaxClientMessageBytes = 1024;
+std::string ClientMessage(std::string_view message);
 
 // The canonical name of a code as gRPC spells it ("INVALID_ARGUMENT").
 std::string CodeName(absl::StatusCode code);

@@ -1,6 +1,6 @@
 # The service over loopback: real trajopt-server processes (found through
 # TRAJOPT_BIN_DIR), the C++ client, a Python client and the Prometheus tools;
-# and the server's mesh sandbox, in process.
+# and, in process, the server's mesh sandbox and its error mapping.
 add_library(trajopt_server_test_support STATIC server_process.cc)
 target_link_libraries(trajopt_server_test_support PUBLIC trajopt_client trajopt_test_support
                       PkgConfig::HTTPLIB PRIVATE trajopt_io trajopt_warnings)
@@ -8,6 +8,7 @@ target_link_libraries(trajopt_server_test_support PUBLIC trajopt_client trajopt_
 trajopt_test(service_test SOURCES service_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json)
 trajopt_test(mesh_sandbox_test SOURCES mesh_sandbox_test.cc DEPS trajopt_server_lib)
+trajopt_test(status_mapping_test SOURCES status_mapping_test.cc DEPS trajopt_server_lib)
 trajopt_test(metrics_test SOURCES metrics_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
 # The tests start the binaries; build them with the tests.

@@ -433,6 +433,20 @@ TEST_F(BadInputTest, ObstacleBeyondTheLargestCoordinateIsInvalidArgumentAndTheSe
   EXPECT_TRUE(client_->CreateScene(scene).ok());
 }
 
+// Found by fuzzing: the message, which quotes the id, went out whole, and
+// the client's 8 KiB header limit turned the error into RESOURCE_EXHAUSTED.
+TEST_F(BadInputTest, AnErrorQuotingALongIdReachesTheClientCut) {
+  v1::Scene scene;
+  v1::SceneObject* box = scene.add_objects();
+  box->set_id(std::string(20000, 'o'));
+  box->mutable_box()->mutable_size_m()->set_x(1);
+  auto created = client_->CreateScene(scene);
+  EXPECT_EQ(CodeAndReason(created.status()),
+            std::make_pair(kInvalid, std::string("INVALID_SHAPE_SIZE")));
+  EXPECT_EQ(created.status().message().substr(0, 20), "scene object 'oooooo");
+  EXPECT_NE(created.status().message().find("more bytes)"), std::string::npos) << created.status();
+}
+
 TEST_F(BadInputTest, WrongJointCountIsInvalidArgument) {
   v1::PlanRequest request = problem_.request;
   request.mutable_start()->clear_joint_names();
