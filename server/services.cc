@@ -267,13 +267,19 @@ class PlanSink {
   std::atomic<bool> cancelled_{false};
 };
 
+Status DeadlineExceeded() {
+  return WithReason(absl::DeadlineExceededError("the call's deadline passed before the plan "
+                                                "finished"),
+                    "DEADLINE_EXCEEDED");
+}
+
+bool DeadlinePassed(const PlanInputs& inputs) {
+  return std::chrono::system_clock::now() >= inputs.deadline;
+}
+
 // Why a plan that stopped early stopped: the deadline, or the client.
 Status StoppedStatus(const PlanInputs& inputs) {
-  if (std::chrono::system_clock::now() >= inputs.deadline) {
-    return WithReason(absl::DeadlineExceededError("the call's deadline passed before the plan "
-                                                  "finished"),
-                      "DEADLINE_EXCEEDED");
-  }
+  if (DeadlinePassed(inputs)) return DeadlineExceeded();
   return WithReason(absl::CancelledError("the client cancelled the call"), "CANCELLED");
 }
 
@@ -304,9 +310,16 @@ void RunPlan(PlanSink* sink, PlannerCache& planners) {
                     ? planner.Plan(*inputs.stored_scene->world, inputs.request, progress)
                     : planner.Plan(inputs.inline_scene, inputs.request, progress);
   if (!result.ok()) return sink->Complete(result.status(), nullptr);
-  if (result->termination == sco::Termination::kCancelled ||
-      (deadline_bound && result->termination == sco::Termination::kTimeLimit)) {
+  if (result->termination == sco::Termination::kCancelled) {
     return sink->Complete(StoppedStatus(inputs), nullptr);
+  }
+  // The deadline ends the plan when it is what stopped the solve (which
+  // may stop up to a millisecond early), and when it passed meanwhile:
+  // a multi-init plan that ran out of time returns its best attempt, whose
+  // own termination can be anything, and the client has stopped waiting.
+  if (deadline_bound &&
+      (result->termination == sco::Termination::kTimeLimit || DeadlinePassed(inputs))) {
+    return sink->Complete(DeadlineExceeded(), nullptr);
   }
   v1::PlanResult wire;
   ToProto(*result, &wire);

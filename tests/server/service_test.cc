@@ -26,10 +26,11 @@ namespace {
 using ::trajopt::client::Client;
 namespace v1 = ::trajopt::v1;
 
-// A plan that keeps a worker busy for a while: many waypoints and a
-// tolerance it cannot reach early.
+// A plan that keeps a worker busy for a while: the most waypoints a request
+// may have and a tolerance it cannot reach early. (With 400 waypoints it
+// converged in 280 ms in a Debug build, inside the deadline test's budget.)
 v1::PlanRequest Slow(v1::PlanRequest request) {
-  request.set_num_steps(400);
+  request.set_num_steps(1000);
   request.set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
   request.mutable_sco()->mutable_max_iterations()->set_value(1000);
   request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
@@ -213,7 +214,7 @@ TEST_F(ServiceTest, ShortDeadlineGivesDeadlineExceededAndFreesTheWorker) {
   Problem problem = RegisterDemo(*client_);
   client::ClientOptions options;
   options.addresses = {server_->address()};
-  options.timeout = std::chrono::milliseconds(300);
+  options.timeout = std::chrono::milliseconds(150);
   auto hurried = *Client::Connect(options);
   auto late = hurried->Plan(Slow(problem.request));
   EXPECT_EQ(late.status().code(), absl::StatusCode::kDeadlineExceeded) << late.status();
