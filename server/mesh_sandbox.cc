@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -168,8 +169,12 @@ StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri
                       "MESH_PARSER_UNAVAILABLE");
   }
   const int64_t memory_limit = MappedBytes() + limits.max_memory_bytes;
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid == 0) {
+    // Die with the server: the child holds copies of its sockets, and a
+    // child stuck without using CPU time would otherwise outlive it.
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) _exit(4);
     close(fds[0]);
     RunChild(fds[1], bytes, uri, scale, limits, memory_limit);
   }

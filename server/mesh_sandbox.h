@@ -7,7 +7,8 @@
 //
 // The child is a fork() of the server that runs kinematics::ParseMeshFile on
 // the bytes it inherited, writes the triangles to a pipe and _exits; it
-// starts no threads and touches no gRPC state. glibc keeps malloc usable
+// starts no threads, touches no gRPC state and dies with the server
+// (PR_SET_PDEATHSIG). glibc keeps malloc usable
 // after fork in a threaded process. Running it as a separate executable
 // would add a binary to every deployment for no added isolation that the
 // limits below do not give.
