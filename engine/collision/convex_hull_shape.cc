@@ -88,7 +88,9 @@ int ConvexHullShape::CubeCell(const btVector3& v) const {
 int ConvexHullShape::SupportIndex(const btVector3& v) const {
   if (start_.empty()) {
     btScalar dot;
-    return static_cast<int>(v.maxDot(vertices_.data(), num_vertices(), dot));
+    const long best = v.maxDot(vertices_.data(), num_vertices(), dot);
+    // -1 when every dot product is NaN (a NaN direction): any vertex will do.
+    return best < 0 ? 0 : static_cast<int>(best);
   }
   // Steepest ascent: each step moves to the best strictly better neighbour.
   int current = start_[CubeCell(v)];

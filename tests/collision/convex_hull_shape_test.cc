@@ -152,14 +152,23 @@ TEST(ConvexHullShape, SmallHullsScanAndDropInteriorPoints) {
   ExpectSupportMatchesScan(box, 1000, rng, "box");
 }
 
+// Both kinds of hull: a NaN direction once made the scanning one index
+// vertex -1 (found by fuzzing the service, under AddressSanitizer).
 TEST(ConvexHullShape, ZeroAndNonFiniteDirectionsReturnAHullVertex) {
   std::mt19937 rng(5);
   std::vector<Eigen::Vector3d> sphere;
   for (int i = 0; i < 200; ++i) sphere.push_back(RandomDirection(rng).normalized());
-  const ConvexHullShape hull(*testing::HullOf(sphere));
-  for (const btVector3& v : {btVector3(0, 0, 0), btVector3(NAN, 0, 1), btVector3(INFINITY, 0, 0)}) {
-    const Eigen::Vector3d p = ToEigen(hull.localGetSupportingVertexWithoutMargin(v));
-    EXPECT_NE(std::find(sphere.begin(), sphere.end(), p), sphere.end());
+  std::vector<Eigen::Vector3d> box;
+  for (int i = 0; i < 8; ++i)
+    box.emplace_back(i & 1 ? 0.1 : -0.1, i & 2 ? 0.2 : -0.2, i & 4 ? 0.3 : -0.3);
+  for (const auto& points : {sphere, box}) {
+    const ConvexHullShape hull(*testing::HullOf(points));
+    EXPECT_EQ(hull.climbs(), points.size() == sphere.size());
+    for (const btVector3& v : {btVector3(0, 0, 0), btVector3(NAN, 0, 1), btVector3(NAN, NAN, NAN),
+                               btVector3(INFINITY, 0, 0)}) {
+      const Eigen::Vector3d p = ToEigen(hull.localGetSupportingVertexWithoutMargin(v));
+      EXPECT_NE(std::find(points.begin(), points.end(), p), points.end()) << p.transpose();
+    }
   }
 }
 
