@@ -395,6 +395,15 @@ ScoResult Sco::Run(const VectorXd& x0) {
                         fmt::format("QP subproblem {} after {} Newton steps (iteration {})",
                                     qp::ToString(sol.status), sol.iterations, iteration));
         }
+        // A solve that overflowed (cost weights near the largest double)
+        // ends in non-finite numbers; stepping there would evaluate the
+        // terms, and their collision queries, at NaN.
+        if (!sol.x.allFinite()) {
+          return finish(Termination::kQpFailure,
+                        fmt::format("QP subproblem gave a non-finite step ({}, {} Newton steps, "
+                                    "iteration {})",
+                                    qp::ToString(sol.status), sol.iterations, iteration));
+        }
         const VectorXd delta = sol.x.head(n_);
         const double model_improve = merit - ModelMerit(delta);
         const VectorXd x_new = Step(x, delta);

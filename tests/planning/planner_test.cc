@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "engine/io/moveit_yaml.h"
@@ -105,6 +106,30 @@ TEST(Planner, ReachesAPoseGoalWithinTolerance) {
   const Eigen::VectorXd last = result->trajectory.bottomRows(1).transpose();
   EXPECT_LT((ToolPose(*model, last).translation() - ToolPose(*model, target).translation()).norm(),
             1e-3);
+}
+
+// Found by fuzzing the service: with a weight near the largest double the
+// QP overflows and returns NaN at its iteration limit. The SCO used to step
+// there anyway, and evaluated its collision terms at NaN configurations.
+TEST(Planner, AQpThatOverflowsIsAQpFailureNotAStepToNaN) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  // The request the fuzzer sent, less its scene.
+  PlanRequest request;
+  request.group = "arm";
+  request.start = Home(*model);
+  request.goal = PoseGoal{"tool", Eigen::Isometry3d::Identity(), Eigen::Vector3d::Zero()};
+  request.orientation_constraints = {
+      {"tool", Eigen::Vector3d(0.829, 0.258, 0.458), Eigen::Vector3d(0.778, 0.252, 0.723), 0.3}};
+  request.init = InitKind::kStationary;
+  request.joint_velocity_coeff = 0;
+  request.joint_acceleration_coeff = 1e300;
+  auto result = planner.Plan(collision::Scene{}, request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, sco::Termination::kQpFailure) << result->message;
+  EXPECT_THAT(result->message, ::testing::HasSubstr("QP subproblem gave a non-finite step"));
+  EXPECT_TRUE(result->trajectory.allFinite());
+  EXPECT_FALSE(result->success);
 }
 
 TEST(Planner, SameRequestGivesBitIdenticalTrajectories) {
