@@ -24,16 +24,18 @@ struct MeshSandboxLimits {
   // Address space the child may map beyond what it inherits (RLIMIT_AS).
   // Past it, assimp's allocations fail and the parse ends MESH_PARSE_ERROR.
   int64_t max_memory_bytes = int64_t{2} << 30;
-  // CPU time of the child (RLIMIT_CPU): SIGXCPU ends it.
-  std::chrono::seconds max_cpu_time{30};
+  // CPU time of the child (RLIMIT_CPU): SIGXCPU ends it. A 68 MB OBJ of
+  // 1.6 million triangles, larger than the largest request the server takes
+  // by default, parses in 2.3 s (Release, this project's 2-core VM).
+  std::chrono::seconds max_cpu_time{10};
   // Wall time before the server kills the child (a parse that sleeps or
   // waits on a lock would not use CPU time).
-  std::chrono::seconds timeout{60};
+  std::chrono::seconds timeout{20};
 };
 
 // A MeshParser with ParseMeshFile's contract whose parsing runs in a child
 // as described above. A child that is killed, crashes or writes a malformed
-// answer is MESH_PARSE_ERROR naming the cause ("the parser exceeded its 30 s
+// answer is MESH_PARSE_ERROR naming the cause ("the parser exceeded its 10 s
 // of CPU time"); a failed fork is UNAVAILABLE / MESH_PARSER_UNAVAILABLE.
 kinematics::MeshParser SandboxedMeshParser(MeshSandboxLimits limits = {});
 
