@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/io/trajopt_json.h"
 #include "engine/common/convex_hull.h"
+#include "engine/io/trajopt_json.h"
 #include "server/status_mapping.h"
 
 namespace trajopt::server {

@@ -52,6 +52,14 @@ int main(int argc, char** argv) {
   app.add_option("--max-message-bytes", options.max_message_bytes, "largest request accepted")
       ->envname("TRAJOPT_MAX_MESSAGE_BYTES")
       ->capture_default_str();
+  app.add_option("--max-robot-bytes", options.robot_limits.max_stored_bytes,
+                 "URDF, SRDF and mesh bytes of all robots held")
+      ->envname("TRAJOPT_MAX_ROBOT_BYTES")
+      ->capture_default_str();
+  app.add_option("--max-scene-bytes", options.scene_limits.max_stored_bytes,
+                 "serialized bytes of all stored scenes")
+      ->envname("TRAJOPT_MAX_SCENE_BYTES")
+      ->capture_default_str();
   app.add_option("--drain-grace-s", drain_grace_s,
                  "on SIGTERM, how long running plans may finish before they are cancelled")
       ->envname("TRAJOPT_DRAIN_GRACE_S")

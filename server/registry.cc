@@ -57,6 +57,16 @@ std::string RandomSceneId() {
   return fmt::format("scene-{:016x}", dist(device));
 }
 
+// Storing `adding` more bytes would pass `limit` (the flag that sets it).
+Status StorageFull(std::string_view what, int64_t stored, int64_t adding, int64_t limit,
+                   std::string_view flag) {
+  return WithReason(absl::ResourceExhaustedError(fmt::format(
+                        "{} would take {} bytes; this server holds at most {} ({}): delete "
+                        "some first",
+                        what, stored + adding, limit, flag)),
+                    "STORAGE_FULL");
+}
+
 }  // namespace
 
 Status RobotRegistry::CheckLimits(const v1::RegisterRobotRequest& request) const {
@@ -119,8 +129,16 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(const kinematics::
   Describe(*robot->model, &robot->info);
 
   std::lock_guard lock(mu_);
-  auto [it, inserted] = robots_.emplace(robot->info.robot_id(), robot);
-  return Registration{it->second, !inserted};
+  if (auto it = robots_.find(robot->info.robot_id()); it != robots_.end()) {
+    return Registration{it->second, true};
+  }
+  if (stored_bytes_ + used_bytes > limits_.max_stored_bytes) {
+    return StorageFull("the robots held", stored_bytes_, used_bytes, limits_.max_stored_bytes,
+                       "--max-robot-bytes");
+  }
+  stored_bytes_ += used_bytes;
+  auto it = robots_.emplace(robot->info.robot_id(), robot).first;
+  return Registration{it->second, false};
 }
 
 std::shared_ptr<const RegisteredRobot> RobotRegistry::Find(const std::string& robot_id) const {
@@ -149,7 +167,11 @@ std::vector<std::shared_ptr<const RegisteredRobot>> RobotRegistry::List() const 
 
 bool RobotRegistry::Delete(const std::string& robot_id) {
   std::lock_guard lock(mu_);
-  return robots_.erase(robot_id) > 0;
+  auto it = robots_.find(robot_id);
+  if (it == robots_.end()) return false;
+  stored_bytes_ -= it->second->info.total_size_bytes();
+  robots_.erase(it);
+  return true;
 }
 
 int RobotRegistry::size() const {
@@ -208,15 +230,21 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
   if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
   scene.set_version(1);
   stored->scene = std::move(scene);
+  const int64_t bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
   std::lock_guard lock(mu_);
-  auto [it, inserted] = scenes_.emplace(stored->scene.scene_id(), stored);
-  if (!inserted) {
+  if (scenes_.count(stored->scene.scene_id()) > 0) {
     return WithField(WithReason(absl::AlreadyExistsError(fmt::format(
                                     "scene.scene_id: scene '{}' exists; update it instead",
                                     stored->scene.scene_id())),
                                 "SCENE_EXISTS"),
                      "scene.scene_id");
   }
+  if (stored_bytes_ + bytes > limits_.max_stored_bytes) {
+    return StorageFull("the stored scenes", stored_bytes_, bytes, limits_.max_stored_bytes,
+                       "--max-scene-bytes");
+  }
+  stored_bytes_ += bytes;
+  scenes_.emplace(stored->scene.scene_id(), stored);
   return stored;
 }
 
@@ -243,6 +271,13 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   stored->scene.set_version(current + 1);
   *stored->scene.mutable_frame() = request.frame();
   *stored->scene.mutable_objects() = request.objects();
+  const int64_t bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
+  const int64_t others = stored_bytes_ - static_cast<int64_t>(it->second->scene.ByteSizeLong());
+  if (others + bytes > limits_.max_stored_bytes) {
+    return StorageFull("the stored scenes", others, bytes, limits_.max_stored_bytes,
+                       "--max-scene-bytes");
+  }
+  stored_bytes_ = others + bytes;
   it->second = stored;
   return stored;
 }
@@ -279,7 +314,11 @@ std::vector<std::shared_ptr<const StoredScene>> SceneRegistry::List() const {
 
 bool SceneRegistry::Delete(const std::string& scene_id) {
   std::lock_guard lock(mu_);
-  return scenes_.erase(scene_id) > 0;
+  auto it = scenes_.find(scene_id);
+  if (it == scenes_.end()) return false;
+  stored_bytes_ -= static_cast<int64_t>(it->second->scene.ByteSizeLong());
+  scenes_.erase(it);
+  return true;
 }
 
 int SceneRegistry::size() const {

@@ -22,9 +22,19 @@
 namespace trajopt::server {
 
 struct RobotLimits {
-  int64_t max_total_bytes = 256ll << 20;  // URDF + SRDF + meshes
+  int64_t max_total_bytes = 256ll << 20;  // URDF + SRDF + meshes of one robot
   int max_mesh_count = 512;
+  // URDF + SRDF + meshes of every robot held: past it, RegisterRobot is
+  // RESOURCE_EXHAUSTED / STORAGE_FULL until robots are deleted.
+  int64_t max_stored_bytes = 1ll << 30;
   MeshSandboxLimits mesh_parser;  // each mesh file is parsed in a child process
+};
+
+struct SceneLimits {
+  // Every stored scene as received (its serialized size): past it,
+  // CreateScene and UpdateScene are RESOURCE_EXHAUSTED / STORAGE_FULL. The
+  // collision worlds built from a scene take a few times its size.
+  int64_t max_stored_bytes = 1ll << 30;
 };
 
 struct RegisteredRobot {
@@ -65,6 +75,7 @@ class RobotRegistry {
   RobotLimits limits_;
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<const RegisteredRobot>> robots_;
+  int64_t stored_bytes_ = 0;  // total_size_bytes of robots_
 };
 
 struct StoredScene {
@@ -76,7 +87,8 @@ struct StoredScene {
 
 class SceneRegistry {
  public:
-  explicit SceneRegistry(const RobotRegistry* robots) : robots_(robots) {}
+  SceneRegistry(const RobotRegistry* robots, SceneLimits limits = {})
+      : robots_(robots), limits_(limits) {}
 
   // Stores `scene` at version 1; picks a random id when scene_id is empty.
   // ALREADY_EXISTS (SCENE_EXISTS) when the id is taken.
@@ -101,8 +113,10 @@ class SceneRegistry {
 
  private:
   const RobotRegistry* robots_;
+  SceneLimits limits_;
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<const StoredScene>> scenes_;
+  int64_t stored_bytes_ = 0;  // serialized sizes of scenes_
 };
 
 }  // namespace trajopt::server

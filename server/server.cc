@@ -90,9 +90,16 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
                                        "1 GiB]",
                                        options.max_message_bytes));
   }
+  for (const auto& [flag, bytes] :
+       {std::pair{"--max-robot-bytes", options.robot_limits.max_stored_bytes},
+        std::pair{"--max-scene-bytes", options.scene_limits.max_stored_bytes}}) {
+    if (bytes < 0) {
+      return InvalidArgument("INVALID_FLAG", fmt::format("{} = {}; must be >= 0", flag, bytes));
+    }
+  }
   std::unique_ptr<Server> server(new Server(options));
   server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
-  server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get());
+  server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get(), options.scene_limits);
   for (const std::string& dir : options.model_dirs) {
     TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
   }

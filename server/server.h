@@ -40,6 +40,7 @@ struct ServerOptions {
   // SIGTERM lets running plans finish for this long, then cancels them.
   std::chrono::milliseconds drain_grace{10'000};
   RobotLimits robot_limits;
+  SceneLimits scene_limits;
 };
 
 // Registers the robots under `dir` (see ServerOptions::model_dirs); the

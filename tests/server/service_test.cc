@@ -5,11 +5,15 @@
 
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <future>
 #include <limits>
 #include <thread>
 
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -23,6 +27,7 @@
 namespace trajopt::testing {
 namespace {
 
+using ::testing::HasSubstr;
 using ::trajopt::client::Client;
 namespace v1 = ::trajopt::v1;
 
@@ -226,6 +231,78 @@ TEST_F(ServiceTest, ShortDeadlineGivesDeadlineExceededAndFreesTheWorker) {
   // The server finished the call with DEADLINE_EXCEEDED itself.
   EXPECT_TRUE(Eventually(
       [&] { return server_->logs().find("code=DEADLINE_EXCEEDED") != std::string::npos; }));
+}
+
+// A scene of `boxes` unit boxes, as CreateScene takes it.
+v1::Scene Boxes(const std::string& id, int boxes) {
+  v1::Scene scene;
+  scene.set_scene_id(id);
+  for (int i = 0; i < boxes; ++i) {
+    v1::SceneObject* box = scene.add_objects();
+    box->set_id(fmt::format("box{}", i));
+    box->mutable_box()->mutable_size_m()->set_x(1);
+    box->mutable_box()->mutable_size_m()->set_y(1);
+    box->mutable_box()->mutable_size_m()->set_z(1);
+    box->mutable_pose()->mutable_position_m()->set_x(3 + i);
+  }
+  return scene;
+}
+
+TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
+  Start({"--workers=1", "--max-scene-bytes=1000"});
+  ASSERT_LT(Boxes("a", 10).ByteSizeLong(), 1000u);
+  ASSERT_GT(Boxes("a", 10).ByteSizeLong() + Boxes("b", 10).ByteSizeLong(), 1000u);
+  ASSERT_TRUE(client_->CreateScene(Boxes("a", 10)).ok());
+  auto full = client_->CreateScene(Boxes("b", 10));
+  EXPECT_EQ(CodeAndReason(full.status()),
+            std::make_pair(absl::StatusCode::kResourceExhausted, std::string("STORAGE_FULL")));
+  EXPECT_THAT(std::string(full.status().message()), HasSubstr("(--max-scene-bytes)"));
+
+  // An update that would pass the budget leaves the scene as it was.
+  v1::UpdateSceneRequest grow;
+  grow.set_scene_id("a");
+  grow.set_expected_version(1);
+  *grow.mutable_objects() = Boxes("a", 30).objects();
+  EXPECT_EQ(CodeAndReason(client_->UpdateScene(grow).status()),
+            std::make_pair(absl::StatusCode::kResourceExhausted, std::string("STORAGE_FULL")));
+  auto scenes = v1::SceneService::NewStub(
+      grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials()));
+  {
+    grpc::ClientContext context;
+    v1::GetSceneRequest get;
+    get.set_scene_id("a");
+    v1::Scene a;
+    ASSERT_TRUE(scenes->GetScene(&context, get, &a).ok());
+    EXPECT_EQ(a.version(), 1);
+    EXPECT_EQ(a.objects_size(), 10);
+  }
+  // Deleting a scene frees its bytes.
+  grpc::ClientContext context;
+  v1::DeleteSceneRequest remove;
+  remove.set_scene_id("a");
+  v1::DeleteSceneResponse removed;
+  ASSERT_TRUE(scenes->DeleteScene(&context, remove, &removed).ok());
+  EXPECT_TRUE(client_->CreateScene(Boxes("b", 10)).ok());
+}
+
+TEST_F(ServiceTest, RobotsAreHeldToTheirByteBudget) {
+  // Room for the demo robot, which the server loads at start, and no more.
+  const DemoFiles demo = Demo();
+  const auto demo_bytes =
+      std::filesystem::file_size(demo.urdf) + std::filesystem::file_size(demo.srdf);
+  Start({"--workers=1", fmt::format("--max-robot-bytes={}", demo_bytes + 100)});
+  v1::RegisterRobotRequest other;
+  other.set_urdf(
+      "<robot name='block'><link name='base'><collision><geometry><box size='1 1 1'/>"
+      "</geometry></collision></link></robot>");
+  auto full = client_->RegisterRobot(other);
+  EXPECT_EQ(CodeAndReason(full.status()),
+            std::make_pair(absl::StatusCode::kResourceExhausted, std::string("STORAGE_FULL")));
+  EXPECT_THAT(std::string(full.status().message()), HasSubstr("(--max-robot-bytes)"));
+  // Registering what is already held still succeeds.
+  auto again = client::RobotRequestFromFiles(demo.urdf, demo.srdf);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_TRUE(client_->RegisterRobot(*again).ok());
 }
 
 TEST_F(ServiceTest, FullQueueGivesResourceExhaustedWithARetryHint) {
