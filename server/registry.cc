@@ -230,7 +230,7 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
   if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
   scene.set_version(1);
   stored->scene = std::move(scene);
-  const int64_t bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
+  stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
   std::lock_guard lock(mu_);
   if (scenes_.count(stored->scene.scene_id()) > 0) {
     return WithField(WithReason(absl::AlreadyExistsError(fmt::format(
@@ -239,11 +239,11 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
                                 "SCENE_EXISTS"),
                      "scene.scene_id");
   }
-  if (stored_bytes_ + bytes > limits_.max_stored_bytes) {
-    return StorageFull("the stored scenes", stored_bytes_, bytes, limits_.max_stored_bytes,
-                       "--max-scene-bytes");
+  if (stored_bytes_ + stored->size_bytes > limits_.max_stored_bytes) {
+    return StorageFull("the stored scenes", stored_bytes_, stored->size_bytes,
+                       limits_.max_stored_bytes, "--max-scene-bytes");
   }
-  stored_bytes_ += bytes;
+  stored_bytes_ += stored->size_bytes;
   scenes_.emplace(stored->scene.scene_id(), stored);
   return stored;
 }
@@ -271,13 +271,13 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   stored->scene.set_version(current + 1);
   *stored->scene.mutable_frame() = request.frame();
   *stored->scene.mutable_objects() = request.objects();
-  const int64_t bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
-  const int64_t others = stored_bytes_ - static_cast<int64_t>(it->second->scene.ByteSizeLong());
-  if (others + bytes > limits_.max_stored_bytes) {
-    return StorageFull("the stored scenes", others, bytes, limits_.max_stored_bytes,
+  stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
+  const int64_t others = stored_bytes_ - it->second->size_bytes;
+  if (others + stored->size_bytes > limits_.max_stored_bytes) {
+    return StorageFull("the stored scenes", others, stored->size_bytes, limits_.max_stored_bytes,
                        "--max-scene-bytes");
   }
-  stored_bytes_ = others + bytes;
+  stored_bytes_ = others + stored->size_bytes;
   it->second = stored;
   return stored;
 }
@@ -316,7 +316,7 @@ bool SceneRegistry::Delete(const std::string& scene_id) {
   std::lock_guard lock(mu_);
   auto it = scenes_.find(scene_id);
   if (it == scenes_.end()) return false;
-  stored_bytes_ -= static_cast<int64_t>(it->second->scene.ByteSizeLong());
+  stored_bytes_ -= it->second->size_bytes;
   scenes_.erase(it);
   return true;
 }

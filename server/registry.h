@@ -83,6 +83,7 @@ struct StoredScene {
   // The objects posed in the world, with the planner's collision worlds
   // built once, when the scene is stored, for every plan in it.
   std::shared_ptr<const planning::PreparedScene> world;
+  int64_t size_bytes = 0;  // scene's serialized size, held to SceneLimits
 };
 
 class SceneRegistry {
@@ -116,7 +117,7 @@ class SceneRegistry {
   SceneLimits limits_;
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<const StoredScene>> scenes_;
-  int64_t stored_bytes_ = 0;  // serialized sizes of scenes_
+  int64_t stored_bytes_ = 0;  // size_bytes of scenes_
 };
 
 }  // namespace trajopt::server
