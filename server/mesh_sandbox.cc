@@ -98,7 +98,14 @@ StatusOr<TriangleMesh> Decode(std::string_view in, std::string_view uri) {
   return mesh;
 }
 
-// The address space mapped now, in bytes (/proc/self/statm counts pages).
+Status ParserUnavailable(std::string_view uri, int error) {
+  return WithReason(absl::UnavailableError(fmt::format("{}: cannot start the mesh parser: {}", uri,
+                                                       std::strerror(error))),
+                    "MESH_PARSER_UNAVAILABLE");
+}
+
+// The address space mapped now, in bytes (/proc/self/statm counts pages);
+// 0 when it cannot be read.
 int64_t MappedBytes() {
   FILE* statm = std::fopen("/proc/self/statm", "r");
   long long pages = 0;
@@ -127,12 +134,14 @@ int g_answer_fd = -1;
 std::string* g_out_of_memory_answer = nullptr;
 [[noreturn]] void AnswerOutOfMemory() { Answer(g_answer_fd, *g_out_of_memory_answer); }
 
+// memory_limit: the RLIMIT_AS to set, in bytes; 0 sets none.
 [[noreturn]] void RunChild(int out_fd, std::string_view bytes, std::string_view uri,
                            const Eigen::Vector3d& scale, const MeshSandboxLimits& limits,
                            int64_t memory_limit) {
   const rlim_t cpu = static_cast<rlim_t>(limits.max_cpu_time.count());
   const rlimit cpu_limit{cpu, cpu + 1};  // SIGXCPU at the soft limit, SIGKILL one second later
-  const rlimit memory{static_cast<rlim_t>(memory_limit), static_cast<rlim_t>(memory_limit)};
+  const rlim_t as = memory_limit > 0 ? static_cast<rlim_t>(memory_limit) : RLIM_INFINITY;
+  const rlimit memory{as, as};
   if (setrlimit(RLIMIT_CPU, &cpu_limit) != 0 || setrlimit(RLIMIT_AS, &memory) != 0) _exit(2);
   g_answer_fd = out_fd;
   g_out_of_memory_answer =
@@ -163,12 +172,10 @@ bool ReadAll(int fd, Clock::time_point deadline, std::string* out) {
 StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri,
                                     const Eigen::Vector3d& scale, const MeshSandboxLimits& limits) {
   int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) {
-    return WithReason(absl::UnavailableError(fmt::format("{}: cannot start the mesh parser: {}",
-                                                         uri, std::strerror(errno))),
-                      "MESH_PARSER_UNAVAILABLE");
-  }
-  const int64_t memory_limit = MappedBytes() + limits.max_memory_bytes;
+  if (pipe2(fds, O_CLOEXEC) != 0) return ParserUnavailable(uri, errno);
+  // Without /proc the address space goes unlimited; CPU and wall time still hold.
+  const int64_t mapped = MappedBytes();
+  const int64_t memory_limit = mapped > 0 ? mapped + limits.max_memory_bytes : 0;
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid == 0) {
@@ -182,9 +189,7 @@ StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri
   if (pid < 0) {
     const int error = errno;
     close(fds[0]);
-    return WithReason(absl::UnavailableError(fmt::format("{}: cannot start the mesh parser: {}",
-                                                         uri, std::strerror(error))),
-                      "MESH_PARSER_UNAVAILABLE");
+    return ParserUnavailable(uri, error);
   }
   std::string answer;
   const bool in_time = ReadAll(fds[0], Clock::now() + limits.timeout, &answer);
