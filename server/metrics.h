@@ -32,13 +32,16 @@ class Histogram {
 
 class Metrics {
  public:
-  // Gauges read at scrape time (queue depth, busy workers, models loaded).
+  // Gauges read at scrape time (queue depth, busy workers, models loaded
+  // and the bytes they hold).
   struct Gauges {
     std::function<double()> queue_depth;
     std::function<double()> busy_workers;
     std::function<double()> workers;
     std::function<double()> robots_loaded;
     std::function<double()> scenes_loaded;
+    std::function<double()> robot_bytes;  // held against --max-robot-bytes
+    std::function<double()> scene_bytes;  // held against --max-scene-bytes
   };
 
   Metrics();

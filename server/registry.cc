@@ -179,6 +179,11 @@ int RobotRegistry::size() const {
   return static_cast<int>(robots_.size());
 }
 
+int64_t RobotRegistry::stored_bytes() const {
+  std::lock_guard lock(mu_);
+  return stored_bytes_;
+}
+
 StatusOr<collision::Scene> SceneRegistry::ToWorld(
     const v1::SceneFrame& frame, const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
     std::string_view field) const {
@@ -324,6 +329,11 @@ bool SceneRegistry::Delete(const std::string& scene_id) {
 int SceneRegistry::size() const {
   std::lock_guard lock(mu_);
   return static_cast<int>(scenes_.size());
+}
+
+int64_t SceneRegistry::stored_bytes() const {
+  std::lock_guard lock(mu_);
+  return stored_bytes_;
 }
 
 }  // namespace trajopt::server

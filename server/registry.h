@@ -70,6 +70,7 @@ class RobotRegistry {
   std::vector<std::shared_ptr<const RegisteredRobot>> List() const;
   bool Delete(const std::string& robot_id);
   int size() const;
+  int64_t stored_bytes() const;  // held against RobotLimits::max_stored_bytes
 
  private:
   RobotLimits limits_;
@@ -104,6 +105,7 @@ class SceneRegistry {
   std::vector<std::shared_ptr<const StoredScene>> List() const;
   bool Delete(const std::string& scene_id);
   int size() const;
+  int64_t stored_bytes() const;  // held against SceneLimits::max_stored_bytes
 
   // Checks and converts a scene's objects into the world frame (used for
   // stored and inline scenes alike); `field` prefixes error fields.

@@ -114,6 +114,8 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
       .workers = [pool] { return static_cast<double>(pool->workers()); },
       .robots_loaded = [robots] { return static_cast<double>(robots->size()); },
       .scenes_loaded = [scenes] { return static_cast<double>(scenes->size()); },
+      .robot_bytes = [robots] { return static_cast<double>(robots->stored_bytes()); },
+      .scene_bytes = [scenes] { return static_cast<double>(scenes->stored_bytes()); },
   });
 
   ServiceContext context{robots, scenes, pool, server->metrics_.get(), options.max_message_bytes};

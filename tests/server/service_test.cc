@@ -252,7 +252,16 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
   Start({"--workers=1", "--max-scene-bytes=1000"});
   ASSERT_LT(Boxes("a", 10).ByteSizeLong(), 1000u);
   ASSERT_GT(Boxes("a", 10).ByteSizeLong() + Boxes("b", 10).ByteSizeLong(), 1000u);
+  // What the budget counts, and /metrics shows: the scene as stored, at version 1.
+  auto held = [](v1::Scene scene) {
+    scene.set_version(1);
+    return static_cast<double>(scene.ByteSizeLong());
+  };
+  auto scene_bytes = [&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
+  };
   ASSERT_TRUE(client_->CreateScene(Boxes("a", 10)).ok());
+  EXPECT_EQ(scene_bytes(), held(Boxes("a", 10)));
   auto full = client_->CreateScene(Boxes("b", 10));
   EXPECT_EQ(CodeAndReason(full.status()),
             std::make_pair(absl::StatusCode::kResourceExhausted, std::string("STORAGE_FULL")));
@@ -282,7 +291,9 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
   remove.set_scene_id("a");
   v1::DeleteSceneResponse removed;
   ASSERT_TRUE(scenes->DeleteScene(&context, remove, &removed).ok());
+  EXPECT_EQ(scene_bytes(), 0);
   EXPECT_TRUE(client_->CreateScene(Boxes("b", 10)).ok());
+  EXPECT_EQ(scene_bytes(), held(Boxes("b", 10)));
 }
 
 TEST_F(ServiceTest, RobotsAreHeldToTheirByteBudget) {
