@@ -512,7 +512,7 @@ const char* ToString(Termination termination) {
 }
 
 Status Validate(const ScoOptions& o) {
-  auto bad = [](const char* field, auto value, const char* rule) {
+  auto bad = [](std::string_view field, auto value, std::string_view rule) {
     return InvalidArgument("INVALID_SCO_OPTIONS",
                            fmt::format("ScoOptions.{} = {}; must be {}", field, value, rule));
   };
@@ -524,6 +524,12 @@ Status Validate(const ScoOptions& o) {
   if (!(o.penalty_increase_factor > 1)) {
     return bad("penalty_increase_factor", o.penalty_increase_factor, "> 1");
   }
+  const double largest_penalty =
+      o.initial_penalty * std::pow(o.penalty_increase_factor, o.max_penalty_increases);
+  if (!(largest_penalty <= kMaxPenalty)) {
+    return bad("initial_penalty * penalty_increase_factor^max_penalty_increases", largest_penalty,
+               fmt::format("<= {:g}", kMaxPenalty));
+  }
   if (!(o.initial_trust_region > 0)) {
     return bad("initial_trust_region", o.initial_trust_region, "> 0");
   }
@@ -534,7 +540,10 @@ Status Validate(const ScoOptions& o) {
   if (!(o.improve_ratio_threshold > 0 && o.improve_ratio_threshold < 1)) {
     return bad("improve_ratio_threshold", o.improve_ratio_threshold, "in (0, 1)");
   }
-  if (!(o.min_trust_region > 0)) return bad("min_trust_region", o.min_trust_region, "> 0");
+  if (!(o.min_trust_region > 0 && o.min_trust_region <= o.initial_trust_region)) {
+    return bad("min_trust_region", o.min_trust_region,
+               fmt::format("in (0, initial_trust_region = {}]", o.initial_trust_region));
+  }
   if (!(o.ftol >= 0)) return bad("ftol", o.ftol, ">= 0");
   if (!(o.min_model_improve >= 0)) return bad("min_model_improve", o.min_model_improve, ">= 0");
   if (!(o.xtol >= 0)) return bad("xtol", o.xtol, ">= 0");

@@ -31,6 +31,12 @@
 
 namespace trajopt::sco {
 
+// The largest penalty mu0 * k^max_penalty_increases that options may reach
+// (1e6 with the defaults). The QP subproblems weigh the l1 slacks by mu times
+// each term's coefficient; measured on the demo arm's plans, their interior
+// point still converges at 1e16 in all and overflows at 1e21.
+inline constexpr double kMaxPenalty = 1e9;
+
 // Defaults are the paper's (Sec. V) and the original TrajOpt code's.
 struct ScoOptions {
   // Budget of ConvexifyIterations over all penalty rounds (the paper's 40).

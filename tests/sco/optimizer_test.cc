@@ -65,17 +65,22 @@ class SmoothCost : public CostTerm {
 // One smooth scalar constraint h(x) = 0 or g(x) <= 0, linearized.
 class SmoothConstraint : public ConstraintTerm {
  public:
-  SmoothConstraint(std::string name, ConstraintType type, Function f, Gradient g)
-      : name_(std::move(name)), type_(type), f_(std::move(f)), g_(std::move(g)) {}
+  SmoothConstraint(std::string name, ConstraintType type, Function f, Gradient g,
+                   double coefficient = 1.0)
+      : name_(std::move(name)),
+        type_(type),
+        f_(std::move(f)),
+        g_(std::move(g)),
+        coefficient_(coefficient) {}
   const std::string& name() const override { return name_; }
   ConstraintType type() const override { return type_; }
   void Value(const VectorXd& x, std::vector<ConstraintValue>* values) override {
     order_.Value(x);
-    values->push_back({1.0, f_(x)});
+    values->push_back({coefficient_, f_(x)});
   }
   void Convexify(const VectorXd& x, std::vector<ConstraintPiece>* pieces) override {
     order_.Convexify(x);
-    pieces->push_back({1.0, Linearize(f_, g_, x)});
+    pieces->push_back({coefficient_, Linearize(f_, g_, x)});
   }
 
  private:
@@ -83,6 +88,7 @@ class SmoothConstraint : public ConstraintTerm {
   ConstraintType type_;
   Function f_;
   Gradient g_;
+  double coefficient_;
   CallOrder order_;
 };
 
@@ -394,6 +400,62 @@ TEST(TrustRegionSco, ValidateNamesTheBadOptionsField) {
   problem.AddVariables("x", 1);
   EXPECT_EQ(Optimize(problem, VectorXd::Zero(1), options).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+// Found by fuzzing the service: with penalty coefficients near the largest
+// doubles, the QP overflows and returns NaN at its iteration limit. The SCO
+// used to step there anyway, and evaluated its terms at NaN. It now ends in a
+// QP failure at the last finite iterate. (The planner bounds its weights, so
+// this is the engine's own guard.)
+TEST(TrustRegionSco, AQpThatOverflowsIsAQpFailureNotAStepToNaN) {
+  Problem problem;
+  problem.AddVariables("x", 2, Eigen::Vector2d(-10, -10), Eigen::Vector2d(10, 10));
+  problem.AddSquaredCost(1.0, Var(0));
+  for (double center : {0.0, 0.5}) {  // outside two unit disks
+    const Eigen::Vector2d c(center, 0);
+    problem.AddConstraint(std::make_unique<SmoothConstraint>(
+        "disk", ConstraintType::kInequality,
+        [c](const VectorXd& x) { return 1.0 - (x - c).squaredNorm(); },
+        [c](const VectorXd& x) -> VectorXd { return -2.0 * (x - c); }, 1e100));
+  }
+  const Eigen::Vector2d x0(0.1, 0.2);
+  auto result = Optimize(problem, x0, ScoOptions{});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kQpFailure) << result->message;
+  EXPECT_THAT(result->message, ::testing::HasSubstr("QP subproblem gave a non-finite step"));
+  EXPECT_EQ(result->x, x0);
+}
+
+// mu0 * k^n is the largest penalty the options can reach: 10 * 10^5 = 1e6 by
+// default; one that overflows the QP subproblems is refused before a solve.
+TEST(TrustRegionSco, ValidateBoundsTheLargestPenalty) {
+  ScoOptions options;
+  options.max_penalty_increases = 8;
+  EXPECT_TRUE(Validate(options).ok());
+  options.max_penalty_increases = 9;
+  Status status = Validate(options);
+  EXPECT_EQ(ReasonOf(status), "INVALID_SCO_OPTIONS");
+  EXPECT_EQ(status.message(),
+            "ScoOptions.initial_penalty * penalty_increase_factor^max_penalty_increases = "
+            "10000000000; must be <= 1e+09");
+  options = ScoOptions{};
+  options.penalty_increase_factor = 1e300;
+  EXPECT_EQ(ReasonOf(Validate(options)), "INVALID_SCO_OPTIONS");
+  options = ScoOptions{};
+  options.max_penalty_increases = 0;
+  options.initial_penalty = 1e300;
+  EXPECT_EQ(ReasonOf(Validate(options)), "INVALID_SCO_OPTIONS");
+}
+
+TEST(TrustRegionSco, ValidateKeepsTheMinimumTrustRegionBelowTheInitialOne) {
+  ScoOptions options;
+  options.min_trust_region = options.initial_trust_region;
+  EXPECT_TRUE(Validate(options).ok());
+  options.min_trust_region = 1.0;
+  const Status status = Validate(options);
+  EXPECT_EQ(ReasonOf(status), "INVALID_SCO_OPTIONS");
+  EXPECT_EQ(status.message(),
+            "ScoOptions.min_trust_region = 1; must be in (0, initial_trust_region = 0.1]");
 }
 
 TEST(TrustRegionSco, RejectsBoundsOnARetractionBlock) {
