@@ -50,6 +50,15 @@ Status BadField(std::string_view field, std::string_view reason, const std::stri
   return InvalidArgument(reason, fmt::format("PlanRequest.{}: {}", field, message));
 }
 
+Status CheckWeight(double weight, std::string_view field, bool may_be_zero = true) {
+  if (!((may_be_zero ? weight >= 0 : weight > 0) && weight <= kMaxWeight)) {
+    return BadField(
+        field, "INVALID_WEIGHT",
+        fmt::format("is {}; must be in {}0, {:g}]", weight, may_be_zero ? "[" : "(", kMaxWeight));
+  }
+  return absl::OkStatus();
+}
+
 Status CheckVector(const Eigen::VectorXd& v, int size, std::string_view field) {
   if (v.size() != size) {
     return BadField(field, "WRONG_JOINT_COUNT",
@@ -120,9 +129,9 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     const auto& pose = std::get<PoseGoal>(request.goal);
     TRAJOPT_ASSIGN_OR_RETURN(r.pose_link, FindLink(model, pose.link, "goal.link"));
     TRAJOPT_RETURN_IF_ERROR(ValidatePose(pose.X_WT, "PlanRequest.goal.X_WT"));
-    if (!pose.position_weights.allFinite() || !pose.rotation_weights.allFinite() ||
-        (pose.position_weights.array() < 0).any() || (pose.rotation_weights.array() < 0).any()) {
-      return BadField("goal.weights", "INVALID_WEIGHT", "weights must be finite and >= 0");
+    for (int k = 0; k < 3; ++k) {
+      TRAJOPT_RETURN_IF_ERROR(CheckWeight(pose.position_weights(k), "goal.position_weights"));
+      TRAJOPT_RETURN_IF_ERROR(CheckWeight(pose.rotation_weights(k), "goal.rotation_weights"));
     }
   }
   for (const auto& c : request.orientation_constraints) {
@@ -150,9 +159,7 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
       col.check_distance_m >= 1.0) {
     return BadField("collision.check_distance_m", "INVALID_MARGIN", "must be in (0, 1) m");
   }
-  if (!std::isfinite(col.coeff) || col.coeff <= 0) {
-    return BadField("collision.coeff", "INVALID_WEIGHT", "must be > 0");
-  }
+  TRAJOPT_RETURN_IF_ERROR(CheckWeight(col.coeff, "collision.coeff", /*may_be_zero=*/false));
   r.margins.assign(model.links().size(), col.safety_margin_m);
   for (const auto& [name, margin] : col.link_safety_margins_m) {
     TRAJOPT_ASSIGN_OR_RETURN(int link, FindLink(model, name, "collision.link_safety_margins_m"));
@@ -162,11 +169,9 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     }
     r.margins[link] = margin;
   }
-  for (double c : {request.joint_velocity_coeff, request.joint_acceleration_coeff}) {
-    if (!std::isfinite(c) || c < 0) {
-      return BadField("joint_velocity_coeff", "INVALID_WEIGHT", "cost coefficients must be >= 0");
-    }
-  }
+  TRAJOPT_RETURN_IF_ERROR(CheckWeight(request.joint_velocity_coeff, "joint_velocity_coeff"));
+  TRAJOPT_RETURN_IF_ERROR(
+      CheckWeight(request.joint_acceleration_coeff, "joint_acceleration_coeff"));
   if (!std::isfinite(request.max_step_time_s)) {
     return BadField("max_step_time_s", "NON_FINITE_VALUE", "must be finite");
   }

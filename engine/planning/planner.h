@@ -104,6 +104,15 @@ enum class InitKind {
 //   17% fewer SCO iterations, 1% longer paths, no lost successes).
 sco::ScoOptions PlanningScoOptions();
 
+// The largest cost weight or penalty coefficient a request may set (weights,
+// coeff). Weights only matter relative to each other and to the penalty mu
+// (up to 1e6 with the defaults); measured on the demo arm, a pose weight of
+// 1e8 already makes the first QP subproblem too badly scaled to solve (a
+// false infeasibility certificate) and a collision coeff of 1e20 overflows
+// it, while with every weight up to 1e7 plans ended converged or at a penalty
+// limit.
+inline constexpr double kMaxWeight = 1e6;
+
 struct PlanRequest {
   std::string group;
   // Start configuration, one value per group DOF; DOFs outside the group are

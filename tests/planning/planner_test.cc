@@ -108,30 +108,6 @@ TEST(Planner, ReachesAPoseGoalWithinTolerance) {
             1e-3);
 }
 
-// Found by fuzzing the service: with a weight near the largest double the
-// QP overflows and returns NaN at its iteration limit. The SCO used to step
-// there anyway, and evaluated its collision terms at NaN configurations.
-TEST(Planner, AQpThatOverflowsIsAQpFailureNotAStepToNaN) {
-  auto model = LoadDemoArm();
-  Planner planner(model);
-  // The request the fuzzer sent, less its scene.
-  PlanRequest request;
-  request.group = "arm";
-  request.start = Home(*model);
-  request.goal = PoseGoal{"tool", Eigen::Isometry3d::Identity(), Eigen::Vector3d::Zero()};
-  request.orientation_constraints = {
-      {"tool", Eigen::Vector3d(0.829, 0.258, 0.458), Eigen::Vector3d(0.778, 0.252, 0.723), 0.3}};
-  request.init = InitKind::kStationary;
-  request.joint_velocity_coeff = 0;
-  request.joint_acceleration_coeff = 1e300;
-  auto result = planner.Plan(collision::Scene{}, request);
-  ASSERT_TRUE(result.ok()) << result.status();
-  EXPECT_EQ(result->termination, sco::Termination::kQpFailure) << result->message;
-  EXPECT_THAT(result->message, ::testing::HasSubstr("QP subproblem gave a non-finite step"));
-  EXPECT_TRUE(result->trajectory.allFinite());
-  EXPECT_FALSE(result->success);
-}
-
 TEST(Planner, SameRequestGivesBitIdenticalTrajectories) {
   auto model = LoadDemoArm();
   Planner planner(model);
@@ -174,6 +150,45 @@ TEST(Planner, BadRequestsNameTheField) {
   r = good;
   r.goal = PoseGoal{"no_such_link", Eigen::Isometry3d::Identity()};
   EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
+}
+
+// Weights beyond kMaxWeight make the QP subproblems unsolvable (a pose
+// weight of 1e8 gave a false infeasibility certificate, 1e300 a NaN step):
+// each is refused by name, and the largest one is still planned.
+TEST(Planner, WeightsAreBoundedAndNamed) {
+  auto model = LoadDemoArm();
+  Planner planner(model);
+  const PlanRequest good = SweepRequest(*model, 10);
+  auto message_of = [&](const PlanRequest& r) {
+    const Status s = planner.Plan(collision::Scene{}, r).status();
+    EXPECT_EQ(ReasonOf(s), "INVALID_WEIGHT");
+    return std::string(s.message());
+  };
+  PlanRequest r = good;
+  r.joint_acceleration_coeff = 1e300;
+  EXPECT_EQ(message_of(r),
+            "PlanRequest.joint_acceleration_coeff: is 1e+300; must be in [0, 1e+06]");
+  r = good;
+  r.joint_velocity_coeff = -1;
+  EXPECT_EQ(message_of(r), "PlanRequest.joint_velocity_coeff: is -1; must be in [0, 1e+06]");
+  r = good;
+  r.collision.coeff = 0;
+  EXPECT_EQ(message_of(r), "PlanRequest.collision.coeff: is 0; must be in (0, 1e+06]");
+  r = good;
+  r.goal = PoseGoal{"tool_tip", ToolPose(*model, std::get<JointGoal>(good.goal).positions),
+                    Eigen::Vector3d(1, 1e8, 1)};
+  EXPECT_EQ(message_of(r),
+            "PlanRequest.goal.position_weights: is 100000000; must be in [0, 1e+06]");
+  r = good;
+  r.goal = PoseGoal{"tool_tip", Eigen::Isometry3d::Identity(), Eigen::Vector3d::Ones(),
+                    Eigen::Vector3d(1, 1, std::nan(""))};
+  EXPECT_EQ(message_of(r), "PlanRequest.goal.rotation_weights: is nan; must be in [0, 1e+06]");
+
+  r = good;
+  r.collision.coeff = kMaxWeight;
+  auto result = planner.Plan(ThinWallScene(*model), r);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->success) << result->message;
 }
 
 // Problem `id` of a MotionBenchMaker scene folder, for the Panda of
