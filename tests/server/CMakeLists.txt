@@ -10,12 +10,14 @@ trajopt_test(service_test SOURCES service_test.cc
 trajopt_test(mesh_sandbox_test SOURCES mesh_sandbox_test.cc DEPS trajopt_server_lib)
 trajopt_test(status_mapping_test SOURCES status_mapping_test.cc DEPS trajopt_server_lib)
 trajopt_test(hostile_input_test SOURCES hostile_input_test.cc DEPS trajopt_server_test_support fmt::fmt)
+trajopt_test(concurrency_test SOURCES concurrency_test.cc DEPS trajopt_server_test_support fmt::fmt)
 trajopt_test(metrics_test SOURCES metrics_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
 # The tests start the binaries; build them with the tests.
 add_dependencies(service_test trajopt-server trajopt)
 add_dependencies(metrics_test trajopt-server)
 add_dependencies(hostile_input_test trajopt-server)
+add_dependencies(concurrency_test trajopt-server)
 
 # Debian's python3 (python3-grpcio, python3-grpc-tools), not whatever python3
 # comes first on PATH.
