@@ -273,8 +273,12 @@ Status DeadlineExceeded() {
                     "DEADLINE_EXCEEDED");
 }
 
+// gRPC keeps deadlines to the millisecond: its deadline cancel (OnCancel)
+// came up to 0.6 ms before ctx->deadline() here, and the client, whose own
+// timer had not fired yet, took the server's CANCELLED for the answer. A
+// stop within a millisecond of the deadline is the deadline's.
 bool DeadlinePassed(const PlanInputs& inputs) {
-  return std::chrono::system_clock::now() >= inputs.deadline;
+  return std::chrono::system_clock::now() + std::chrono::milliseconds(1) >= inputs.deadline;
 }
 
 // Why a plan that stopped early stopped: the deadline, or the client.
