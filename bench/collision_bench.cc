@@ -2,7 +2,7 @@
 // bookshelf_tall obstacles (MotionBenchMaker problem 0001, 15 objects), per
 // time step, with the btDbvt broadphase. States are spaced along the straight
 // line from the problem's start to its goal, which sweeps the arm through
-// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR), except BM_BuildMesh*.
+// the shelf. Needs ../shared (or $TRAJOPT_SHARED_DIR), except BM_Build*.
 //
 // Counters: narrowphase = convex pair computations per query, contacts =
 // pairs reported per query (d_check = 0.06 m: d_safe 0.01 + 0.05).
@@ -145,31 +145,55 @@ void BM_ValidateStraightLine(benchmark::State& state) {
 }
 BENCHMARK(BM_ValidateStraightLine)->Unit(benchmark::kMillisecond);
 
-// Building the worlds of a scene with one mesh obstacle of 2 n^2 triangles
-// (tests/collision/terrain.h): the optimizer's (a convex piece per triangle)
-// and the validator's (a BVH of them).
+// Building the worlds of a scene: the optimizer's (a convex piece per
+// triangle or primitive) and the validator's (FCL BVHs and primitives).
 template <typename Build>
-void BuildMeshScene(benchmark::State& state, Build build) {
-  Scene scene;
-  scene.objects.push_back(testing::Terrain(static_cast<int>(state.range(0))));
+void BuildScene(benchmark::State& state, const Scene& scene, Build build) {
   for (auto _ : state) {
     auto built = build(scene);
     if (!built.ok()) state.SkipWithError("build failed");
     benchmark::DoNotOptimize(built);
   }
+}
+auto BuildWorld = [](const Scene& s) { return CollisionWorld::FromScene(s); };
+auto BuildValidatorScene = [](const Scene& s) { return ValidatorScene::Build(s); };
+
+// One mesh obstacle of 2 n^2 triangles (tests/collision/terrain.h).
+Scene TerrainScene(benchmark::State& state) {
+  Scene scene;
+  scene.objects.push_back(testing::Terrain(static_cast<int>(state.range(0))));
   state.counters["triangles"] = 2.0 * state.range(0) * state.range(0);
+  return scene;
 }
 void BM_BuildMeshWorld(benchmark::State& state) {
-  BuildMeshScene(state, [](const Scene& s) { return CollisionWorld::FromScene(s); });
+  BuildScene(state, TerrainScene(state), BuildWorld);
 }
 void BM_BuildMeshValidatorScene(benchmark::State& state) {
-  BuildMeshScene(state, [](const Scene& s) { return ValidatorScene::Build(s); });
+  BuildScene(state, TerrainScene(state), BuildValidatorScene);
 }
 BENCHMARK(BM_BuildMeshWorld)->ArgName("n")->Arg(50)->Arg(150)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BuildMeshValidatorScene)
     ->ArgName("n")
     ->Arg(50)
     ->Arg(150)
+    ->Unit(benchmark::kMillisecond);
+
+// n^2 box obstacles (tests/collision/terrain.h).
+Scene VoxelScene(benchmark::State& state) {
+  state.counters["objects"] = static_cast<double>(state.range(0) * state.range(0));
+  return testing::VoxelGrid(static_cast<int>(state.range(0)));
+}
+void BM_BuildVoxelWorld(benchmark::State& state) {
+  BuildScene(state, VoxelScene(state), BuildWorld);
+}
+void BM_BuildVoxelValidatorScene(benchmark::State& state) {
+  BuildScene(state, VoxelScene(state), BuildValidatorScene);
+}
+BENCHMARK(BM_BuildVoxelWorld)->ArgName("n")->Arg(100)->Arg(300)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BuildVoxelValidatorScene)
+    ->ArgName("n")
+    ->Arg(100)
+    ->Arg(300)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -57,6 +57,9 @@ struct CollisionWorld::Impl {
     InsertLeaves(0);
   }
 
+  // Adds `object` and its pieces, without their leaves (InsertLeaves).
+  Status Stage(const SceneObject& object);
+
   // Inserts the leaves of the pieces from `first` on (those not removed),
   // in the order of a pseudo-random key of their index. btDbvt inserts a
   // leaf by descending toward the nearer child at each node, so leaves that
@@ -88,38 +91,50 @@ CollisionWorld& CollisionWorld::operator=(const CollisionWorld& other) {
 CollisionWorld::CollisionWorld(CollisionWorld&& other) noexcept = default;
 CollisionWorld& CollisionWorld::operator=(CollisionWorld&& other) noexcept = default;
 
+// The objects' leaves are inserted together, scattered, once all are
+// staged: a scene's objects arrive in spatial order as a mesh's triangles do
+// (a voxelized sensor scene lists its boxes row by row): object by object,
+// 90,000 boxes of tests/collision/terrain.h's grid took 1.53 s instead of
+// 0.29 s, and a plan with 100,000 inline spheres in a strip 7.2 s instead of
+// 0.88 s, growing as the square of the count.
 StatusOr<CollisionWorld> CollisionWorld::FromScene(const Scene& scene) {
   TRAJOPT_RETURN_IF_ERROR(ValidateScene(scene));
   CollisionWorld world;
   for (const SceneObject& object : scene.objects) {
-    TRAJOPT_RETURN_IF_ERROR(world.AddObject(object));
+    TRAJOPT_RETURN_IF_ERROR(world.impl_->Stage(object));
   }
+  world.impl_->InsertLeaves(0);
   return world;
 }
 
 Status CollisionWorld::AddObject(const SceneObject& object) {
+  const int first = static_cast<int>(impl_->pieces.size());
+  TRAJOPT_RETURN_IF_ERROR(impl_->Stage(object));
+  impl_->InsertLeaves(first);
+  return absl::OkStatus();
+}
+
+Status CollisionWorld::Impl::Stage(const SceneObject& object) {
   if (object.id.empty()) {
     return InvalidArgument("INVALID_OBJECT_ID", "collision object: id is empty");
   }
   const std::string what = fmt::format("collision object '{}'", object.id);
-  if (impl_->by_id.count(object.id) != 0) {
+  if (by_id.count(object.id) != 0) {
     return InvalidArgument("DUPLICATE_OBJECT_ID", fmt::format("{}: id already in use", what));
   }
   TRAJOPT_RETURN_IF_ERROR(ValidatePose(object.X_WO, what));
   TRAJOPT_ASSIGN_OR_RETURN(std::vector<ConvexShapePtr> shapes,
                            MakeConvexPieces(object.shape, MeshUse::kTriangles, what));
-  const int index = static_cast<int>(impl_->objects.size());
-  Impl::Object& added = impl_->objects.emplace_back();
+  const int index = static_cast<int>(objects.size());
+  Object& added = objects.emplace_back();
   added.id = object.id;
   added.X_WO = object.X_WO;
   added.live = true;
-  const int first = static_cast<int>(impl_->pieces.size());
   for (ConvexShapePtr& shape : shapes) {
-    added.pieces.push_back(static_cast<int>(impl_->pieces.size()));
-    impl_->pieces.push_back(Piece{index, std::move(shape)});
+    added.pieces.push_back(static_cast<int>(pieces.size()));
+    pieces.push_back(Piece{index, std::move(shape)});
   }
-  impl_->InsertLeaves(first);
-  impl_->by_id.emplace(object.id, index);
+  by_id.emplace(object.id, index);
   return absl::OkStatus();
 }
 

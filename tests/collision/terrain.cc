@@ -3,6 +3,7 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "engine/common/convex_hull.h"
 
@@ -30,6 +31,19 @@ collision::SceneObject Terrain(int n) {
   object.shape = Mesh{mesh, std::make_shared<const ConvexHull>(std::move(*hull)), "terrain"};
   object.X_WO.translation() = Eigen::Vector3d(0.1, -0.2, -0.5);
   return object;
+}
+
+collision::Scene VoxelGrid(int n) {
+  collision::Scene scene;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      collision::SceneObject& voxel = scene.objects.emplace_back();
+      voxel.id = "voxel-" + std::to_string(i * n + j);
+      voxel.shape = Box{Eigen::Vector3d::Constant(0.01)};
+      voxel.X_WO.translation() = Eigen::Vector3d(0.02 * i - 1, 0.02 * j - 1, -0.5);
+    }
+  }
+  return scene;
 }
 
 }  // namespace trajopt::testing
