@@ -134,6 +134,14 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
       TRAJOPT_RETURN_IF_ERROR(CheckWeight(pose.rotation_weights(k), "goal.rotation_weights"));
     }
   }
+  for (const auto& [list, field] :
+       {std::pair{request.orientation_constraints.size(), "orientation_constraints"},
+        std::pair{request.cartesian_velocity_limits.size(), "cartesian_velocity_limits"}}) {
+    if (list > static_cast<size_t>(kMaxPathConstraints)) {
+      return BadField(field, "TOO_MANY_CONSTRAINTS",
+                      fmt::format("has {} entries; at most {}", list, kMaxPathConstraints));
+    }
+  }
   for (const auto& c : request.orientation_constraints) {
     TRAJOPT_ASSIGN_OR_RETURN(int link, FindLink(model, c.link, "orientation_constraints.link"));
     if (!c.axis_L.allFinite() || !c.direction_W.allFinite() || c.axis_L.norm() < 1e-9 ||

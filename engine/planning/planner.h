@@ -113,6 +113,12 @@ sco::ScoOptions PlanningScoOptions();
 // limit.
 inline constexpr double kMaxWeight = 1e6;
 
+// The most orientation constraints, and the most Cartesian velocity limits,
+// a request may carry. Each is a term at every step, and memory grows with
+// terms times steps: 10,000 orientation constraints over 1,000 steps (a
+// request of 390 KB) took a server to 10.5 GB before its deadline passed.
+inline constexpr int kMaxPathConstraints = 32;
+
 struct PlanRequest {
   std::string group;
   // Start configuration, one value per group DOF; DOFs outside the group are

@@ -150,6 +150,13 @@ TEST(Planner, BadRequestsNameTheField) {
   r = good;
   r.goal = PoseGoal{"no_such_link", Eigen::Isometry3d::Identity()};
   EXPECT_EQ(reason_of(r), "UNKNOWN_LINK");
+  r = good;
+  r.cartesian_velocity_limits.assign(kMaxPathConstraints + 1, {"tool_tip", 0.1});
+  s = planner.Plan(collision::Scene{}, r).status();
+  EXPECT_EQ(ReasonOf(s), "TOO_MANY_CONSTRAINTS");
+  EXPECT_EQ(s.message(), "PlanRequest.cartesian_velocity_limits: has 33 entries; at most 32");
+  r.cartesian_velocity_limits.pop_back();
+  EXPECT_TRUE(planner.Plan(collision::Scene{}, r).ok());
 }
 
 // Weights beyond kMaxWeight make the QP subproblems unsolvable (a pose
