@@ -232,6 +232,11 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
   TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
                            ToWorld(scene.frame(), scene.objects(), "scene."));
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
+  if (scene.scene_id().size() > collision::kMaxIdBytes) {
+    return InvalidField("scene.scene_id", "ID_TOO_LONG",
+                        fmt::format("scene.scene_id has {} bytes; at most {}",
+                                    scene.scene_id().size(), collision::kMaxIdBytes));
+  }
   if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
   scene.set_version(1);
   stored->scene = std::move(scene);

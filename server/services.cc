@@ -21,11 +21,16 @@ std::string NewRequestId() {
   return fmt::format("req-{:08x}-{:06d}", static_cast<uint32_t>(prefix), ++counter);
 }
 
+// The request's id, else the x-request-id metadata, else a new one. An id
+// longer than collision::kMaxIdBytes is not used (Submit refuses a plan
+// that names one), so that it does not reach the logs.
 std::string RequestIdOf(const grpc::ServerContextBase& ctx, const std::string& from_request) {
-  if (!from_request.empty()) return from_request;
+  if (!from_request.empty() && from_request.size() <= collision::kMaxIdBytes) return from_request;
   const auto& metadata = ctx.client_metadata();
   auto it = metadata.find("x-request-id");
-  if (it != metadata.end()) return std::string(it->second.data(), it->second.size());
+  if (from_request.empty() && it != metadata.end() && it->second.size() <= collision::kMaxIdBytes) {
+    return std::string(it->second.data(), it->second.size());
+  }
   return NewRequestId();
 }
 
@@ -342,6 +347,11 @@ Status Submit(const ServiceContext& context, grpc::CallbackServerContext* ctx,
   inputs.received = Clock::now();
   inputs.request_id = RequestIdOf(*ctx, wire.request_id());
   inputs.deadline = ctx->deadline();
+  if (wire.request_id().size() > collision::kMaxIdBytes) {
+    return InvalidField("request_id", "ID_TOO_LONG",
+                        fmt::format("request_id has {} bytes; at most {}", wire.request_id().size(),
+                                    collision::kMaxIdBytes));
+  }
   TRAJOPT_RETURN_IF_ERROR(Prepare(context, wire, &inputs));
   switch (context.pool->Submit([sink](PlannerCache& planners) { RunPlan(sink, planners); })) {
     case WorkerPool::SubmitResult::kAccepted:

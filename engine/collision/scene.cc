@@ -13,6 +13,11 @@ Status ValidateScene(const Scene& scene) {
     if (object.id.empty()) {
       return InvalidArgument("INVALID_OBJECT_ID", fmt::format("scene object #{}: id is empty", i));
     }
+    if (object.id.size() > kMaxIdBytes) {
+      return InvalidArgument("ID_TOO_LONG",
+                             fmt::format("scene object #{}: id has {} bytes; at most {}", i,
+                                         object.id.size(), kMaxIdBytes));
+    }
     if (!ids.insert(object.id).second) {
       return InvalidArgument("DUPLICATE_OBJECT_ID",
                              fmt::format("scene object '{}': id is used twice", object.id));

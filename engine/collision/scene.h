@@ -13,6 +13,12 @@
 
 namespace trajopt::collision {
 
+// The longest id a scene object may have, in bytes; the service holds scene
+// and request ids to it too. Ids are echoed in errors, in contact reports and
+// in every log line and progress event of a call: a 30 MB request id made one
+// plan's log line 30 MB and its stream hold 300 MB.
+inline constexpr size_t kMaxIdBytes = 256;
+
 struct SceneObject {
   std::string id;  // unique within the scene
   Shape shape;
@@ -23,7 +29,8 @@ struct Scene {
   std::vector<SceneObject> objects;
 };
 
-// Checks ids are non-empty and unique, shapes and poses valid; the error
+// Checks ids are non-empty, at most kMaxIdBytes and unique, shapes and poses
+// valid; the error
 // names the object ("scene object 'shelf': box size must be positive ...").
 Status ValidateScene(const Scene& scene);
 

@@ -525,15 +525,37 @@ TEST_F(BadInputTest, ObstacleBeyondTheLargestCoordinateIsInvalidArgumentAndTheSe
 // Found by fuzzing: the message, which quotes the id, went out whole, and
 // the client's 8 KiB header limit turned the error into RESOURCE_EXHAUSTED.
 TEST_F(BadInputTest, AnErrorQuotingALongIdReachesTheClientCut) {
-  v1::Scene scene;
-  v1::SceneObject* box = scene.add_objects();
-  box->set_id(std::string(20000, 'o'));
-  box->mutable_box()->mutable_size_m()->set_x(1);
+  v1::PlanRequest request = problem_.request;
+  request.set_robot_id(std::string(20000, 'r'));
+  auto planned = client_->Plan(request);
+  EXPECT_EQ(CodeAndReason(planned.status()),
+            std::make_pair(absl::StatusCode::kNotFound, std::string("UNKNOWN_ROBOT")));
+  EXPECT_NE(planned.status().message().find("'rrrrrr"), std::string::npos) << planned.status();
+  EXPECT_NE(planned.status().message().find("more bytes)"), std::string::npos) << planned.status();
+}
+
+// Ids the client chooses are echoed in logs, errors and every progress
+// event, so they are held to collision::kMaxIdBytes, naming the field.
+TEST_F(BadInputTest, OverlongIdsAreInvalidArgument) {
+  v1::PlanRequest request = problem_.request;
+  request.set_request_id(std::string(257, 'q'));
+  auto planned = client_->Plan(request);
+  EXPECT_EQ(CodeAndReason(planned.status()), std::make_pair(kInvalid, std::string("ID_TOO_LONG")));
+  EXPECT_EQ(planned.status().message(), "request_id has 257 bytes; at most 256");
+  request.set_request_id(std::string(256, 'q'));
+  auto at_limit = client_->Plan(request);
+  ASSERT_TRUE(at_limit.ok()) << at_limit.status();
+  EXPECT_EQ(at_limit->request_id(), request.request_id());
+
+  v1::Scene scene = problem_.scene;
+  scene.set_scene_id(std::string(300, 's'));
+  EXPECT_EQ(CodeAndReason(client_->CreateScene(scene).status()),
+            std::make_pair(kInvalid, std::string("ID_TOO_LONG")));
+  scene.set_scene_id("");
+  scene.mutable_objects(0)->set_id(std::string(20000, 'o'));
   auto created = client_->CreateScene(scene);
-  EXPECT_EQ(CodeAndReason(created.status()),
-            std::make_pair(kInvalid, std::string("INVALID_SHAPE_SIZE")));
-  EXPECT_EQ(created.status().message().substr(0, 20), "scene object 'oooooo");
-  EXPECT_NE(created.status().message().find("more bytes)"), std::string::npos) << created.status();
+  EXPECT_EQ(CodeAndReason(created.status()), std::make_pair(kInvalid, std::string("ID_TOO_LONG")));
+  EXPECT_EQ(created.status().message(), "scene object #0: id has 20000 bytes; at most 256");
 }
 
 TEST_F(BadInputTest, WrongJointCountIsInvalidArgument) {
