@@ -141,13 +141,17 @@ TEST(CollisionWorld, RejectsBadInputNamingTheObject) {
   EXPECT_EQ(ReasonOf(world.MoveObject("table", Eigen::Isometry3d::Identity())), "UNKNOWN_OBJECT");
 }
 
-TEST(ValidateScene, RejectsEmptyAndDuplicateIds) {
+TEST(ValidateScene, RejectsEmptyOverlongAndDuplicateIds) {
   Scene scene;
   scene.objects = {BoxAt("a", 0, 0, 0), BoxAt("a", 1, 0, 0)};
   EXPECT_EQ(ReasonOf(ValidateScene(scene)), "DUPLICATE_OBJECT_ID");
   EXPECT_EQ(ReasonOf(CollisionWorld::FromScene(scene).status()), "DUPLICATE_OBJECT_ID");
   scene.objects = {BoxAt("", 0, 0, 0)};
   EXPECT_EQ(ReasonOf(ValidateScene(scene)), "INVALID_OBJECT_ID");
+  scene.objects = {BoxAt(std::string(kMaxIdBytes + 1, 'a'), 0, 0, 0)};
+  EXPECT_EQ(ReasonOf(ValidateScene(scene)), "ID_TOO_LONG");
+  scene.objects = {BoxAt(std::string(kMaxIdBytes, 'a'), 0, 0, 0)};
+  EXPECT_TRUE(ValidateScene(scene).ok());
   scene.objects = {BoxAt("a", 0, 0, 0), BoxAt("b", 1, 0, 0)};
   EXPECT_TRUE(ValidateScene(scene).ok());
 }
