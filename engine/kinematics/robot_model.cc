@@ -57,6 +57,10 @@ StatusOr<urdf::ModelInterfaceSharedPtr> ParseWithUrdfdom(const std::string& xml,
                                                            : "urdfdom rejected the file";
     return InvalidArgument("URDF_PARSE_ERROR", fmt::format("{}: {}", file, why));
   }
+  if (model->links_.size() > static_cast<size_t>(kMaxLinks)) {
+    return InvalidArgument("TOO_MANY_LINKS", fmt::format("{}: {} links; at most {}", file,
+                                                         model->links_.size(), kMaxLinks));
+  }
   return model;
 }
 

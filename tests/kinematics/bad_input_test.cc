@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <string>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -59,6 +60,25 @@ TEST(BadUrdf, RevoluteJointWithoutLimitsIsRejectedByUrdfdom) {
   ExpectError(SourceFromStrings(Urdf(R"(<link name="a"/><link name="b"/>
       <joint name="j" type="revolute"><parent link="a"/><child link="b"/></joint>)")),
               "URDF_PARSE_ERROR", {"test.urdf", "j"});
+}
+
+// A chain of `links` links joined by fixed joints.
+std::string Chain(int links) {
+  std::string body = "<link name=\"l0\"/>";
+  for (int i = 1; i < links; ++i) {
+    body += fmt::format(R"(<link name="l{0}"/><joint name="j{0}" type="fixed">
+        <parent link="l{1}"/><child link="l{0}"/></joint>)",
+                        i, i - 1);
+  }
+  return Urdf(body);
+}
+
+TEST(BadUrdf, MoreLinksThanTheLimitAreRefused) {
+  ExpectError(SourceFromStrings(Chain(kMaxLinks + 1)), "TOO_MANY_LINKS",
+              {"test.urdf: 1001 links; at most 1000"});
+  auto at_limit = RobotModel::Load(SourceFromStrings(Chain(kMaxLinks)));
+  ASSERT_TRUE(at_limit.ok()) << at_limit.status();
+  EXPECT_EQ((*at_limit)->links().size(), static_cast<size_t>(kMaxLinks));
 }
 
 TEST(BadUrdf, DuplicateLinkName) {
