@@ -52,6 +52,8 @@ Status Validate(const InteriorPointSettings& s) {
   if (!(s.restart_mu_fraction >= 0 && s.restart_mu_fraction < 1)) {
     return bad("restart_mu_fraction", s.restart_mu_fraction, "in [0, 1)");
   }
+  if (s.max_kkt_terms < 1)
+    return bad("max_kkt_terms", static_cast<double>(s.max_kkt_terms), ">= 1");
   return absl::OkStatus();
 }
 
@@ -678,6 +680,20 @@ Status InteriorPointSolver::Setup(const QpProblem& problem, const InteriorPointS
   s.P = upper + SparseMatrix(strict.transpose());
   s.q = problem.q;
   s.A = problem.A;
+  int64_t kkt_terms = 0;
+  for (int i = 0; i < s.m; ++i) {
+    const int64_t k = s.A.outerIndexPtr()[i + 1] - s.A.outerIndexPtr()[i];
+    const double l = problem.l[i], u = problem.u[i];
+    if (k < 2 || l == u) continue;
+    kkt_terms += ((u < kInf ? 1 : 0) + (l > -kInf ? 1 : 0)) * k * (k + 1) / 2;
+  }
+  if (kkt_terms > settings.max_kkt_terms) {
+    return WithReason(absl::ResourceExhaustedError(fmt::format(
+                          "the QP's KKT matrix would be assembled from {} terms; at most {} "
+                          "(InteriorPointSettings.max_kkt_terms)",
+                          kkt_terms, settings.max_kkt_terms)),
+                      "QP_TOO_LARGE");
+  }
   s.row_var.assign(s.m, -1);
   for (int i = 0; i < s.m; ++i) {
     RowMajorMatrix::InnerIterator it(s.A, i);

@@ -75,6 +75,13 @@ struct InteriorPointSettings {
   // iterate (which saved at most 2 of 12 Newton steps). A restart that ends
   // unsolved is followed by a cold solve. 0 solves every time from cold.
   double restart_mu_fraction = 3e-4;
+  // The most terms g_ri g_rj (the pairs of coefficients of one inequality
+  // row, counted once per finite side) the KKT matrix may be assembled from,
+  // 16 bytes each: Setup refuses a larger problem (RESOURCE_EXHAUSTED /
+  // QP_TOO_LARGE) before allocating. Dense rows make it grow as their length
+  // squared: a 99-joint arm's 200-step plan, whose swept self-collision rows
+  // have ~200 coefficients each, took a server to 16 GB.
+  int64_t max_kkt_terms = 25'000'000;
 };
 
 // "InteriorPointSettings.max_iterations = 0; must be >= 1"; reason "INVALID_QP_SETTINGS".
@@ -108,7 +115,9 @@ class InteriorPointSolver {
   InteriorPointSolver(InteriorPointSolver&&) noexcept;
   InteriorPointSolver& operator=(InteriorPointSolver&&) noexcept;
 
-  // Takes `problem` (validated). Cheap: the factorization happens in Solve.
+  // Takes `problem` (validated) unless its KKT matrix is too large (see
+  // max_kkt_terms, counted for its bounds). Cheap: the factorization happens
+  // in Solve.
   Status Setup(const QpProblem& problem, const InteriorPointSettings& settings = {});
   // New bounds, same rows (an SCO trust-region step): the next Solve
   // restarts from the last cold solve (see restart_mu_fraction).

@@ -505,5 +505,32 @@ TEST(InteriorPointSolver, SetupRejectsBoundsThatAreNotAnInterval) {
   EXPECT_EQ(ReasonOf(solver.UpdateBounds(qp.l, qp.u)), "QP_NOT_SET_UP");
 }
 
+// Three dense rows over 10 variables: 55 terms g_ri g_rj per finite side.
+TEST(InteriorPointSolver, SetupRefusesAKktMatrixPastItsTermBudget) {
+  QpProblem qp;
+  qp.P = FromTriplets(10, 10, {});
+  qp.q = VectorXd::Ones(10);
+  Triplets a;
+  for (int r = 0; r < 3; ++r) {
+    for (int j = 0; j < 10; ++j) a.push_back({r, j, 1.0 + r + j});
+  }
+  qp.A = FromTriplets(3, 10, a);
+  qp.l = VectorXd::Constant(3, -INFINITY);
+  qp.u = VectorXd::Ones(3);
+  qp.l[2] = -1;  // two finite sides: counted twice
+  InteriorPointSettings settings;
+  settings.max_kkt_terms = 4 * 55;
+  InteriorPointSolver solver;
+  EXPECT_TRUE(solver.Setup(qp, settings).ok());
+  settings.max_kkt_terms = 4 * 55 - 1;
+  const Status status = solver.Setup(qp, settings);
+  EXPECT_EQ(status.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(ReasonOf(status), "QP_TOO_LARGE");
+  EXPECT_EQ(status.message(),
+            "the QP's KKT matrix would be assembled from 220 terms; at most 219 "
+            "(InteriorPointSettings.max_kkt_terms)");
+  EXPECT_EQ(ReasonOf(solver.UpdateBounds(qp.l, qp.u)), "QP_NOT_SET_UP");
+}
+
 }  // namespace
 }  // namespace trajopt::qp
