@@ -100,6 +100,13 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     return BadField("num_steps", "INVALID_NUM_STEPS",
                     fmt::format("= {}; must be in [2, {}]", request.num_steps, kMaxSteps));
   }
+  if (int64_t{request.num_steps} * K > kMaxTrajectoryVariables) {
+    return BadField("num_steps", "TRAJECTORY_TOO_LARGE",
+                    fmt::format("= {} for group '{}' of {} joints is {} trajectory variables; at "
+                                "most {}",
+                                request.num_steps, request.group, K, request.num_steps * K,
+                                kMaxTrajectoryVariables));
+  }
   r.lower.resize(K);
   r.upper.resize(K);
   for (int k = 0; k < K; ++k) {

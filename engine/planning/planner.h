@@ -119,6 +119,13 @@ inline constexpr double kMaxWeight = 1e6;
 // request of 390 KB) took a server to 10.5 GB before its deadline passed.
 inline constexpr int kMaxPathConstraints = 32;
 
+// The most trajectory variables, num_steps x group joints, a plan may have:
+// 1,000 steps of an 18-joint PR2, 588 of a 34-joint Atlas. Past it memory
+// grows beyond what a server can give one plan: 1,000 steps of a 99-joint
+// chain took 9.6 GB. (The QP subproblems have their own limit,
+// qp::InteriorPointSettings::max_kkt_terms.)
+inline constexpr int kMaxTrajectoryVariables = 20'000;
+
 struct PlanRequest {
   std::string group;
   // Start configuration, one value per group DOF; DOFs outside the group are

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -157,6 +158,42 @@ TEST(Planner, BadRequestsNameTheField) {
   EXPECT_EQ(s.message(), "PlanRequest.cartesian_velocity_limits: has 33 entries; at most 32");
   r.cartesian_velocity_limits.pop_back();
   EXPECT_TRUE(planner.Plan(collision::Scene{}, r).ok());
+}
+
+// A 30-joint chain, all in group "all": 667 steps of it pass the limit on
+// trajectory variables, 666 do not.
+TEST(Planner, TrajectoriesAreBoundedInVariables) {
+  std::string urdf = R"(<robot name="chain"><link name="l0"/>)";
+  for (int i = 1; i <= 30; ++i) {
+    urdf += fmt::format(R"(<link name="l{0}"/><joint name="j{0}" type="revolute">
+        <parent link="l{1}"/><child link="l{0}"/><axis xyz="0 0 1"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>)",
+                        i, i - 1);
+  }
+  urdf += "</robot>";
+  kinematics::RobotSource source;
+  source.urdf_xml = urdf;
+  source.srdf_xml =
+      R"(<robot name="chain"><group name="all"><chain base_link="l0" tip_link="l30"/></group>)"
+      "</robot>";
+  source.name = "chain.urdf";
+  auto model = kinematics::RobotModel::Load(source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  Planner planner(*model);
+  PlanRequest request;
+  request.group = "all";
+  request.start = Eigen::VectorXd::Zero(30);
+  request.goal = JointGoal{Eigen::VectorXd::Constant(30, 0.1)};
+  request.num_steps = 667;
+  const Status status = planner.Plan(collision::Scene{}, request).status();
+  EXPECT_EQ(ReasonOf(status), "TRAJECTORY_TOO_LARGE");
+  EXPECT_EQ(status.message(),
+            "PlanRequest.num_steps: = 667 for group 'all' of 30 joints is 20010 trajectory "
+            "variables; at most 20000");
+  request.num_steps = 666;
+  auto planned = planner.Plan(collision::Scene{}, request);
+  ASSERT_TRUE(planned.ok()) << planned.status();
+  EXPECT_TRUE(planned->success) << planned->message;
 }
 
 // Weights beyond kMaxWeight make the QP subproblems unsolvable (a pose
