@@ -193,6 +193,9 @@ void CollisionWorld::PiecesNear(const Eigen::Vector3d& lo_W, const Eigen::Vector
       btDbvtVolume::FromMM(btVector3(lo.x(), lo.y(), lo.z()), btVector3(hi.x(), hi.y(), hi.z()));
   Collector collector(pieces);
   impl_->tree.collideTV(impl_->tree.m_root, box, collector);
+  // In index order, not the tree's: the contacts, and so the QP rows and
+  // the plan, then do not depend on the order leaves were inserted in.
+  std::sort(pieces->begin(), pieces->end());
 }
 
 }  // namespace trajopt::collision

@@ -59,8 +59,9 @@ class CollisionWorld {
 
   const Piece& piece(int piece) const;
 
-  // Appends to `pieces` (cleared first) every piece whose AABB overlaps the
-  // box [lo - margin, hi + margin]. Overlap of the AABBs is necessary for a
+  // Appends to `pieces` (cleared first), in increasing order, every piece
+  // whose AABB overlaps the box [lo - margin, hi + margin]. Overlap of the
+  // AABBs is necessary for a
   // distance below `margin`, so no closer pair is missed.
   void PiecesNear(const Eigen::Vector3d& lo_W, const Eigen::Vector3d& hi_W, double margin_m,
                   std::vector<int>* pieces) const;

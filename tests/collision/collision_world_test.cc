@@ -72,6 +72,28 @@ TEST(CollisionWorld, CopiesShareShapesButMoveIndependently) {
   EXPECT_EQ(original.piece(0).shape.get(), copy.piece(0).shape.get());
 }
 
+// FromScene inserts every object's leaves at once, AddObject one object's:
+// the trees differ, the answers (pieces in index order) do not, so a plan
+// does not depend on how its world was built.
+TEST(CollisionWorld, AWorldBuiltAtOnceOrObjectByObjectAnswersAlike) {
+  const Scene scene = testing::VoxelGrid(20);
+  auto at_once = CollisionWorld::FromScene(scene);
+  ASSERT_TRUE(at_once.ok()) << at_once.status();
+  CollisionWorld one_by_one;
+  for (const SceneObject& object : scene.objects) ASSERT_TRUE(one_by_one.AddObject(object).ok());
+  std::vector<int> a, b;
+  int found = 0;
+  for (double x = -1; x < -0.6; x += 0.013) {
+    const Eigen::Vector3d lo(x, -0.9, -0.55), hi(x + 0.05, -0.8, -0.45);
+    at_once->PiecesNear(lo, hi, 0.01, &a);
+    one_by_one.PiecesNear(lo, hi, 0.01, &b);
+    EXPECT_EQ(a, b);
+    EXPECT_TRUE(std::is_sorted(a.begin(), a.end()));
+    found += static_cast<int>(a.size());
+  }
+  EXPECT_GT(found, 100);
+}
+
 TEST(CollisionWorld, MeshBroadphaseFindsExactlyTheTrianglesItShould) {
   Scene scene;
   scene.objects = {testing::Terrain(40), BoxAt("crate", 0.3, 0.1, -0.4)};
