@@ -65,7 +65,11 @@ struct InteriorPointSettings {
   double dual_regularization = 1e-8;
   // Once the duals (or x) grow past 1e4, a ray whose residual relative to
   // its size is below this, with a strictly improving objective, certifies
-  // primal (or dual) infeasibility.
+  // primal (or dual) infeasibility. A primal certificate rules out every x
+  // with |x|_1 < |h'z + b'y| / |G'z + E'y|_inf, a bound these tests only
+  // keep above 1: a feasible QP whose solutions are all large (rows scaled
+  // 1e8 times the others, as a pose weight of 1e8 made them, and solutions
+  // ~1e7) was reported primal infeasible. The solver does not rescale rows.
   double eps_infeasible = 1e-6;
   // The restart point of solves after UpdateBounds: the first iterate of the
   // last cold solve (after Setup, or after bounds that changed a row's kind)
