@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
       ->envname("TRAJOPT_MAX_ROBOT_BYTES")
       ->capture_default_str();
   app.add_option("--max-scene-bytes", options.scene_limits.max_stored_bytes,
-                 "serialized bytes of all stored scenes")
+                 "memory of all stored scenes (serialized, plus collision worlds estimated)")
       ->envname("TRAJOPT_MAX_SCENE_BYTES")
       ->capture_default_str();
   app.add_option("--drain-grace-s", drain_grace_s,

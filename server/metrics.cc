@@ -173,8 +173,8 @@ std::string Metrics::Exposition() const {
     Gauge("trajopt_scenes_loaded", "Scenes held in memory.", gauges_.scenes_loaded, &out);
     Gauge("trajopt_robot_bytes", "URDF, SRDF and mesh bytes of the robots held.",
           gauges_.robot_bytes, &out);
-    Gauge("trajopt_scene_bytes", "Serialized bytes of the stored scenes.", gauges_.scene_bytes,
-          &out);
+    Gauge("trajopt_scene_bytes", "Memory of the stored scenes (serialized and estimated worlds).",
+          gauges_.scene_bytes, &out);
   }
   Header("trajopt_plan_duration_seconds", "histogram",
          "Wall time of plan RPCs from arrival to result, queueing included.", &out);

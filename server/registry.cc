@@ -57,6 +57,26 @@ std::string RandomSceneId() {
   return fmt::format("scene-{:016x}", dist(device));
 }
 
+// What a stored scene holds in memory: its proto and the collision worlds
+// built from it (the optimizer's convex pieces and broadphase, the
+// validator's FCL objects and BVHs). The worlds took 2.2-2.4 KB per
+// primitive object and 0.9 KB per mesh triangle (RSS of a Release server
+// storing 100,000 spheres, 100,000 boxes, one mesh of 180,000 triangles):
+// 40-54 times the proto, which alone let a 1 GiB budget hold some 50 GB.
+constexpr int64_t kHeldBytesPerObject = 2'500;
+constexpr int64_t kHeldBytesPerTriangle = 1'000;
+
+// The worlds' estimate, from the request alone, so that a scene past the
+// budget is refused before anything is converted or built.
+int64_t WorldBytes(const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects) {
+  int64_t bytes = 0;
+  for (const v1::SceneObject& object : objects) {
+    bytes += kHeldBytesPerObject +
+             kHeldBytesPerTriangle * (object.triangle_mesh().triangle_vertex_indices_size() / 3);
+  }
+  return bytes;
+}
+
 // Storing `adding` more bytes would pass `limit` (the flag that sets it).
 Status StorageFull(std::string_view what, int64_t stored, int64_t adding, int64_t limit,
                    std::string_view flag) {
@@ -229,9 +249,6 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene scene) {
   auto stored = std::make_shared<StoredScene>();
-  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
-                           ToWorld(scene.frame(), scene.objects(), "scene."));
-  TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   if (scene.scene_id().size() > collision::kMaxIdBytes) {
     return InvalidField("scene.scene_id", "ID_TOO_LONG",
                         fmt::format("scene.scene_id has {} bytes; at most {}",
@@ -239,8 +256,12 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
   }
   if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
   scene.set_version(1);
+  stored->size_bytes = static_cast<int64_t>(scene.ByteSizeLong()) + WorldBytes(scene.objects());
+  TRAJOPT_RETURN_IF_ERROR(CheckBudget("", stored->size_bytes));  // before converting anything
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
+                           ToWorld(scene.frame(), scene.objects(), "scene."));
+  TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   stored->scene = std::move(scene);
-  stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
   std::lock_guard lock(mu_);
   if (scenes_.count(stored->scene.scene_id()) > 0) {
     return WithField(WithReason(absl::AlreadyExistsError(fmt::format(
@@ -249,10 +270,7 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
                                 "SCENE_EXISTS"),
                      "scene.scene_id");
   }
-  if (stored_bytes_ + stored->size_bytes > limits_.max_stored_bytes) {
-    return StorageFull("the stored scenes", stored_bytes_, stored->size_bytes,
-                       limits_.max_stored_bytes, "--max-scene-bytes");
-  }
+  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked("", stored->size_bytes));
   stored_bytes_ += stored->size_bytes;
   scenes_.emplace(stored->scene.scene_id(), stored);
   return stored;
@@ -261,6 +279,12 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
     const v1::UpdateSceneRequest& request) {
   auto stored = std::make_shared<StoredScene>();
+  const int64_t world_bytes = WorldBytes(request.objects());
+  stored->scene.set_scene_id(request.scene_id());
+  *stored->scene.mutable_frame() = request.frame();
+  *stored->scene.mutable_objects() = request.objects();
+  TRAJOPT_RETURN_IF_ERROR(CheckBudget(
+      request.scene_id(), static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes));
   TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world, ToWorld(request.frame(), request.objects(), ""));
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   std::lock_guard lock(mu_);
@@ -277,19 +301,25 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
                                          request.expected_version(), request.scene_id(), current)),
                      "expected_version");
   }
-  stored->scene.set_scene_id(request.scene_id());
   stored->scene.set_version(current + 1);
-  *stored->scene.mutable_frame() = request.frame();
-  *stored->scene.mutable_objects() = request.objects();
-  stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong());
-  const int64_t others = stored_bytes_ - it->second->size_bytes;
-  if (others + stored->size_bytes > limits_.max_stored_bytes) {
-    return StorageFull("the stored scenes", others, stored->size_bytes, limits_.max_stored_bytes,
-                       "--max-scene-bytes");
-  }
-  stored_bytes_ = others + stored->size_bytes;
+  stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes;
+  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(request.scene_id(), stored->size_bytes));
+  stored_bytes_ += stored->size_bytes - it->second->size_bytes;
   it->second = stored;
   return stored;
+}
+
+Status SceneRegistry::CheckBudget(std::string_view replaced, int64_t adding) const {
+  std::lock_guard lock(mu_);
+  return CheckBudgetLocked(replaced, adding);
+}
+
+Status SceneRegistry::CheckBudgetLocked(std::string_view replaced, int64_t adding) const {
+  int64_t others = stored_bytes_;
+  if (auto it = scenes_.find(replaced); it != scenes_.end()) others -= it->second->size_bytes;
+  if (others + adding <= limits_.max_stored_bytes) return absl::OkStatus();
+  return StorageFull("the stored scenes", others, adding, limits_.max_stored_bytes,
+                     "--max-scene-bytes");
 }
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(const std::string& scene_id,

@@ -31,9 +31,10 @@ struct RobotLimits {
 };
 
 struct SceneLimits {
-  // Every stored scene as received (its serialized size): past it,
-  // CreateScene and UpdateScene are RESOURCE_EXHAUSTED / STORAGE_FULL. The
-  // collision worlds built from a scene take a few times its size.
+  // The memory every stored scene holds: its proto plus its collision
+  // worlds, estimated at 2,500 bytes per object and 1,000 per mesh triangle.
+  // Past it, CreateScene and UpdateScene are RESOURCE_EXHAUSTED /
+  // STORAGE_FULL, before any world is built.
   int64_t max_stored_bytes = 1ll << 30;
 };
 
@@ -84,7 +85,9 @@ struct StoredScene {
   // The objects posed in the world, with the planner's collision worlds
   // built once, when the scene is stored, for every plan in it.
   std::shared_ptr<const planning::PreparedScene> world;
-  int64_t size_bytes = 0;  // scene's serialized size, held to SceneLimits
+  // Its proto's size and an estimate of its collision worlds' (registry.cc),
+  // held to SceneLimits.
+  int64_t size_bytes = 0;
 };
 
 class SceneRegistry {
@@ -118,7 +121,12 @@ class SceneRegistry {
   const RobotRegistry* robots_;
   SceneLimits limits_;
   mutable std::mutex mu_;
-  std::map<std::string, std::shared_ptr<const StoredScene>> scenes_;
+  // STORAGE_FULL unless the scenes held, less the one named `replaced` (if
+  // any), plus `adding` bytes fit the budget.
+  Status CheckBudget(std::string_view replaced, int64_t adding) const;
+  Status CheckBudgetLocked(std::string_view replaced, int64_t adding) const;  // mu_ held
+
+  std::map<std::string, std::shared_ptr<const StoredScene>, std::less<>> scenes_;
   int64_t stored_bytes_ = 0;  // size_bytes of scenes_
 };
 

@@ -249,14 +249,16 @@ v1::Scene Boxes(const std::string& id, int boxes) {
 }
 
 TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
-  Start({"--workers=1", "--max-scene-bytes=1000"});
-  ASSERT_LT(Boxes("a", 10).ByteSizeLong(), 1000u);
-  ASSERT_GT(Boxes("a", 10).ByteSizeLong() + Boxes("b", 10).ByteSizeLong(), 1000u);
-  // What the budget counts, and /metrics shows: the scene as stored, at version 1.
-  auto held = [](v1::Scene scene) {
-    scene.set_version(1);
-    return static_cast<double>(scene.ByteSizeLong());
+  // What the budget counts, and /metrics shows (server/README.md): the scene
+  // as stored, at version 1, plus 2,500 bytes for each object's collision
+  // worlds (these boxes have no mesh triangles).
+  auto held = [](v1::Scene scene, int version = 1) {
+    scene.set_version(version);
+    return static_cast<double>(scene.ByteSizeLong() + 2'500 * scene.objects_size());
   };
+  ASSERT_LT(held(Boxes("a", 10)), 40'000);
+  ASSERT_GT(held(Boxes("a", 10)) + held(Boxes("b", 10)), 40'000);
+  Start({"--workers=1", "--max-scene-bytes=40000"});
   auto scene_bytes = [&] {
     return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
   };
@@ -285,6 +287,13 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
     EXPECT_EQ(a.version(), 1);
     EXPECT_EQ(a.objects_size(), 10);
   }
+  // One that fits once the scene's own bytes are freed replaces them.
+  *grow.mutable_objects() = Boxes("a", 12).objects();
+  ASSERT_GT(held(Boxes("a", 10)) + held(Boxes("a", 12)), 40'000);
+  ASSERT_TRUE(client_->UpdateScene(grow).ok());
+  v1::Scene updated = Boxes("a", 12);
+  updated.mutable_frame();  // an update stores the frame it names, here the world's
+  EXPECT_EQ(scene_bytes(), held(updated, 2));
   // Deleting a scene frees its bytes.
   grpc::ClientContext context;
   v1::DeleteSceneRequest remove;
