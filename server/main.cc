@@ -60,6 +60,10 @@ int main(int argc, char** argv) {
                  "memory of all stored scenes (serialized, plus collision worlds estimated)")
       ->envname("TRAJOPT_MAX_SCENE_BYTES")
       ->capture_default_str();
+  app.add_option("--max-inline-scene-bytes", options.scene_limits.max_inline_bytes,
+                 "memory of one plan's inline scene, counted as for stored scenes")
+      ->envname("TRAJOPT_MAX_INLINE_SCENE_BYTES")
+      ->capture_default_str();
   app.add_option("--drain-grace-s", drain_grace_s,
                  "on SIGTERM, how long running plans may finish before they are cancelled")
       ->envname("TRAJOPT_DRAIN_GRACE_S")

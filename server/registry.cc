@@ -309,6 +309,18 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   return stored;
 }
 
+Status SceneRegistry::CheckInline(const v1::Scene& scene) const {
+  const int64_t bytes = static_cast<int64_t>(scene.ByteSizeLong()) + WorldBytes(scene.objects());
+  if (bytes <= limits_.max_inline_bytes) return absl::OkStatus();
+  return WithField(
+      WithReason(absl::ResourceExhaustedError(fmt::format(
+                     "inline_scene would take {} bytes; this server allows at most {} per plan "
+                     "(--max-inline-scene-bytes): store it with CreateScene and name it instead",
+                     bytes, limits_.max_inline_bytes)),
+                 "INLINE_SCENE_TOO_LARGE"),
+      "inline_scene");
+}
+
 Status SceneRegistry::CheckBudget(std::string_view replaced, int64_t adding) const {
   std::lock_guard lock(mu_);
   return CheckBudgetLocked(replaced, adding);

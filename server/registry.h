@@ -36,6 +36,11 @@ struct SceneLimits {
   // Past it, CreateScene and UpdateScene are RESOURCE_EXHAUSTED /
   // STORAGE_FULL, before any world is built.
   int64_t max_stored_bytes = 1ll << 30;
+  // The same count for one plan's inline scene, whose worlds a worker
+  // builds for that plan alone: past it the plan is RESOURCE_EXHAUSTED /
+  // INLINE_SCENE_TOO_LARGE. Workers plus queued plans times this bounds
+  // what inline scenes hold.
+  int64_t max_inline_bytes = 256ll << 20;
 };
 
 struct RegisteredRobot {
@@ -109,6 +114,10 @@ class SceneRegistry {
   bool Delete(const std::string& scene_id);
   int size() const;
   int64_t stored_bytes() const;  // held against SceneLimits::max_stored_bytes
+
+  // RESOURCE_EXHAUSTED (INLINE_SCENE_TOO_LARGE) when an inline scene would
+  // hold more than SceneLimits::max_inline_bytes.
+  Status CheckInline(const v1::Scene& scene) const;
 
   // Checks and converts a scene's objects into the world frame (used for
   // stored and inline scenes alike); `field` prefixes error fields.

@@ -92,7 +92,8 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   }
   for (const auto& [flag, bytes] :
        {std::pair{"--max-robot-bytes", options.robot_limits.max_stored_bytes},
-        std::pair{"--max-scene-bytes", options.scene_limits.max_stored_bytes}}) {
+        std::pair{"--max-scene-bytes", options.scene_limits.max_stored_bytes},
+        std::pair{"--max-inline-scene-bytes", options.scene_limits.max_inline_bytes}}) {
     if (bytes < 0) {
       return InvalidArgument("INVALID_FLAG", fmt::format("{} = {}; must be >= 0", flag, bytes));
     }

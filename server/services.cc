@@ -217,6 +217,7 @@ Status Prepare(const ServiceContext& context, const v1::PlanRequest& wire, PlanI
       break;
     }
     case v1::PlanRequest::kInlineScene: {
+      TRAJOPT_RETURN_IF_ERROR(context.scenes->CheckInline(wire.inline_scene()));
       TRAJOPT_ASSIGN_OR_RETURN(
           inputs->inline_scene,
           context.scenes->ToWorld(wire.inline_scene().frame(), wire.inline_scene().objects(),

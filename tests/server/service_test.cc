@@ -305,6 +305,28 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
   EXPECT_EQ(scene_bytes(), held(Boxes("b", 10)));
 }
 
+// An inline scene is counted as a stored one would be, against its own
+// per-plan limit; the stored scenes' budget is not touched.
+TEST_F(ServiceTest, InlineScenesAreHeldToTheirPerPlanLimit) {
+  Start({"--workers=1", "--max-inline-scene-bytes=40000"});
+  const Problem demo = RegisterDemo(*client_);
+  auto scene_bytes = [&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
+  };
+  const double stored = scene_bytes();  // the demo's scene
+  v1::PlanRequest request = demo.request;
+  *request.mutable_inline_scene() = Boxes("inline", 20);  // ~52,000 bytes counted
+  auto refused = client_->Plan(request);
+  EXPECT_EQ(CodeAndReason(refused.status()), std::make_pair(absl::StatusCode::kResourceExhausted,
+                                                            std::string("INLINE_SCENE_TOO_LARGE")));
+  EXPECT_THAT(std::string(refused.status().message()), HasSubstr("(--max-inline-scene-bytes)"));
+  *request.mutable_inline_scene() = Boxes("inline", 10);  // ~26,000, and out of the arm's way
+  auto planned = client_->Plan(request);
+  ASSERT_TRUE(planned.ok()) << planned.status();
+  EXPECT_TRUE(planned->result().success()) << planned->result().message();
+  EXPECT_EQ(scene_bytes(), stored);
+}
+
 TEST_F(ServiceTest, RobotsAreHeldToTheirByteBudget) {
   // Room for the demo robot, which the server loads at start, and no more.
   const DemoFiles demo = Demo();
