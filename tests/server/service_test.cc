@@ -70,6 +70,10 @@ class ServiceTest : public ::testing::Test {
     ASSERT_TRUE(server_->ready()) << server_->logs();
     client_ = server_->Connect();
   }
+  // What the server's scene budget holds, from its /metrics.
+  double SceneBytes() const {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
+  }
   std::unique_ptr<ServerProcess> server_;
   std::unique_ptr<Client> client_;
 };
@@ -259,11 +263,8 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
   ASSERT_LT(held(Boxes("a", 10)), 40'000);
   ASSERT_GT(held(Boxes("a", 10)) + held(Boxes("b", 10)), 40'000);
   Start({"--workers=1", "--max-scene-bytes=40000"});
-  auto scene_bytes = [&] {
-    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
-  };
   ASSERT_TRUE(client_->CreateScene(Boxes("a", 10)).ok());
-  EXPECT_EQ(scene_bytes(), held(Boxes("a", 10)));
+  EXPECT_EQ(SceneBytes(), held(Boxes("a", 10)));
   auto full = client_->CreateScene(Boxes("b", 10));
   EXPECT_EQ(CodeAndReason(full.status()),
             std::make_pair(absl::StatusCode::kResourceExhausted, std::string("STORAGE_FULL")));
@@ -293,16 +294,16 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
   ASSERT_TRUE(client_->UpdateScene(grow).ok());
   v1::Scene updated = Boxes("a", 12);
   updated.mutable_frame();  // an update stores the frame it names, here the world's
-  EXPECT_EQ(scene_bytes(), held(updated, 2));
+  EXPECT_EQ(SceneBytes(), held(updated, 2));
   // Deleting a scene frees its bytes.
   grpc::ClientContext context;
   v1::DeleteSceneRequest remove;
   remove.set_scene_id("a");
   v1::DeleteSceneResponse removed;
   ASSERT_TRUE(scenes->DeleteScene(&context, remove, &removed).ok());
-  EXPECT_EQ(scene_bytes(), 0);
+  EXPECT_EQ(SceneBytes(), 0);
   EXPECT_TRUE(client_->CreateScene(Boxes("b", 10)).ok());
-  EXPECT_EQ(scene_bytes(), held(Boxes("b", 10)));
+  EXPECT_EQ(SceneBytes(), held(Boxes("b", 10)));
 }
 
 // An inline scene is counted as a stored one would be, against its own
@@ -310,10 +311,7 @@ TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
 TEST_F(ServiceTest, InlineScenesAreHeldToTheirPerPlanLimit) {
   Start({"--workers=1", "--max-inline-scene-bytes=40000"});
   const Problem demo = RegisterDemo(*client_);
-  auto scene_bytes = [&] {
-    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_scene_bytes");
-  };
-  const double stored = scene_bytes();  // the demo's scene
+  const double stored = SceneBytes();  // the demo's scene
   v1::PlanRequest request = demo.request;
   *request.mutable_inline_scene() = Boxes("inline", 20);  // ~52,000 bytes counted
   auto refused = client_->Plan(request);
@@ -324,7 +322,7 @@ TEST_F(ServiceTest, InlineScenesAreHeldToTheirPerPlanLimit) {
   auto planned = client_->Plan(request);
   ASSERT_TRUE(planned.ok()) << planned.status();
   EXPECT_TRUE(planned->result().success()) << planned->result().message();
-  EXPECT_EQ(scene_bytes(), stored);
+  EXPECT_EQ(SceneBytes(), stored);
 }
 
 TEST_F(ServiceTest, RobotsAreHeldToTheirByteBudget) {
