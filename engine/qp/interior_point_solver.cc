@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <vector>
 
 #include <fmt/format.h>
@@ -131,7 +132,6 @@ struct InteriorPointSolver::Impl {
   std::vector<Eliminated> eliminated;
   std::vector<int> kept_of;    // split variable -> index among the kept ones, or -1
   std::vector<int> kept_vars;  // kept index -> variable
-  VectorXd elim_d, elim_c;     // d_j and c_j = w_r g_rj of the current weights
   VectorXd row_weight;         // w with the eliminations folded in
 
   // K = [P + G'WG + dx I, E'; E, -de I] over the kept variables keeps one
@@ -139,20 +139,20 @@ struct InteriorPointSolver::Impl {
   // step). It is stored already permuted by its AMD ordering (Kp = perm K
   // perm', upper triangle), which is computed once per pattern: Eigen's LDL'
   // then factorizes Kp in place instead of permuting a copy of K at every
-  // Newton step. Its values are base + sum_r w_r * (g_ri g_rj), scattered
-  // through precomputed indices, so a Newton step costs no sparse products.
+  // Newton step. Its values are base + sum_r w_r * (g_ri g_rj): one sparse
+  // product of the weights with the terms g_ri g_rj, gathered by the entry
+  // of Kp they land in.
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
   std::vector<int> kkt_position;  // where row k of K (kept variables, then E rows) is in Kp
-  // Each eliminated variable's G row over the kept variables, as positions
-  // in Kp and coefficients (CSR; an empty range for a bounds-only one).
-  std::vector<int> elim_begin, elim_position;
-  std::vector<double> elim_value;
-  VectorXd kkt_work;  // KktSolve's right-hand side, in Kp's order
+  // Each eliminated variable's G row over the kept variables, in Kp's
+  // order (an empty row for a bounds-only one), and its transpose: both
+  // products with it are then dot products.
+  RowMajorMatrix elim_rows, elim_cols;
+  VectorXd elim_inv_d, elim_ratio;  // 1 / d_j and c_j / d_j, c_j = w_r g_rj, of the current weights
+  VectorXd kkt_work, elim_work;     // KktSolve's right-hand side in Kp's order; per eliminated
   SparseMatrix Kp;
-  VectorXd kp_base;                // P, the regularizations and E
-  std::vector<int> scatter_row;    // the G row of each term g_ri g_rj
-  std::vector<int> scatter_index;  // where it lands in Kp's values
-  std::vector<double> scatter_coef;
+  VectorXd kp_base;          // P, the regularizations and E
+  RowMajorMatrix kkt_terms;  // (entry of Kp, G row): the sum of its terms g_ri g_rj
 
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
   // rebuilds E, G and the KKT pattern only when the row kinds changed.
@@ -335,9 +335,7 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   std::vector<int> outer(size + 1, 0), inner;
   std::vector<double> base;
   std::vector<int> mark(size, -1), position(size);
-  scatter_row.clear();
-  scatter_index.clear();
-  scatter_coef.clear();
+  std::vector<Eigen::Triplet<double>> terms;  // (entry of K, G row, g_ri g_rj)
   for (int j = 0; j < nk; ++j) {
     const int var = kept_vars[j];
     const int begin = static_cast<int>(inner.size());
@@ -369,9 +367,7 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
       for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
         if (c.col() < var || kept_of[c.col()] < 0) continue;
-        scatter_row.push_back(static_cast<int>(g.row()));
-        scatter_index.push_back(position[kept_of[c.col()]]);
-        scatter_coef.push_back(g.value() * c.value());
+        terms.emplace_back(position[kept_of[c.col()]], g.row(), g.value() * c.value());
       }
     }
     outer[j + 1] = static_cast<int>(inner.size());
@@ -391,20 +387,21 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   Eigen::AMDOrdering<int>()(full, inverse);
   const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = inverse.inverse();
   kkt_position.assign(perm.indices().data(), perm.indices().data() + size);
-  elim_begin.assign(1, 0);
-  elim_position.clear();
-  elim_value.clear();
-  for (const Eliminated& e : eliminated) {
-    if (e.row >= 0) {
-      for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
-        if (kept_of[it.col()] < 0) continue;
-        elim_position.push_back(kkt_position[kept_of[it.col()]]);
-        elim_value.push_back(it.value());
+  std::vector<Eigen::Triplet<double>> coupling;
+  for (size_t i = 0; i < eliminated.size(); ++i) {
+    const int row = eliminated[i].row;
+    if (row < 0) continue;
+    for (RowMajorMatrix::InnerIterator it(Gr, row); it; ++it) {
+      if (kept_of[it.col()] >= 0) {
+        coupling.emplace_back(i, kkt_position[kept_of[it.col()]], it.value());
       }
     }
-    elim_begin.push_back(static_cast<int>(elim_position.size()));
   }
+  elim_rows.resize(static_cast<Eigen::Index>(eliminated.size()), size);
+  elim_rows.setFromTriplets(coupling.begin(), coupling.end());
+  elim_cols = elim_rows.transpose();
   kkt_work.resize(size);
+  elim_work.resize(static_cast<Eigen::Index>(eliminated.size()));
   SparseMatrix tags = K;
   for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
   SparseMatrix permuted(size, size);
@@ -416,27 +413,36 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
   kp_base.resize(Kp.nonZeros());
   for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = base[k];
-  for (int& index : scatter_index) index = to_kp[index];
+  // The terms by their entry of Kp, by a stable counting sort: each entry's
+  // terms stay in the order of their G rows, as a compressed row requires.
+  kkt_terms.resize(Kp.nonZeros(), G.rows());
+  kkt_terms.resizeNonZeros(static_cast<Eigen::Index>(terms.size()));
+  int* term_begin = kkt_terms.outerIndexPtr();
+  for (const auto& t : terms) ++term_begin[to_kp[t.row()] + 1];
+  std::partial_sum(term_begin, term_begin + Kp.nonZeros() + 1, term_begin);
+  std::vector<int> next(term_begin, term_begin + Kp.nonZeros());
+  for (const auto& t : terms) {
+    const int k = next[to_kp[t.row()]]++;
+    kkt_terms.innerIndexPtr()[k] = t.col();
+    kkt_terms.valuePtr()[k] = t.value();
+  }
   ldlt.analyzePattern(Kp);
 }
 
 bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
   row_weight = w;
-  elim_d.resize(static_cast<Eigen::Index>(eliminated.size()));
-  elim_c.resize(elim_d.size());
+  elim_inv_d.resize(static_cast<Eigen::Index>(eliminated.size()));
+  elim_ratio.resize(elim_inv_d.size());
   for (size_t i = 0; i < eliminated.size(); ++i) {
     const Eliminated& e = eliminated[i];
     double d = settings.primal_regularization;
     for (SparseMatrix::InnerIterator g(G, e.var); g; ++g) d += w[g.row()] * g.value() * g.value();
-    elim_d[i] = d;
-    elim_c[i] = e.row < 0 ? 0.0 : w[e.row] * e.g;
-    if (e.row >= 0) row_weight[e.row] -= elim_c[i] * elim_c[i] / d;
+    const double c = e.row < 0 ? 0.0 : w[e.row] * e.g;
+    elim_inv_d[i] = 1.0 / d;
+    elim_ratio[i] = c / d;
+    if (e.row >= 0) row_weight[e.row] -= c * elim_ratio[i];
   }
-  double* values = Kp.valuePtr();
-  std::copy(kp_base.data(), kp_base.data() + kp_base.size(), values);
-  for (size_t k = 0; k < scatter_index.size(); ++k) {
-    values[scatter_index[k]] += row_weight[scatter_row[k]] * scatter_coef[k];
-  }
+  Eigen::Map<VectorXd>(Kp.valuePtr(), Kp.nonZeros()).noalias() = kp_base + kkt_terms * row_weight;
   ldlt.factorize(Kp);
   return ldlt.info() == Eigen::Success;
 }
@@ -448,24 +454,19 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   for (int k = 0; k < nk; ++k) work[kkt_position[k]] = rhs[kept_vars[k]];
   for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[nf + k - nk];
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    const double f = elim_c[i] * rhs[eliminated[i].var] / elim_d[i];
-    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
-      work[elim_position[p]] -= f * elim_value[p];
-    }
+    elim_work[i] = elim_ratio[i] * rhs[eliminated[i].var];
   }
+  work.noalias() -= elim_cols * elim_work;
   ldlt.matrixL().solveInPlace(work);
   work.array() /= ldlt.vectorD().array();
   ldlt.matrixU().solveInPlace(work);
   v->resize(rhs.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
+  elim_work.noalias() = elim_rows * work;  // each one's coupling to the kept solution
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    double coupling = 0;
-    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
-      coupling += elim_value[p] * work[elim_position[p]];
-    }
     const int var = eliminated[i].var;
-    (*v)[var] = (rhs[var] - elim_c[i] * coupling) / elim_d[i];
+    (*v)[var] = rhs[var] * elim_inv_d[i] - elim_ratio[i] * elim_work[i];
   }
 }
 
@@ -507,8 +508,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
   // The step's vectors, allocated once per call.
   VectorXd Px(nf), Gx(mi), Gtz(nf), Ety(nf), r_d(nf), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
-  VectorXd base(nf), c(mi), r_c(mi), rc_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi),
-      ds(mi);
+  VectorXd base(nf), c_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi), ds(mi);
   for (int k = 0;; ++k) {
     Px.noalias() = Pf.transpose() * x;
     Gtz.noalias() = G.transpose() * z;
@@ -517,8 +517,20 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     r_d = Px + qf + Ety + Gtz;
     r_e.noalias() = Er * x;
     r_e -= b;
-    r_i = Gx + s - h;
-    const double mu = mi > 0 ? s.dot(z) / mi : 0.0;
+    // One pass over the inequality rows for their residual and the sizes
+    // the tests below need.
+    double sz_sum = 0, max_complementarity = 0, gx_norm = 0, s_norm = 0, ri_norm = 0, z_norm = 0;
+    for (int i = 0; i < mi; ++i) {
+      r_i[i] = Gx[i] + s[i] - h[i];
+      const double sz = s[i] * z[i];
+      sz_sum += sz;
+      max_complementarity = std::max(max_complementarity, sz);
+      gx_norm = std::max(gx_norm, std::abs(Gx[i]));
+      s_norm = std::max(s_norm, s[i]);
+      ri_norm = std::max(ri_norm, std::abs(r_i[i]));
+      z_norm = std::max(z_norm, z[i]);
+    }
+    const double mu = mi > 0 ? sz_sum / mi : 0.0;
     if (store_restart) {
       if (k == 0) {
         restart_mu = st.restart_mu_fraction * mu;
@@ -527,19 +539,18 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
         have_restart = true;
       }
     }
-    const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
     const double objective = 0.5 * x.dot(Px) + qf.dot(x) + objective_offset;
     const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
-    const double primal_scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
+    const double primal_scale = std::max({h_norm, gx_norm, s_norm});
     const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;
     const bool primal_ok =
-        std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * primal_scale;
+        std::max(InfNorm(r_e), ri_norm) <= st.eps_abs + st.eps_rel * primal_scale;
     const bool gap_ok =
         max_complementarity <= st.eps_abs + st.eps_rel * std::max(1.0, std::abs(objective));
     if (dual_ok && primal_ok && gap_ok) return QpStatus::kSolved;
     // Infeasibility rays: growing duals with G'z + E'y ~ 0 and h'z + b'y < 0
     // (primal), or a growing x with Px ~ 0, q'x < 0, Ex ~ 0, Gx <= 0 (dual).
-    const double dual_size = std::max(InfNorm(z), InfNorm(y));
+    const double dual_size = std::max(z_norm, InfNorm(y));
     if (dual_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * dual_size;
       if (InfNorm(Gtz + Ety) <= tol && h.dot(z) + b.dot(y) < -tol) {
@@ -560,36 +571,34 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     inv_z = z.cwiseInverse();
     w = z.cwiseProduct(inv_s);
     if (!Factorize(w)) return QpStatus::kIterationLimit;
-    // The direction for the complementarity target r_c = s z + c: dx, dy in
-    // v, dz, ds. The right-hand side -r_d - G'(W r_i - r_c / s) is base +
-    // G'(c / s), where base = -r_d - G'W r_i + G'z is the same for the
-    // predictor (c = 0) and the corrector.
+    // The direction for the complementarity target s z + c: dx, dy in v,
+    // ds = -(r_i + G dx) and dz = W (r_i + G dx) - z - c / s. The
+    // right-hand side -r_d - G'(W r_i - z - c / s) is base + G'(c / s),
+    // where base = -r_d - G'W r_i + G'z is the same for the predictor
+    // (c = 0) and the corrector.
     scratch = w.cwiseProduct(r_i);
     base.noalias() = G.transpose() * scratch;
     base = Gtz - r_d - base;
     auto direction = [&](bool corrector) {
       rhs.head(nf) = base;
-      if (corrector) {
-        scratch = c.cwiseProduct(inv_s);
-        rhs.head(nf).noalias() += G.transpose() * scratch;
-      }
-      r_c = s.cwiseProduct(z);
-      if (corrector) r_c += c;
-      rc_over_s = r_c.cwiseProduct(inv_s);
+      if (corrector) rhs.head(nf).noalias() += G.transpose() * c_over_s;
       rhs.tail(me) = -r_e;
       KktSolve(rhs, &v);
-      dz.noalias() = Gr * v.head(nf);
-      dz = w.cwiseProduct(dz + r_i) - rc_over_s;
-      ds = -(r_c + s.cwiseProduct(dz)).cwiseProduct(inv_z);
+      ds.noalias() = Gr * v.head(nf);
+      ds += r_i;
+      dz = w.cwiseProduct(ds) - z;
+      if (corrector) dz -= c_over_s;
+      ds = -ds;
     };
-    // Predictor (affine scaling), then Mehrotra's centring corrector.
+    // Predictor (affine scaling), then Mehrotra's centring corrector with
+    // c = ds dz - sigma mu.
     direction(false);
     double a_aff = std::min(MaxStep(inv_s, ds), MaxStep(inv_z, dz));
     double sigma = 0.0;
     if (mi > 0) {
       const double mu_aff = (s + a_aff * ds).dot(z + a_aff * dz) / mi;
       sigma = std::pow(mu_aff / mu, 3);
-      c = ds.cwiseProduct(dz).array() - sigma * mu;
+      c_over_s = (ds.cwiseProduct(dz).array() - sigma * mu) * inv_s.array();
       direction(true);
     }
     const double a =
