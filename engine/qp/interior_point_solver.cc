@@ -172,7 +172,8 @@ struct InteriorPointSolver::Impl {
   // CVXOPT's starting point; false when its factorization fails.
   bool ColdStart(Point* p);
   // Newton steps from `p` to the tolerances (or a certificate, or the
-  // iteration limit, or a failed factorization: kIterationLimit), adding
+  // iteration limit, a failed factorization or an iterate that is not
+  // finite: kIterationLimit), adding
   // them to `iterations`; with `store_restart`, records the restart point.
   QpStatus Newton(Point* p, bool store_restart, int* iterations);
   void Run();
@@ -540,6 +541,8 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
       }
     }
     const double objective = 0.5 * x.dot(Px) + qf.dot(x) + objective_offset;
+    // A step that overflowed (data near 1e300) leaves no iterate to go on from.
+    if (!std::isfinite(objective) || !std::isfinite(sz_sum)) return QpStatus::kIterationLimit;
     const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
     const double primal_scale = std::max({h_norm, gx_norm, s_norm});
     const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;

@@ -97,7 +97,9 @@ enum class QpStatus {
   kPrimalInfeasible,  // no x satisfies l <= Ax <= u; y holds the dual ray
   kDualInfeasible,    // the objective is unbounded below; x holds the ray
   kIterationLimit,    // x, y are the last iterate (feasible for the bounds only
-                      // approximately); max_iterations Newton steps used
+                      // approximately); max_iterations Newton steps used, or
+                      // fewer when the iteration broke down (a factorization
+                      // failed, or data near 1e300 overflowed)
 };
 const char* ToString(QpStatus status);
 

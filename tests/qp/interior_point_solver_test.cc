@@ -478,6 +478,20 @@ TEST(InteriorPointSolver, StopsAtTheIterationLimitWithTheLastIterate) {
   EXPECT_TRUE(sol->x.allFinite());
 }
 
+TEST(InteriorPointSolver, StopsAtOnceWhenItsIterateOverflows) {
+  // Finite data whose products overflow: the cold start's x is about 1e300,
+  // so its objective is not finite. Newton steps from there only made NaN,
+  // until the iteration limit.
+  const QpProblem qp = TwoVariableQp(Eigen::Vector2d(1e300, -1e300),
+                                     {{0, 0, 1e300}, {0, 1, 1.0}, {1, 0, 1.0}, {2, 1, 1.0}},
+                                     -VectorXd::Ones(3), VectorXd::Ones(3));
+  const InteriorPointSettings settings;
+  auto sol = SolveQp(qp, settings);
+  ASSERT_TRUE(sol.ok());
+  EXPECT_EQ(sol->status, QpStatus::kIterationLimit);
+  EXPECT_LT(sol->iterations, settings.max_iterations);
+}
+
 TEST(InteriorPointSolver, ValidateNamesTheBadSettingsField) {
   InteriorPointSettings settings;
   settings.step_to_boundary = 1.5;
