@@ -144,12 +144,12 @@ struct InteriorPointSolver::Impl {
   // of Kp they land in.
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
   std::vector<int> kkt_position;  // where row k of K (kept variables, then E rows) is in Kp
-  // Each eliminated variable's G row over the kept variables, in Kp's
-  // order (an empty row for a bounds-only one), and its transpose: both
-  // products with it are then dot products.
-  RowMajorMatrix elim_rows, elim_cols;
+  // Each eliminated variable's G row over the kept variables, as positions
+  // in Kp and coefficients (CSR; an empty range for a bounds-only one).
+  std::vector<int> elim_begin, elim_position;
+  std::vector<double> elim_value;
   VectorXd elim_inv_d, elim_ratio;  // 1 / d_j and c_j / d_j, c_j = w_r g_rj, of the current weights
-  VectorXd kkt_work, elim_work;     // KktSolve's right-hand side in Kp's order; per eliminated
+  VectorXd kkt_work;                // KktSolve's right-hand side, in Kp's order
   SparseMatrix Kp;
   VectorXd kp_base;          // P, the regularizations and E
   RowMajorMatrix kkt_terms;  // (entry of Kp, G row): the sum of its terms g_ri g_rj
@@ -337,6 +337,13 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   std::vector<double> base;
   std::vector<int> mark(size, -1), position(size);
   std::vector<Eigen::Triplet<double>> terms;  // (entry of K, G row, g_ri g_rj)
+  size_t num_terms = 0;                       // the pairs of kept coefficients of each G row
+  for (int r = 0; r < Gr.rows(); ++r) {
+    size_t k = 0;
+    for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) k += kept_of[c.col()] >= 0;
+    num_terms += k * (k + 1) / 2;
+  }
+  terms.reserve(num_terms);
   for (int j = 0; j < nk; ++j) {
     const int var = kept_vars[j];
     const int begin = static_cast<int>(inner.size());
@@ -388,21 +395,20 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   Eigen::AMDOrdering<int>()(full, inverse);
   const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = inverse.inverse();
   kkt_position.assign(perm.indices().data(), perm.indices().data() + size);
-  std::vector<Eigen::Triplet<double>> coupling;
-  for (size_t i = 0; i < eliminated.size(); ++i) {
-    const int row = eliminated[i].row;
-    if (row < 0) continue;
-    for (RowMajorMatrix::InnerIterator it(Gr, row); it; ++it) {
-      if (kept_of[it.col()] >= 0) {
-        coupling.emplace_back(i, kkt_position[kept_of[it.col()]], it.value());
+  elim_begin.assign(1, 0);
+  elim_position.clear();
+  elim_value.clear();
+  for (const Eliminated& e : eliminated) {
+    if (e.row >= 0) {
+      for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
+        if (kept_of[it.col()] < 0) continue;
+        elim_position.push_back(kkt_position[kept_of[it.col()]]);
+        elim_value.push_back(it.value());
       }
     }
+    elim_begin.push_back(static_cast<int>(elim_position.size()));
   }
-  elim_rows.resize(static_cast<Eigen::Index>(eliminated.size()), size);
-  elim_rows.setFromTriplets(coupling.begin(), coupling.end());
-  elim_cols = elim_rows.transpose();
   kkt_work.resize(size);
-  elim_work.resize(static_cast<Eigen::Index>(eliminated.size()));
   SparseMatrix tags = K;
   for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
   SparseMatrix permuted(size, size);
@@ -455,19 +461,24 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
   for (int k = 0; k < nk; ++k) work[kkt_position[k]] = rhs[kept_vars[k]];
   for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[nf + k - nk];
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    elim_work[i] = elim_ratio[i] * rhs[eliminated[i].var];
+    const double f = elim_ratio[i] * rhs[eliminated[i].var];
+    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
+      work[elim_position[p]] -= f * elim_value[p];
+    }
   }
-  work.noalias() -= elim_cols * elim_work;
   ldlt.matrixL().solveInPlace(work);
   work.array() /= ldlt.vectorD().array();
   ldlt.matrixU().solveInPlace(work);
   v->resize(rhs.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
-  elim_work.noalias() = elim_rows * work;  // each one's coupling to the kept solution
   for (size_t i = 0; i < eliminated.size(); ++i) {
+    double coupling = 0;
+    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
+      coupling += elim_value[p] * work[elim_position[p]];
+    }
     const int var = eliminated[i].var;
-    (*v)[var] = rhs[var] * elim_inv_d[i] - elim_ratio[i] * elim_work[i];
+    (*v)[var] = rhs[var] * elim_inv_d[i] - elim_ratio[i] * coupling;
   }
 }
 
@@ -518,19 +529,8 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     r_d = Px + qf + Ety + Gtz;
     r_e.noalias() = Er * x;
     r_e -= b;
-    // One pass over the inequality rows for their residual and the sizes
-    // the tests below need.
-    double sz_sum = 0, max_complementarity = 0, gx_norm = 0, s_norm = 0, ri_norm = 0, z_norm = 0;
-    for (int i = 0; i < mi; ++i) {
-      r_i[i] = Gx[i] + s[i] - h[i];
-      const double sz = s[i] * z[i];
-      sz_sum += sz;
-      max_complementarity = std::max(max_complementarity, sz);
-      gx_norm = std::max(gx_norm, std::abs(Gx[i]));
-      s_norm = std::max(s_norm, s[i]);
-      ri_norm = std::max(ri_norm, std::abs(r_i[i]));
-      z_norm = std::max(z_norm, z[i]);
-    }
+    r_i = Gx + s - h;
+    const double sz_sum = s.dot(z);
     const double mu = mi > 0 ? sz_sum / mi : 0.0;
     if (store_restart) {
       if (k == 0) {
@@ -540,20 +540,21 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
         have_restart = true;
       }
     }
+    const double max_complementarity = mi > 0 ? s.cwiseProduct(z).maxCoeff() : 0.0;
     const double objective = 0.5 * x.dot(Px) + qf.dot(x) + objective_offset;
     // A step that overflowed (data near 1e300) leaves no iterate to go on from.
     if (!std::isfinite(objective) || !std::isfinite(sz_sum)) return QpStatus::kIterationLimit;
     const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
-    const double primal_scale = std::max({h_norm, gx_norm, s_norm});
+    const double primal_scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
     const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;
     const bool primal_ok =
-        std::max(InfNorm(r_e), ri_norm) <= st.eps_abs + st.eps_rel * primal_scale;
+        std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * primal_scale;
     const bool gap_ok =
         max_complementarity <= st.eps_abs + st.eps_rel * std::max(1.0, std::abs(objective));
     if (dual_ok && primal_ok && gap_ok) return QpStatus::kSolved;
     // Infeasibility rays: growing duals with G'z + E'y ~ 0 and h'z + b'y < 0
     // (primal), or a growing x with Px ~ 0, q'x < 0, Ex ~ 0, Gx <= 0 (dual).
-    const double dual_size = std::max(z_norm, InfNorm(y));
+    const double dual_size = std::max(InfNorm(z), InfNorm(y));
     if (dual_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * dual_size;
       if (InfNorm(Gtz + Ety) <= tol && h.dot(z) + b.dot(y) < -tol) {
