@@ -58,6 +58,20 @@ Status Validate(const InteriorPointSettings& s) {
   return absl::OkStatus();
 }
 
+int64_t KktTermsOfRow(int64_t nonzeros, double l, double u) {
+  if (nonzeros < 2 || l == u) return 0;
+  return ((u < kInf ? 1 : 0) + (l > -kInf ? 1 : 0)) * nonzeros * (nonzeros + 1) / 2;
+}
+
+Status CheckKktTerms(int64_t terms, const InteriorPointSettings& settings) {
+  if (terms <= settings.max_kkt_terms) return absl::OkStatus();
+  return WithReason(absl::ResourceExhaustedError(fmt::format(
+                        "the QP's KKT matrix would be assembled from {} terms; at most {} "
+                        "(InteriorPointSettings.max_kkt_terms)",
+                        terms, settings.max_kkt_terms)),
+                    "QP_TOO_LARGE");
+}
+
 const char* ToString(QpStatus status) {
   switch (status) {
     case QpStatus::kSolved:
@@ -683,30 +697,26 @@ Status InteriorPointSolver::Setup(const QpProblem& problem, const InteriorPointS
   impl_->ready = false;
   TRAJOPT_RETURN_IF_ERROR(Validate(problem));
   TRAJOPT_RETURN_IF_ERROR(Validate(settings));
+  const int m = problem.num_constraints();
+  std::vector<int64_t> row_nonzeros(m, 0);
+  for (int j = 0; j < problem.A.outerSize(); ++j) {
+    for (SparseMatrix::InnerIterator it(problem.A, j); it; ++it) ++row_nonzeros[it.row()];
+  }
+  int64_t kkt_terms = 0;
+  for (int i = 0; i < m; ++i) {
+    kkt_terms += KktTermsOfRow(row_nonzeros[i], problem.l[i], problem.u[i]);
+  }
+  TRAJOPT_RETURN_IF_ERROR(CheckKktTerms(kkt_terms, settings));
   Impl& s = *impl_;
   s.settings = settings;
   s.n = problem.num_variables();
-  s.m = problem.num_constraints();
+  s.m = m;
   // Full symmetric P from its upper triangle.
   const SparseMatrix upper = problem.P.triangularView<Eigen::Upper>();
   const SparseMatrix strict = problem.P.triangularView<Eigen::StrictlyUpper>();
   s.P = upper + SparseMatrix(strict.transpose());
   s.q = problem.q;
   s.A = problem.A;
-  int64_t kkt_terms = 0;
-  for (int i = 0; i < s.m; ++i) {
-    const int64_t k = s.A.outerIndexPtr()[i + 1] - s.A.outerIndexPtr()[i];
-    const double l = problem.l[i], u = problem.u[i];
-    if (k < 2 || l == u) continue;
-    kkt_terms += ((u < kInf ? 1 : 0) + (l > -kInf ? 1 : 0)) * k * (k + 1) / 2;
-  }
-  if (kkt_terms > settings.max_kkt_terms) {
-    return WithReason(absl::ResourceExhaustedError(fmt::format(
-                          "the QP's KKT matrix would be assembled from {} terms; at most {} "
-                          "(InteriorPointSettings.max_kkt_terms)",
-                          kkt_terms, settings.max_kkt_terms)),
-                      "QP_TOO_LARGE");
-  }
   s.row_var.assign(s.m, -1);
   for (int i = 0; i < s.m; ++i) {
     RowMajorMatrix::InnerIterator it(s.A, i);

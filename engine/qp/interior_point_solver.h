@@ -91,6 +91,15 @@ struct InteriorPointSettings {
 // "InteriorPointSettings.max_iterations = 0; must be >= 1"; reason "INVALID_QP_SETTINGS".
 Status Validate(const InteriorPointSettings& settings);
 
+// The terms a row of A with `nonzeros` entries and bounds l <= a'x <= u adds
+// to the KKT assembly (see max_kkt_terms): k (k + 1) / 2 per finite side of
+// an inequality row of k >= 2 entries, none otherwise.
+int64_t KktTermsOfRow(int64_t nonzeros, double l, double u);
+// OK when `terms` (a sum of KktTermsOfRow) is within settings.max_kkt_terms,
+// else RESOURCE_EXHAUSTED / QP_TOO_LARGE. Setup applies it; a caller that
+// assembles a QP can apply it before building A.
+Status CheckKktTerms(int64_t terms, const InteriorPointSettings& settings);
+
 // What the solver determined; the state of `x`/`y` in each case is stated.
 enum class QpStatus {
   kSolved,            // x, y meet the tolerances

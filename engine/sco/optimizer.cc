@@ -67,8 +67,9 @@ class Sco {
   bool TimeUp() const { return Elapsed() >= options_.time_limit; }
   Evaluation Evaluate(const VectorXd& x);
   double Merit(const Evaluation& e) const { return e.cost + mu_ * e.weighted_viol; }
-  void Convexify(const VectorXd& x);
-  void BuildQp(const VectorXd& x);
+  // Fails when the QP would exceed options.qp.max_kkt_terms.
+  Status Convexify(const VectorXd& x);
+  Status BuildQp(const VectorXd& x);
   void TrustRegionBounds(const VectorXd& x, double s);
   double ModelMerit(const VectorXd& delta) const;
   VectorXd Step(const VectorXd& x, const VectorXd& delta) const;
@@ -125,7 +126,7 @@ Evaluation Sco::Evaluate(const VectorXd& x) {
   return e;
 }
 
-void Sco::Convexify(const VectorXd& x) {
+Status Sco::Convexify(const VectorXd& x) {
   const auto t0 = Clock::now();
   const auto& costs = problem_.costs();
   const auto& constraints = problem_.constraints();
@@ -139,11 +140,12 @@ void Sco::Convexify(const VectorXd& x) {
     constraint_pieces_[k].clear();
     constraints[k]->Convexify(x, &constraint_pieces_[k]);
   }
-  BuildQp(x);
+  const Status status = BuildQp(x);
   times_.convexify += Clock::now() - t0;
+  return status;
 }
 
-void Sco::BuildQp(const VectorXd& x) {
+Status Sco::BuildQp(const VectorXd& x) {
   // Exact quadratic cost in delta: 0.5 (x+d)'P(x+d) + q'(x+d).
   const VectorXd Px = P_ * x;
   q_delta_ = q_ + Px;
@@ -254,8 +256,21 @@ void Sco::BuildQp(const VectorXd& x) {
     }
     ++row;
   }
+  // The QP's size limit, checked before A is built: its rows' triplets
+  // were added row by row, so a column counts once per row (a row may name
+  // a variable twice, as a self-collision's two links do).
+  std::vector<int> row_nonzeros(m, 0), last_row(nq, -1);
+  for (const Triplet& t : triplets) {
+    if (last_row[t.col()] == t.row()) continue;
+    last_row[t.col()] = t.row();
+    ++row_nonzeros[t.row()];
+  }
+  int64_t kkt_terms = 0;  // the first n_ rows, delta's bounds (set later), have one entry each
+  for (int i = n_; i < m; ++i) kkt_terms += qp::KktTermsOfRow(row_nonzeros[i], qp_.l[i], qp_.u[i]);
+  TRAJOPT_RETURN_IF_ERROR(qp::CheckKktTerms(kkt_terms, options_.qp));
   qp_.A.resize(m, nq);
   qp_.A.setFromTriplets(triplets.begin(), triplets.end());
+  return absl::OkStatus();
 }
 
 void Sco::TrustRegionBounds(const VectorXd& x, double s) {
@@ -337,6 +352,10 @@ ScoResult Sco::Run(const VectorXd& x0) {
     Finish(&result, termination, std::move(message));
     return result;
   };
+  auto qp_setup_failed = [&](const Status& status) {
+    return finish(Termination::kQpFailure,
+                  fmt::format("QP setup failed: {}", std::string(status.message())));
+  };
 
   for (;;) {  // PenaltyIteration
     std::string converged_reason;
@@ -354,7 +373,7 @@ ScoResult Sco::Run(const VectorXd& x0) {
         eval = Evaluate(x);
         values_at_x = true;
       }
-      Convexify(x);
+      if (const Status built = Convexify(x); !built.ok()) return qp_setup_failed(built);
       IterationSummary summary;
       summary.iteration = iteration;
       summary.penalty_round = result.penalty_increases;
@@ -377,8 +396,7 @@ ScoResult Sco::Run(const VectorXd& x0) {
         }
         if (!status.ok()) {
           times_.qp += Clock::now() - tq;
-          return finish(Termination::kQpFailure,
-                        fmt::format("QP setup failed: {}", std::string(status.message())));
+          return qp_setup_failed(status);
         }
         const qp::QpSolution& sol = solver_.Solve();
         times_.qp += Clock::now() - tq;

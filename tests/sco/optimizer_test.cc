@@ -426,6 +426,51 @@ TEST(TrustRegionSco, AQpThatOverflowsIsAQpFailureNotAStepToNaN) {
   EXPECT_EQ(result->x, x0);
 }
 
+// x0 + x1 <= 1, linearized the way a self-collision is: as the sum of two
+// gradients that both name x0, so its expression holds x0 twice.
+class SumWithARepeatedVariable : public ConstraintTerm {
+ public:
+  const std::string& name() const override { return name_; }
+  ConstraintType type() const override { return ConstraintType::kInequality; }
+  void Value(const VectorXd& x, std::vector<ConstraintValue>* values) override {
+    values->push_back({1.0, x[0] + x[1] - 1.0});
+  }
+  void Convexify(const VectorXd& x, std::vector<ConstraintPiece>* pieces) override {
+    AffExpr e(x[0] + x[1] - 1.0);
+    e.AddTerm(0, 0.5);
+    e.AddTerm(1, 1.0);
+    e.AddTerm(0, 0.5);
+    pieces->push_back({1.0, e});
+  }
+
+ private:
+  std::string name_ = "sum";
+};
+
+// The SCO checks the QP's size limit while it assembles the QP, before it
+// builds A (the memory that saves is measured, not tested), and counts a
+// repeated variable once, as the QP's own check on A does: the constraint's
+// hinge row holds x0, x1 and its slack, 3 * 4 / 2 = 6 terms.
+TEST(TrustRegionSco, AQpPastItsKktTermLimitIsAQpFailureThatCountsARepeatedVariableOnce) {
+  Problem problem;
+  problem.AddVariables("x", 2);
+  problem.AddSquaredCost(1.0, Var(0, 1.0, -2.0));
+  problem.AddConstraint(std::make_unique<SumWithARepeatedVariable>());
+  ScoOptions options;
+  options.qp.max_kkt_terms = 6;
+  auto result = Optimize(problem, VectorXd::Zero(2), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_NE(result->termination, Termination::kQpFailure) << result->message;
+  options.qp.max_kkt_terms = 5;
+  result = Optimize(problem, VectorXd::Zero(2), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->termination, Termination::kQpFailure);
+  EXPECT_EQ(result->message,
+            "QP setup failed: the QP's KKT matrix would be assembled from 6 terms; at most 5 "
+            "(InteriorPointSettings.max_kkt_terms)");
+  EXPECT_EQ(result->qp_solves, 0);
+}
+
 // mu0 * k^n is the largest penalty the options can reach: 10 * 10^5 = 1e6 by
 // default; one that overflows the QP subproblems is refused before a solve.
 TEST(TrustRegionSco, ValidateBoundsTheLargestPenalty) {
