@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <utility>
 
 #include <fmt/format.h>
@@ -199,77 +200,103 @@ Status Sco::BuildQp(const VectorXd& x) {
   const int m = nq + num_linear_rows_ + static_cast<int>(model_pieces_.size());
 
   // P (upper triangle suffices) and q.
-  std::vector<Triplet> triplets;
-  triplets.reserve(p_triplets_.size() + p_extra.size());
-  triplets.insert(triplets.end(), p_triplets_.begin(), p_triplets_.end());
+  std::vector<Triplet> p_upper;
+  p_upper.reserve(p_triplets_.size() + p_extra.size());
+  p_upper.insert(p_upper.end(), p_triplets_.begin(), p_triplets_.end());
   for (const Triplet& t : p_extra) {
-    if (t.row() <= t.col()) triplets.push_back(t);
+    if (t.row() <= t.col()) p_upper.push_back(t);
   }
   qp_.P.resize(nq, nq);
-  qp_.P.setFromTriplets(triplets.begin(), triplets.end());
+  qp_.P.setFromTriplets(p_upper.begin(), p_upper.end());
   qp_.q.setZero(nq);
   qp_.q.head(n_) = q_delta_ + q_extra;
 
-  // A, l, u.
-  triplets.clear();
+  // l and u; each model row's slack columns and their costs.
   qp_.l.resize(m);
   qp_.u.resize(m);
-  for (int j = 0; j < nq; ++j) triplets.emplace_back(j, j, 1.0);
   qp_.l.tail(m - n_).setZero();  // slacks >= 0 (overwritten below for other rows)
   qp_.u.tail(m - n_).setConstant(kInf);
   linear_rhs_.resize(num_linear_rows_);
   for (int k = 0; k < num_linear_rows_; ++k) {
-    const AffExpr& e = linear[k].expr;
-    const int row = nq + k;
-    for (size_t i = 0; i < e.indices.size(); ++i) {
-      triplets.emplace_back(row, e.indices[i], e.coefficients[i]);
-    }
     // a'(x + d) + b {=, <=} 0  <=>  a'd {=, <=} -(a'x + b).
-    const double rhs = -e.Value(x);
+    const double rhs = -linear[k].expr.Value(x);
+    const int row = nq + k;
     linear_rhs_[k] = rhs;
     qp_.l[row] = linear[k].type == ConstraintType::kEquality ? rhs : -kInf;
     qp_.u[row] = rhs;
   }
+  std::vector<int> first_slack(model_pieces_.size());
   int slack = n_;
-  int row = nq + num_linear_rows_;
-  for (const ModelPiece& p : model_pieces_) {
-    const AffExpr& e = *p.expr;
-    for (size_t i = 0; i < e.indices.size(); ++i) {
-      triplets.emplace_back(row, e.indices[i], e.coefficients[i]);
-    }
+  for (size_t i = 0; i < model_pieces_.size(); ++i) {
+    const ModelPiece& p = model_pieces_[i];
+    const int row = nq + num_linear_rows_ + static_cast<int>(i);
+    first_slack[i] = slack;
+    qp_.q[slack] = p.coefficient;
     if (p.kind == PieceKind::kHinge) {
       // Eq. 3: 0 <= t, a'd + b <= t  <=>  a'd - t <= -b; cost c t.
-      triplets.emplace_back(row, slack, -1.0);
-      qp_.q[slack] = p.coefficient;
       qp_.l[row] = -kInf;
-      qp_.u[row] = -e.constant;
       slack += 1;
     } else {
       // Eq. 4: 0 <= s, 0 <= t, s - t = a'd + b  <=>  a'd - s + t = -b; cost c (s + t).
-      triplets.emplace_back(row, slack, -1.0);
-      triplets.emplace_back(row, slack + 1, 1.0);
-      qp_.q[slack] = p.coefficient;
       qp_.q[slack + 1] = p.coefficient;
-      qp_.l[row] = -e.constant;
-      qp_.u[row] = -e.constant;
+      qp_.l[row] = -p.expr->constant;
       slack += 2;
     }
-    ++row;
+    qp_.u[row] = -p.expr->constant;
   }
-  // The QP's size limit, checked before A is built: its rows' triplets
-  // were added row by row, so a column counts once per row (a row may name
-  // a variable twice, as a self-collision's two links do).
-  std::vector<int> row_nonzeros(m, 0), last_row(nq, -1);
-  for (const Triplet& t : triplets) {
-    if (last_row[t.col()] == t.row()) continue;
-    last_row[t.col()] = t.row();
-    ++row_nonzeros[t.row()];
+
+  // A's entries row by row: the identity on delta and the slacks, the
+  // linear constraints' a', then each model piece's a' and its slacks.
+  auto for_each_entry = [&](int row, auto&& entry) {
+    if (row < nq) {
+      entry(row, 1.0);
+      return;
+    }
+    const AffExpr& e = row < nq + num_linear_rows_
+                           ? linear[row - nq].expr
+                           : *model_pieces_[row - nq - num_linear_rows_].expr;
+    for (size_t i = 0; i < e.indices.size(); ++i) entry(e.indices[i], e.coefficients[i]);
+    if (row < nq + num_linear_rows_) return;
+    const int piece = row - nq - num_linear_rows_;
+    entry(first_slack[piece], -1.0);
+    if (model_pieces_[piece].kind == PieceKind::kAbs) entry(first_slack[piece] + 1, 1.0);
+  };
+  // A row may name a variable twice (a self-collision's two links): it is
+  // one entry of A, their sum. A first pass counts the entries of each row
+  // and column, so that the QP's size limit refuses a QP before its A is
+  // allocated; the second fills A's columns, row by row, in order.
+  std::vector<int> last_row(nq, -1), column_begin(nq + 1, 0);
+  int64_t kkt_terms = 0;  // delta's rows (bounds set later) have one entry each
+  for (int r = 0; r < m; ++r) {
+    int count = 0;
+    for_each_entry(r, [&](int col, double) {
+      if (last_row[col] == r) return;
+      last_row[col] = r;
+      ++column_begin[col + 1];
+      ++count;
+    });
+    if (r >= n_) kkt_terms += qp::KktTermsOfRow(count, qp_.l[r], qp_.u[r]);
   }
-  int64_t kkt_terms = 0;  // the first n_ rows, delta's bounds (set later), have one entry each
-  for (int i = n_; i < m; ++i) kkt_terms += qp::KktTermsOfRow(row_nonzeros[i], qp_.l[i], qp_.u[i]);
   TRAJOPT_RETURN_IF_ERROR(qp::CheckKktTerms(kkt_terms, options_.qp));
-  qp_.A.resize(m, nq);
-  qp_.A.setFromTriplets(triplets.begin(), triplets.end());
+  std::partial_sum(column_begin.begin(), column_begin.end(), column_begin.begin());
+  qp_.A = qp::SparseMatrix(m, nq);  // frees the last convexification's A
+  std::copy(column_begin.begin(), column_begin.end(), qp_.A.outerIndexPtr());
+  qp_.A.resizeNonZeros(column_begin[nq]);
+  std::vector<int> next(column_begin.begin(), column_begin.end() - 1);  // each column's next entry
+  std::vector<int> slot(nq);  // where a column's entry of the current row is in A
+  std::fill(last_row.begin(), last_row.end(), -1);
+  for (int r = 0; r < m; ++r) {
+    for_each_entry(r, [&](int col, double value) {
+      if (last_row[col] == r) {
+        qp_.A.valuePtr()[slot[col]] += value;
+        return;
+      }
+      last_row[col] = r;
+      slot[col] = next[col]++;
+      qp_.A.innerIndexPtr()[slot[col]] = r;
+      qp_.A.valuePtr()[slot[col]] = value;
+    });
+  }
   return absl::OkStatus();
 }
 
