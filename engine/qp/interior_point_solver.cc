@@ -345,19 +345,22 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   const double dx = settings.primal_regularization, de = settings.dual_regularization;
   // K's lower triangle column by column, each column's rows collected with a
   // marker and sorted: rows i >= j where the diagonal, P, G'G or E put an
-  // entry. The G'G terms of column j are recorded as they are found, with
-  // the position of their entry in K. Rows and columns are kept indices.
+  // entry. Rows and columns are kept indices. The G'G terms of column j,
+  // in the order of their G rows, are counted per entry of K here and
+  // stored once Kp's order is known, below.
   std::vector<int> outer(size + 1, 0), inner;
   std::vector<double> base;
-  std::vector<int> mark(size, -1), position(size);
-  std::vector<Eigen::Triplet<double>> terms;  // (entry of K, G row, g_ri g_rj)
-  size_t num_terms = 0;                       // the pairs of kept coefficients of each G row
-  for (int r = 0; r < Gr.rows(); ++r) {
-    size_t k = 0;
-    for (RowMajorMatrix::InnerIterator c(Gr, r); c; ++c) k += kept_of[c.col()] >= 0;
-    num_terms += k * (k + 1) / 2;
-  }
-  terms.reserve(num_terms);
+  std::vector<int> mark(size, -1), position(size), terms_of_entry;
+  auto for_each_term = [&](int j, auto&& term) {  // (kept row i, G row, g_ri g_rj)
+    const int var = kept_vars[j];
+    for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
+      for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
+        if (c.col() >= var && kept_of[c.col()] >= 0) {
+          term(kept_of[c.col()], static_cast<int>(g.row()), g.value() * c.value());
+        }
+      }
+    }
+  };
   for (int j = 0; j < nk; ++j) {
     const int var = kept_vars[j];
     const int begin = static_cast<int>(inner.size());
@@ -370,15 +373,12 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     for (SparseMatrix::InnerIterator it(Pf, var); it; ++it) {
       if (it.row() >= var) add(kept_of[it.row()]);
     }
-    for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
-      for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
-        if (c.col() >= var && kept_of[c.col()] >= 0) add(kept_of[c.col()]);
-      }
-    }
+    for_each_term(j, [&](int i, int, double) { add(i); });
     for (SparseMatrix::InnerIterator it(E, var); it; ++it) add(nk + static_cast<int>(it.row()));
     std::sort(inner.begin() + begin, inner.end());
     for (int k = begin; k < static_cast<int>(inner.size()); ++k) position[inner[k]] = k;
     base.resize(inner.size(), 0.0);
+    terms_of_entry.resize(inner.size(), 0);
     base[position[j]] += dx;
     for (SparseMatrix::InnerIterator it(Pf, var); it; ++it) {
       if (it.row() >= var) base[position[kept_of[it.row()]]] += it.value();
@@ -386,17 +386,13 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     for (SparseMatrix::InnerIterator it(E, var); it; ++it) {
       base[position[nk + it.row()]] += it.value();
     }
-    for (SparseMatrix::InnerIterator g(G, var); g; ++g) {
-      for (RowMajorMatrix::InnerIterator c(Gr, g.row()); c; ++c) {
-        if (c.col() < var || kept_of[c.col()] < 0) continue;
-        terms.emplace_back(position[kept_of[c.col()]], g.row(), g.value() * c.value());
-      }
-    }
+    for_each_term(j, [&](int i, int, double) { ++terms_of_entry[position[i]]; });
     outer[j + 1] = static_cast<int>(inner.size());
   }
   for (int j = nk; j < size; ++j) {  // the equality duals: -de on the diagonal
     inner.push_back(j);
     base.push_back(-de);
+    terms_of_entry.push_back(0);
     outer[j + 1] = static_cast<int>(inner.size());
   }
   const Eigen::Map<const SparseMatrix> K(size, size, static_cast<int>(inner.size()), outer.data(),
@@ -434,18 +430,22 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
   kp_base.resize(Kp.nonZeros());
   for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = base[k];
-  // The terms by their entry of Kp, by a stable counting sort: each entry's
-  // terms stay in the order of their G rows, as a compressed row requires.
+  // The terms, each in the row of kkt_terms of its entry of Kp. They are
+  // generated again column by column; an entry's terms keep the order of
+  // their G rows, as a compressed row requires.
   kkt_terms.resize(Kp.nonZeros(), G.rows());
-  kkt_terms.resizeNonZeros(static_cast<Eigen::Index>(terms.size()));
   int* term_begin = kkt_terms.outerIndexPtr();
-  for (const auto& t : terms) ++term_begin[to_kp[t.row()] + 1];
+  for (int k = 0; k < K.nonZeros(); ++k) term_begin[to_kp[k] + 1] = terms_of_entry[k];
   std::partial_sum(term_begin, term_begin + Kp.nonZeros() + 1, term_begin);
+  kkt_terms.resizeNonZeros(term_begin[Kp.nonZeros()]);
   std::vector<int> next(term_begin, term_begin + Kp.nonZeros());
-  for (const auto& t : terms) {
-    const int k = next[to_kp[t.row()]]++;
-    kkt_terms.innerIndexPtr()[k] = t.col();
-    kkt_terms.valuePtr()[k] = t.value();
+  for (int j = 0; j < nk; ++j) {
+    for (int k = outer[j]; k < outer[j + 1]; ++k) position[inner[k]] = k;
+    for_each_term(j, [&](int i, int g_row, double coef) {
+      const int slot = next[to_kp[position[i]]]++;
+      kkt_terms.innerIndexPtr()[slot] = g_row;
+      kkt_terms.valuePtr()[slot] = coef;
+    });
   }
   ldlt.analyzePattern(Kp);
 }

@@ -81,7 +81,7 @@ struct InteriorPointSettings {
   double restart_mu_fraction = 3e-4;
   // The most terms g_ri g_rj (the pairs of coefficients of one inequality
   // row, counted once per finite side) the KKT matrix may be assembled from,
-  // 16 bytes each: Setup refuses a larger problem (RESOURCE_EXHAUSTED /
+  // 12 bytes each: Setup refuses a larger problem (RESOURCE_EXHAUSTED /
   // QP_TOO_LARGE) before allocating. Dense rows make it grow as their length
   // squared: a 99-joint arm's 200-step plan, whose swept self-collision rows
   // have ~200 coefficients each, took a server to 16 GB.
