@@ -10,6 +10,8 @@
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 
+#include "engine/qp/band_ldlt.h"
+
 namespace trajopt::qp {
 namespace {
 
@@ -53,6 +55,7 @@ Status Validate(const InteriorPointSettings& s) {
   if (!(s.restart_mu_fraction >= 0 && s.restart_mu_fraction < 1)) {
     return bad("restart_mu_fraction", s.restart_mu_fraction, "in [0, 1)");
   }
+  if (!(s.max_band_fill >= 0)) return bad("max_band_fill", s.max_band_fill, ">= 0");
   if (s.max_kkt_terms < 1)
     return bad("max_kkt_terms", static_cast<double>(s.max_kkt_terms), ">= 1");
   return absl::OkStatus();
@@ -150,23 +153,30 @@ struct InteriorPointSolver::Impl {
 
   // K = [P + G'WG + dx I, E'; E, -de I] over the kept variables keeps one
   // sparsity pattern while the row kinds do not change (every trust-region
-  // step). It is stored already permuted by its AMD ordering (Kp = perm K
-  // perm', upper triangle), which is computed once per pattern: Eigen's LDL'
-  // then factorizes Kp in place instead of permuting a copy of K at every
-  // Newton step. Its values are base + sum_r w_r * (g_ri g_rj): one sparse
-  // product of the weights with the terms g_ri g_rj, gathered by the entry
-  // of Kp they land in.
+  // step). It is stored already permuted, in the order it is factorized in,
+  // chosen once per pattern (see max_band_fill): as a band matrix in its
+  // natural order (kept variables in order, each E row after the last
+  // variable it names), or as Kp = perm K perm' (upper triangle) in AMD
+  // order, which Eigen's LDL' factorizes in place instead of permuting a copy
+  // of K at every Newton step. Its values are base + sum_r w_r * (g_ri g_rj):
+  // one sparse product of the weights with the terms g_ri g_rj, gathered by
+  // the entry of the stored matrix they land in.
+  bool use_band = false;
+  BandLdlt band;
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
-  std::vector<int> kkt_position;  // where row k of K (kept variables, then E rows) is in Kp
+  // Where row k of K (kept variables, then E rows) is in the stored order.
+  std::vector<int> kkt_position;
   // Each eliminated variable's G row over the kept variables, as positions
   // in Kp and coefficients (CSR; an empty range for a bounds-only one).
   std::vector<int> elim_begin, elim_position;
   std::vector<double> elim_value;
   VectorXd elim_inv_d, elim_ratio;  // 1 / d_j and c_j / d_j, c_j = w_r g_rj, of the current weights
-  VectorXd kkt_work;                // KktSolve's right-hand side, in Kp's order
+  VectorXd kkt_work;                // KktSolve's right-hand side, in the stored order
   SparseMatrix Kp;
-  VectorXd kp_base;          // P, the regularizations and E
-  RowMajorMatrix kkt_terms;  // (entry of Kp, G row): the sum of its terms g_ri g_rj
+  // By stored value (band.values() or Kp's): P, the regularizations and E,
+  // and the terms g_ri g_rj summed into it, by G row.
+  VectorXd kp_base;
+  RowMajorMatrix kkt_terms;
 
   // Splits the rows of l <= Ax <= u into E and G for the current bounds;
   // rebuilds E, G and the KKT pattern only when the row kinds changed.
@@ -179,6 +189,9 @@ struct InteriorPointSolver::Impl {
   void Recover(const Point& p);
   void ChooseEliminated();
   void BuildKktPattern();
+  // Where each row of K (kept variables, then E rows) is in K's natural
+  // order: kept variables in order, each E row after the last one it names.
+  std::vector<int> NaturalOrder() const;
   // Factorizes K for the weights w = z / s; false when LDL' fails.
   bool Factorize(const VectorXd& w);
   // Solves K v = rhs (v and rhs over all variables and the equality duals).
@@ -398,13 +411,46 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
   const Eigen::Map<const SparseMatrix> K(size, size, static_cast<int>(inner.size()), outer.data(),
                                          inner.data(), base.data());
 
-  // The AMD ordering, and where each entry of K lands in Kp: permute a copy
-  // of K whose values are the entries' own indices (exact in a double).
-  const SparseMatrix full = K.selfadjointView<Eigen::Lower>();
-  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse;
-  Eigen::AMDOrdering<int>()(full, inverse);
-  const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = inverse.inverse();
-  kkt_position.assign(perm.indices().data(), perm.indices().data() + size);
+  // The stored order, and where each entry of K lands in it (to_kp).
+  const std::vector<int> natural = NaturalOrder();
+  int half_bandwidth = 0;
+  for (int j = 0; j < size; ++j) {
+    for (int k = outer[j]; k < outer[j + 1]; ++k) {
+      half_bandwidth = std::max(half_bandwidth, std::abs(natural[inner[k]] - natural[j]));
+    }
+  }
+  use_band = static_cast<double>(half_bandwidth + 1) * size <=
+             settings.max_band_fill * static_cast<double>(K.nonZeros());
+  std::vector<int> to_kp(K.nonZeros());
+  if (use_band) {
+    kkt_position = natural;
+    band.Resize(size, half_bandwidth);
+    for (int j = 0; j < size; ++j) {
+      for (int k = outer[j]; k < outer[j + 1]; ++k) {
+        const int row = natural[inner[k]], column = natural[j];
+        to_kp[k] = static_cast<int>(band.Position(std::max(row, column), std::min(row, column)));
+      }
+    }
+    Kp.resize(0, 0);
+  } else {
+    // The AMD ordering, and where each entry of K lands in Kp: permute a
+    // copy of K whose values are the entries' own indices (exact in a double).
+    const SparseMatrix full = K.selfadjointView<Eigen::Lower>();
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> inverse;
+    Eigen::AMDOrdering<int>()(full, inverse);
+    const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = inverse.inverse();
+    kkt_position.assign(perm.indices().data(), perm.indices().data() + size);
+    SparseMatrix tags = K;
+    for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
+    SparseMatrix permuted(size, size);
+    permuted.selfadjointView<Eigen::Upper>() = tags.selfadjointView<Eigen::Lower>().twistedBy(perm);
+    // The permutation leaves each column's entries unsorted; transposing
+    // twice sorts them, as Eigen's sparse products expect.
+    Kp = SparseMatrix(permuted.transpose()).transpose();
+    for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
+    ldlt.analyzePattern(Kp);
+  }
+  const int num_values = static_cast<int>(use_band ? band.num_values() : Kp.nonZeros());
   elim_begin.assign(1, 0);
   elim_position.clear();
   elim_value.clear();
@@ -419,26 +465,18 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     elim_begin.push_back(static_cast<int>(elim_position.size()));
   }
   kkt_work.resize(size);
-  SparseMatrix tags = K;
-  for (int k = 0; k < tags.nonZeros(); ++k) tags.valuePtr()[k] = k;
-  SparseMatrix permuted(size, size);
-  permuted.selfadjointView<Eigen::Upper>() = tags.selfadjointView<Eigen::Lower>().twistedBy(perm);
-  // The permutation leaves each column's entries unsorted; transposing
-  // twice sorts them, as Eigen's sparse products expect.
-  Kp = SparseMatrix(permuted.transpose()).transpose();
-  std::vector<int> to_kp(K.nonZeros());
-  for (int k = 0; k < Kp.nonZeros(); ++k) to_kp[static_cast<int>(Kp.valuePtr()[k])] = k;
-  kp_base.resize(Kp.nonZeros());
+  kp_base = VectorXd::Zero(num_values);
   for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = base[k];
-  // The terms, each in the row of kkt_terms of its entry of Kp. They are
+  // The terms, each in the row of kkt_terms of its stored entry. They are
   // generated again column by column; an entry's terms keep the order of
   // their G rows, as a compressed row requires.
-  kkt_terms.resize(Kp.nonZeros(), G.rows());
+  kkt_terms.resize(num_values, G.rows());
   int* term_begin = kkt_terms.outerIndexPtr();
+  std::fill(term_begin, term_begin + num_values + 1, 0);
   for (int k = 0; k < K.nonZeros(); ++k) term_begin[to_kp[k] + 1] = terms_of_entry[k];
-  std::partial_sum(term_begin, term_begin + Kp.nonZeros() + 1, term_begin);
-  kkt_terms.resizeNonZeros(term_begin[Kp.nonZeros()]);
-  std::vector<int> next(term_begin, term_begin + Kp.nonZeros());
+  std::partial_sum(term_begin, term_begin + num_values + 1, term_begin);
+  kkt_terms.resizeNonZeros(term_begin[num_values]);
+  std::vector<int> next(term_begin, term_begin + num_values);
   for (int j = 0; j < nk; ++j) {
     for (int k = outer[j]; k < outer[j + 1]; ++k) position[inner[k]] = k;
     for_each_term(j, [&](int i, int g_row, double coef) {
@@ -447,7 +485,28 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
       kkt_terms.valuePtr()[slot] = coef;
     });
   }
-  ldlt.analyzePattern(Kp);
+}
+
+std::vector<int> InteriorPointSolver::Impl::NaturalOrder() const {
+  const int nk = static_cast<int>(kept_vars.size());
+  const int me = static_cast<int>(E.rows());
+  // Sort keys: 2 j for kept variable j, 2 j + 1 for an E row whose last
+  // kept variable is j (-1 for one that names none).
+  std::vector<int> key(nk + me);
+  for (int j = 0; j < nk; ++j) key[j] = 2 * j;
+  for (int r = 0; r < me; ++r) {
+    int last = -1;
+    for (RowMajorMatrix::InnerIterator it(Er, r); it; ++it) {
+      last = std::max(last, kept_of[it.col()]);
+    }
+    key[nk + r] = 2 * last + 1;
+  }
+  std::vector<int> by_key(nk + me);
+  std::iota(by_key.begin(), by_key.end(), 0);
+  std::stable_sort(by_key.begin(), by_key.end(), [&](int a, int b) { return key[a] < key[b]; });
+  std::vector<int> position(nk + me);
+  for (int k = 0; k < nk + me; ++k) position[by_key[k]] = k;
+  return position;
 }
 
 bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
@@ -463,7 +522,9 @@ bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
     elim_ratio[i] = c / d;
     if (e.row >= 0) row_weight[e.row] -= c * elim_ratio[i];
   }
-  Eigen::Map<VectorXd>(Kp.valuePtr(), Kp.nonZeros()).noalias() = kp_base + kkt_terms * row_weight;
+  Eigen::Map<VectorXd>(use_band ? band.values() : Kp.valuePtr(), kp_base.size()).noalias() =
+      kp_base + kkt_terms * row_weight;
+  if (use_band) return band.Factorize();
   ldlt.factorize(Kp);
   return ldlt.info() == Eigen::Success;
 }
@@ -480,9 +541,13 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
       work[elim_position[p]] -= f * elim_value[p];
     }
   }
-  ldlt.matrixL().solveInPlace(work);
-  work.array() /= ldlt.vectorD().array();
-  ldlt.matrixU().solveInPlace(work);
+  if (use_band) {
+    band.Solve(work.data());
+  } else {
+    ldlt.matrixL().solveInPlace(work);
+    work.array() /= ldlt.vectorD().array();
+    ldlt.matrixU().solveInPlace(work);
+  }
   v->resize(rhs.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];

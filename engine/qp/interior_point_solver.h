@@ -15,8 +15,9 @@
 // residual per iteration; an OSQP-style ADMM measured here did not converge
 // in 10,000 iterations on a 7-joint, 11-step trajectory QP. An interior-point
 // method converges in 10-30 Newton steps whatever the cost scale, each one
-// sparse LDL' factorization (Eigen SimplicialLDLT) of the block-banded
-// reduced KKT system, and its answers are accurate to ~1e-9, which the SCO
+// LDL' factorization of the block-banded reduced KKT system (a band LDL'
+// when its natural order is banded, as a trajectory's is, else Eigen's
+// SimplicialLDLT), and its answers are accurate to ~1e-9, which the SCO
 // merit ratio test needs.
 //
 // Form solved (rows of l <= Ax <= u split by kind):
@@ -27,14 +28,13 @@
 // Newton system per step, reduced to x and the equality duals:
 //   [P + G' (Z/S) G + dx I    E'  ] [dx]   [-r_d - G'((Z/S) r_i - r_c/S)]
 //   [E                      -de I ] [dy] = [-r_e                        ]
-// The sparsity pattern and its AMD ordering are computed when the row kinds
-// change (Setup, or bounds that turn a row into an equality); every Newton
-// step refactorizes. The cold start is CVXOPT's, which puts the duals at the
-// scale of the costs: on trajectory QPs 12-17 Newton steps, where unit duals
-// took 41. After UpdateBounds the solve restarts from a still well-centred
-// iterate of the last cold solve (Gondzio and Grothey's warm start for
-// interior-point re-optimization): on trajectory QPs whose trust region is
-// halved or doubled, 8-9 Newton steps instead of 12-13.
+// The sparsity pattern and the order K is factorized in (see max_band_fill)
+// are computed when the row kinds change (Setup, or bounds that turn a row
+// into an equality); every Newton step refactorizes. The cold start is CVXOPT's, which puts the
+// duals at the scale of the costs: on trajectory QPs 12-17 Newton steps, where unit duals took 41.
+// After UpdateBounds the solve restarts from a still well-centred iterate of the last cold solve
+// (Gondzio and Grothey's warm start for interior-point re-optimization): on trajectory QPs whose
+// trust region is halved or doubled, 8-9 Newton steps instead of 12-13.
 //
 // Not thread safe; one solver per worker.
 
@@ -79,6 +79,14 @@ struct InteriorPointSettings {
   // iterate (which saved at most 2 of 12 Newton steps). A restart that ends
   // unsolved is followed by a cold solve. 0 solves every time from cold.
   double restart_mu_fraction = 3e-4;
+  // K is factorized as a band matrix in its natural order (variables in
+  // order, each equality row after the last variable it names) when that
+  // band holds at most this many times K's entries (its lower triangle),
+  // else by Eigen's sparse LDL' in AMD order. A trajectory QP's K is block
+  // tridiagonal over its time steps: its band holds 1.6 times its entries
+  // on the T = 11 benchmark QP, and the band LDL' makes a Newton step about
+  // 15% faster there. 0: always the sparse LDL'.
+  double max_band_fill = 4.0;
   // The most terms g_ri g_rj (the pairs of coefficients of one inequality
   // row, counted once per finite side) the KKT matrix may be assembled from,
   // 12 bytes each: Setup refuses a larger problem (RESOURCE_EXHAUSTED /

@@ -148,16 +148,33 @@ TEST(InteriorPointSolver, ReadsOnlyTheUpperTriangleOfP) {
   EXPECT_NEAR((a->x - b->x).norm(), 0.0, 1e-12);
 }
 
+// Settings that make the solver factorize K with each of its two LDL's
+// (see InteriorPointSettings::max_band_fill): the zoo runs with both.
+struct Factorization {
+  const char* name;
+  double max_band_fill;
+};
+constexpr Factorization kFactorizations[] = {{"sparse LDL'", 0.0}, {"band LDL'", INFINITY}};
+
+InteriorPointSettings WithFactorization(const Factorization& f) {
+  InteriorPointSettings settings;
+  settings.max_band_fill = f.max_band_fill;
+  return settings;
+}
+
 class RandomQpZoo : public ::testing::TestWithParam<int> {};
 
 TEST_P(RandomQpZoo, MatchesIpoptOnRandomSparseConvexQps) {
-  for (bool singular : {false, true}) {
-    SCOPED_TRACE(singular ? "rank-deficient P" : "full-rank P");
-    const QpProblem qp = RandomQp(static_cast<std::uint32_t>(GetParam()), singular);
-    auto sol = SolveQp(qp);
-    ASSERT_TRUE(sol.ok()) << sol.status();
-    ExpectMatchesIpopt(qp, *sol);
-    ExpectKktSatisfied(qp, *sol, 1e-6);
+  for (const Factorization& f : kFactorizations) {
+    for (bool singular : {false, true}) {
+      SCOPED_TRACE(::testing::Message()
+                   << f.name << (singular ? ", rank-deficient P" : ", full-rank P"));
+      const QpProblem qp = RandomQp(static_cast<std::uint32_t>(GetParam()), singular);
+      auto sol = SolveQp(qp, WithFactorization(f));
+      ASSERT_TRUE(sol.ok()) << sol.status();
+      ExpectMatchesIpopt(qp, *sol);
+      ExpectKktSatisfied(qp, *sol, 1e-6);
+    }
   }
 }
 
@@ -250,10 +267,13 @@ TEST_P(TrajectoryQpZoo, MatchesIpoptOnBandedTrajectoryShapedQps) {
   testing::TrajectoryQpShape shape;
   shape.steps = GetParam();
   const QpProblem qp = testing::MakeTrajectoryQp(shape);
-  auto sol = SolveQp(qp);
-  ASSERT_TRUE(sol.ok());
-  ExpectMatchesIpopt(qp, *sol);
-  ExpectKktSatisfied(qp, *sol, 1e-6);
+  for (const Factorization& f : kFactorizations) {
+    SCOPED_TRACE(f.name);
+    auto sol = SolveQp(qp, WithFactorization(f));
+    ASSERT_TRUE(sol.ok());
+    ExpectMatchesIpopt(qp, *sol);
+    ExpectKktSatisfied(qp, *sol, 1e-6);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Steps, TrajectoryQpZoo, ::testing::Values(11, 21, 41));
@@ -262,26 +282,28 @@ INSTANTIATE_TEST_SUITE_P(Steps, TrajectoryQpZoo, ::testing::Values(11, 21, 41));
 // rejected trust-region step, and looser, like an accepted one. Each update
 // (restarted from the first solve) matches a fresh solver and Ipopt.
 TEST(InteriorPointSolver, BoundUpdatesMatchAFreshSolve) {
-  for (std::uint32_t seed : {3u, 5u, 8u}) {
-    for (bool singular_p : {false, true}) {
-      const QpProblem original = RandomQp(seed, singular_p);
-      InteriorPointSolver solver;
-      ASSERT_TRUE(solver.Setup(original).ok());
-      ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
-      for (double factor : {0.3, 0.8, 1.7}) {
-        SCOPED_TRACE(::testing::Message()
-                     << "seed " << seed << " singular " << singular_p << " factor " << factor);
-        QpProblem qp = original;
-        qp.l *= factor;
-        qp.u *= factor;
-        ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
-        const QpSolution warm = solver.Solve();
-        auto fresh = SolveQp(qp);
-        ASSERT_TRUE(fresh.ok());
-        ASSERT_EQ(warm.status, QpStatus::kSolved);
-        EXPECT_NEAR(warm.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
-        ExpectKktSatisfied(qp, warm, 1e-6);
-        ExpectMatchesIpopt(qp, warm);
+  for (const Factorization& f : kFactorizations) {
+    for (std::uint32_t seed : {3u, 5u, 8u}) {
+      for (bool singular_p : {false, true}) {
+        const QpProblem original = RandomQp(seed, singular_p);
+        InteriorPointSolver solver;
+        ASSERT_TRUE(solver.Setup(original, WithFactorization(f)).ok());
+        ASSERT_EQ(solver.Solve().status, QpStatus::kSolved);
+        for (double factor : {0.3, 0.8, 1.7}) {
+          SCOPED_TRACE(::testing::Message() << f.name << ", seed " << seed << " singular "
+                                            << singular_p << " factor " << factor);
+          QpProblem qp = original;
+          qp.l *= factor;
+          qp.u *= factor;
+          ASSERT_TRUE(solver.UpdateBounds(qp.l, qp.u).ok());
+          const QpSolution warm = solver.Solve();
+          auto fresh = SolveQp(qp, WithFactorization(f));
+          ASSERT_TRUE(fresh.ok());
+          ASSERT_EQ(warm.status, QpStatus::kSolved);
+          EXPECT_NEAR(warm.objective, fresh->objective, 1e-7 * (1.0 + std::abs(fresh->objective)));
+          ExpectKktSatisfied(qp, warm, 1e-6);
+          ExpectMatchesIpopt(qp, warm);
+        }
       }
     }
   }
@@ -503,6 +525,10 @@ TEST(InteriorPointSolver, ValidateNamesTheBadSettingsField) {
   settings.restart_mu_fraction = 1;
   EXPECT_EQ(Validate(settings).message(),
             "InteriorPointSettings.restart_mu_fraction = 1; must be in [0, 1)");
+  settings = {};
+  settings.max_band_fill = NAN;
+  EXPECT_EQ(Validate(settings).message(),
+            "InteriorPointSettings.max_band_fill = nan; must be >= 0");
 }
 
 TEST(InteriorPointSolver, SetupRejectsBoundsThatAreNotAnInterval) {
