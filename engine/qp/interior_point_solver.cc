@@ -599,12 +599,14 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
   // The step's vectors, allocated once per call.
   VectorXd Px(nf), Gx(mi), Gtz(nf), Ety(nf), r_d(nf), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
-  VectorXd base(nf), c_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi), ds(mi);
+  VectorXd base(nf), c_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi), ds(mi), Gdx(mi);
+  // G x is carried along with x (G x + a G dx, G dx from the direction);
+  // the rounding this adds is ~1e-16 of |G x| per step.
+  Gx.noalias() = Gr * x;
   for (int k = 0;; ++k) {
     Px.noalias() = Pf.transpose() * x;
     Gtz.noalias() = G.transpose() * z;
     Ety.noalias() = E.transpose() * y;
-    Gx.noalias() = Gr * x;
     r_d = Px + qf + Ety + Gtz;
     r_e.noalias() = Er * x;
     r_e -= b;
@@ -667,11 +669,10 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
       if (corrector) rhs.head(nf).noalias() += G.transpose() * c_over_s;
       rhs.tail(me) = -r_e;
       KktSolve(rhs, &v);
-      ds.noalias() = Gr * v.head(nf);
-      ds += r_i;
-      dz = w.cwiseProduct(ds) - z;
+      Gdx.noalias() = Gr * v.head(nf);
+      ds = -(r_i + Gdx);
+      dz = -w.cwiseProduct(ds) - z;
       if (corrector) dz -= c_over_s;
-      ds = -ds;
     };
     // Predictor (affine scaling), then Mehrotra's centring corrector with
     // c = ds dz - sigma mu.
@@ -687,6 +688,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     const double a =
         std::min(1.0, st.step_to_boundary * std::min(MaxStep(inv_s, ds), MaxStep(inv_z, dz)));
     x += a * v.head(nf);
+    Gx += a * Gdx;
     y += a * v.tail(me);
     z += a * dz;
     s += a * ds;
