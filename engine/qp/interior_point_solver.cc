@@ -171,7 +171,9 @@ struct InteriorPointSolver::Impl {
   std::vector<int> elim_begin, elim_position;
   std::vector<double> elim_value;
   VectorXd elim_inv_d, elim_ratio;  // 1 / d_j and c_j / d_j, c_j = w_r g_rj, of the current weights
-  VectorXd kkt_work;                // KktSolve's right-hand side, in the stored order
+  // KktSolve's work: the right-hand side in the stored order, the
+  // eliminated variables' right-hand sides, and y with their couplings.
+  VectorXd kkt_work, elim_rhs, kkt_y;
   SparseMatrix Kp;
   // By stored value (band.values() or Kp's): P, the regularizations and E,
   // and the terms g_ri g_rj summed into it, by G row.
@@ -194,8 +196,10 @@ struct InteriorPointSolver::Impl {
   std::vector<int> NaturalOrder() const;
   // Factorizes K for the weights w = z / s; false when LDL' fails.
   bool Factorize(const VectorXd& w);
-  // Solves K v = rhs (v and rhs over all variables and the equality duals).
-  void KktSolve(const VectorXd& rhs, VectorXd* v);
+  // Solves the Newton system for the right-hand side a - [G'y; 0] (a over
+  // the free variables, then the equality rows; y over the G rows) into v,
+  // and forms G v (over the free variables of v) into Gv.
+  void KktSolve(const VectorXd& a, const VectorXd& y, VectorXd* v, VectorXd* Gv);
   // CVXOPT's starting point; false when its factorization fails.
   bool ColdStart(Point* p);
   // Newton steps from `p` to the tolerances (or a certificate, or the
@@ -529,18 +533,32 @@ bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
   return ldlt.info() == Eigen::Success;
 }
 
-void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
+void InteriorPointSolver::Impl::KktSolve(const VectorXd& a, const VectorXd& y, VectorXd* v,
+                                         VectorXd* Gv) {
   const int nk = static_cast<int>(kept_vars.size());
   const int size = static_cast<int>(kkt_position.size());
-  VectorXd& work = kkt_work;
-  for (int k = 0; k < nk; ++k) work[kkt_position[k]] = rhs[kept_vars[k]];
-  for (int k = nk; k < size; ++k) work[kkt_position[k]] = rhs[nf + k - nk];
+  // An eliminated variable j's right-hand side is r_j = a_j - g_j'y. Its
+  // Schur complement takes c_j / d_j r_j times its row's kept coefficients
+  // from the kept right-hand side: as if y's entry of its row grew by
+  // c_j / d_j r_j. So the kept variables' right-hand side is one product
+  // with G's columns, a_k - g_k'(y + those couplings).
+  auto column_dot = [&](int var, const VectorXd& u) {  // g_var'u
+    double sum = 0;
+    for (SparseMatrix::InnerIterator g(G, var); g; ++g) sum += g.value() * u[g.row()];
+    return sum;
+  };
+  kkt_y = y;
+  elim_rhs.resize(static_cast<Eigen::Index>(eliminated.size()));
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    const double f = elim_ratio[i] * rhs[eliminated[i].var];
-    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
-      work[elim_position[p]] -= f * elim_value[p];
-    }
+    const Eliminated& e = eliminated[i];
+    elim_rhs[i] = a[e.var] - column_dot(e.var, y);
+    if (e.row >= 0) kkt_y[e.row] += elim_ratio[i] * elim_rhs[i];
   }
+  VectorXd& work = kkt_work;
+  for (int k = 0; k < nk; ++k) {
+    work[kkt_position[k]] = a[kept_vars[k]] - column_dot(kept_vars[k], kkt_y);
+  }
+  for (int k = nk; k < size; ++k) work[kkt_position[k]] = a[nf + k - nk];
   if (use_band) {
     band.Solve(work.data());
   } else {
@@ -548,16 +566,19 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& rhs, VectorXd* v) {
     work.array() /= ldlt.vectorD().array();
     ldlt.matrixU().solveInPlace(work);
   }
-  v->resize(rhs.size());
+  v->setZero(a.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
+  // G v over the kept variables holds each eliminated variable's coupling
+  // (its row's entry); their own columns are added once they are known.
+  Gv->noalias() = Gr * v->head(nf);
   for (size_t i = 0; i < eliminated.size(); ++i) {
-    double coupling = 0;
-    for (int p = elim_begin[i]; p < elim_begin[i + 1]; ++p) {
-      coupling += elim_value[p] * work[elim_position[p]];
-    }
-    const int var = eliminated[i].var;
-    (*v)[var] = rhs[var] * elim_inv_d[i] - elim_ratio[i] * coupling;
+    const Eliminated& e = eliminated[i];
+    const double coupling = e.row >= 0 ? (*Gv)[e.row] : 0.0;
+    (*v)[e.var] = elim_rhs[i] * elim_inv_d[i] - elim_ratio[i] * coupling;
+  }
+  for (const Eliminated& e : eliminated) {
+    for (SparseMatrix::InnerIterator g(G, e.var); g; ++g) (*Gv)[g.row()] += g.value() * (*v)[e.var];
   }
 }
 
@@ -570,14 +591,14 @@ bool InteriorPointSolver::Impl::ColdStart(Point* p) {
   // positive orthant when it is not strictly inside.
   const int me = static_cast<int>(E.rows());
   if (!Factorize(VectorXd::Ones(G.rows()))) return false;
-  VectorXd rhs(nf + me);
-  rhs.head(nf) = -qf + G.transpose() * h;
-  rhs.tail(me) = b;
-  VectorXd v;
-  KktSolve(rhs, &v);
+  VectorXd a(nf + me);
+  a.head(nf) = -qf;
+  a.tail(me) = b;
+  VectorXd v, Gx;
+  KktSolve(a, -h, &v, &Gx);
   p->x = v.head(nf);
   p->y = v.tail(me);
-  p->z = Gr * p->x - h;
+  p->z = Gx - h;
   p->s = -p->z;
   auto shift_inside = [](VectorXd* v) {
     if (v->size() == 0) return;
@@ -599,7 +620,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
   // The step's vectors, allocated once per call.
   VectorXd Px(nf), Gx(mi), Gtz(nf), Ety(nf), r_d(nf), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
-  VectorXd base(nf), c_over_s(mi), scratch(mi), rhs(nf + me), v(nf + me), dz(mi), ds(mi), Gdx(mi);
+  VectorXd a(nf + me), c_over_s(mi), wr(mi), scratch(mi), v(nf + me), dz(mi), ds(mi), Gdx(mi);
   // G x is carried along with x (G x + a G dx, G dx from the direction);
   // the rounding this adds is ~1e-16 of |G x| per step.
   Gx.noalias() = Gr * x;
@@ -658,18 +679,15 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     if (!Factorize(w)) return QpStatus::kIterationLimit;
     // The direction for the complementarity target s z + c: dx, dy in v,
     // ds = -(r_i + G dx) and dz = W (r_i + G dx) - z - c / s. The
-    // right-hand side -r_d - G'(W r_i - z - c / s) is base + G'(c / s),
-    // where base = -r_d - G'W r_i + G'z is the same for the predictor
-    // (c = 0) and the corrector.
-    scratch = w.cwiseProduct(r_i);
-    base.noalias() = G.transpose() * scratch;
-    base = Gtz - r_d - base;
+    // right-hand side -r_d - G'(W r_i - z - c / s) is a - G'(W r_i - c / s),
+    // where a = G'z - r_d (and -r_e for the equality rows) is the same for
+    // the predictor (c = 0) and the corrector.
+    a.head(nf) = Gtz - r_d;
+    a.tail(me) = -r_e;
+    wr = w.cwiseProduct(r_i);
     auto direction = [&](bool corrector) {
-      rhs.head(nf) = base;
-      if (corrector) rhs.head(nf).noalias() += G.transpose() * c_over_s;
-      rhs.tail(me) = -r_e;
-      KktSolve(rhs, &v);
-      Gdx.noalias() = Gr * v.head(nf);
+      if (corrector) scratch = wr - c_over_s;
+      KktSolve(a, corrector ? scratch : wr, &v, &Gdx);
       ds = -(r_i + Gdx);
       dz = -w.cwiseProduct(ds) - z;
       if (corrector) dz -= c_over_s;
