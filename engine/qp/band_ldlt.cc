@@ -34,21 +34,25 @@ bool BandLdlt::Factorize() {
 
 void BandLdlt::Solve(double* x) const {
   const int b = half_bandwidth_;
-  // L y = x, column by column.
-  for (int j = 0; j < size_; ++j) {
-    const double* column = values_.data() + Position(j, j);
-    const double x_j = x[j];
-    const int length = std::min(b, size_ - 1 - j);
-    for (int r = 1; r <= length; ++r) x[j + r] -= column[r] * x_j;
+  const double* v = values_.data();
+  // Each x_j is a dot product with the x_i just found, summed from the
+  // farthest one in: x_j then waits on its neighbour's multiply and
+  // subtract only, where updating the entries below after each x_j would
+  // chain a store and a load per entry.
+  // L y = x, by rows of L (entries b apart in values(): L(j, j - r) is at
+  // Position(j, j) - r b).
+  for (int j = 1; j < size_; ++j) {
+    const double* row = v + Position(j, j);
+    double sum = x[j];
+    for (int r = std::min(b, j); r >= 1; --r) sum -= row[-r * b] * x[j - r];
+    x[j] = sum;
   }
-  for (int j = 0; j < size_; ++j) x[j] *= values_[Position(j, j)];
-  // L' x = y, column by column of L' (row k of L, entries b apart in
-  // values()): each x_k, once final, is removed from the rows above it.
-  for (int k = size_ - 1; k > 0; --k) {
-    const double x_k = x[k];
-    const double* row = values_.data() + Position(k, k);  // row[-r * b] = L(k, k - r)
-    const int length = std::min(b, k);
-    for (int r = 1; r <= length; ++r) x[k - r] -= row[-r * b] * x_k;
+  // L' x = D^-1 y, by columns of L.
+  for (int j = size_ - 1; j >= 0; --j) {
+    const double* column = v + Position(j, j);
+    double sum = x[j] * column[0];
+    for (int r = std::min(b, size_ - 1 - j); r >= 1; --r) sum -= column[r] * x[j + r];
+    x[j] = sum;
   }
 }
 
