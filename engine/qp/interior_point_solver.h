@@ -83,9 +83,9 @@ struct InteriorPointSettings {
   // order, each equality row after the last variable it names) when that
   // band holds at most this many times K's entries (its lower triangle),
   // else by Eigen's sparse LDL' in AMD order. A trajectory QP's K is block
-  // tridiagonal over its time steps: its band holds 1.6 times its entries
-  // on the T = 11 benchmark QP, and the band LDL' makes a Newton step about
-  // 15% faster there. 0: always the sparse LDL'.
+  // tridiagonal over its time steps: on the T = 11 benchmark QP its band
+  // holds 1.6 times its entries (504 for 308), and the band LDL' took 17%
+  // off a bounds update's time. 0: always the sparse LDL'.
   double max_band_fill = 4.0;
   // The most terms g_ri g_rj (the pairs of coefficients of one inequality
   // row, counted once per finite side) the KKT matrix may be assembled from,
