@@ -184,10 +184,6 @@ struct InteriorPointSolver::Impl {
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
   // Where row k of K (kept variables, then E rows) is in the stored order.
   std::vector<int> kkt_position;
-  // Each eliminated variable's G row over the kept variables, as positions
-  // in Kp and coefficients (CSR; an empty range for a bounds-only one).
-  std::vector<int> elim_begin, elim_position;
-  std::vector<double> elim_value;
   VectorXd elim_inv_d, elim_ratio;  // 1 / d_j and c_j / d_j, c_j = w_r g_rj, of the current weights
   // KktSolve's work: the right-hand side in the stored order, the
   // eliminated variables' right-hand sides, and y with their couplings.
@@ -214,10 +210,10 @@ struct InteriorPointSolver::Impl {
   std::vector<int> NaturalOrder() const;
   // Factorizes K for the weights w = z / s; false when LDL' fails.
   bool Factorize(const VectorXd& w);
-  // Solves the Newton system for the right-hand side a - [G'y; 0] (a over
-  // the free variables, then the equality rows; y over the G rows) into v,
-  // and forms G v (over the free variables of v) into Gv.
-  void KktSolve(const VectorXd& a, const VectorXd& y, VectorXd* v, VectorXd* Gv);
+  // Solves the Newton system for the right-hand side base - [G'y; 0] (base
+  // over the free variables, then the equality rows; y over the G rows)
+  // into v, and forms G v (over the free variables of v) into Gv.
+  void KktSolve(const VectorXd& base, const VectorXd& y, VectorXd* v, VectorXd* Gv);
   // CVXOPT's starting point; false when its factorization fails.
   bool ColdStart(Point* p);
   // Newton steps from `p` to the tolerances (or a certificate, or the
@@ -473,19 +469,6 @@ void InteriorPointSolver::Impl::BuildKktPattern() {
     ldlt.analyzePattern(Kp);
   }
   const int num_values = static_cast<int>(use_band ? band.num_values() : Kp.nonZeros());
-  elim_begin.assign(1, 0);
-  elim_position.clear();
-  elim_value.clear();
-  for (const Eliminated& e : eliminated) {
-    if (e.row >= 0) {
-      for (RowMajorMatrix::InnerIterator it(Gr, e.row); it; ++it) {
-        if (kept_of[it.col()] < 0) continue;
-        elim_position.push_back(kkt_position[kept_of[it.col()]]);
-        elim_value.push_back(it.value());
-      }
-    }
-    elim_begin.push_back(static_cast<int>(elim_position.size()));
-  }
   kkt_work.resize(size);
   kp_base = VectorXd::Zero(num_values);
   for (int k = 0; k < K.nonZeros(); ++k) kp_base[to_kp[k]] = base[k];
@@ -550,15 +533,15 @@ bool InteriorPointSolver::Impl::Factorize(const VectorXd& w) {
   return ldlt.info() == Eigen::Success;
 }
 
-void InteriorPointSolver::Impl::KktSolve(const VectorXd& a, const VectorXd& y, VectorXd* v,
+void InteriorPointSolver::Impl::KktSolve(const VectorXd& base, const VectorXd& y, VectorXd* v,
                                          VectorXd* Gv) {
   const int nk = static_cast<int>(kept_vars.size());
   const int size = static_cast<int>(kkt_position.size());
-  // An eliminated variable j's right-hand side is r_j = a_j - g_j'y. Its
+  // An eliminated variable j's right-hand side is r_j = base_j - g_j'y. Its
   // Schur complement takes c_j / d_j r_j times its row's kept coefficients
   // from the kept right-hand side: as if y's entry of its row grew by
   // c_j / d_j r_j. So the kept variables' right-hand side is one product
-  // with G's columns, a_k - g_k'(y + those couplings).
+  // with G's columns, base_k - g_k'(y + those couplings).
   auto column_dot = [&](int var, const VectorXd& u) {  // g_var'u
     double sum = 0;
     for (SparseMatrix::InnerIterator g(G, var); g; ++g) sum += g.value() * u[g.row()];
@@ -568,14 +551,14 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& a, const VectorXd& y, V
   elim_rhs.resize(static_cast<Eigen::Index>(eliminated.size()));
   for (size_t i = 0; i < eliminated.size(); ++i) {
     const Eliminated& e = eliminated[i];
-    elim_rhs[i] = a[e.var] - column_dot(e.var, y);
+    elim_rhs[i] = base[e.var] - column_dot(e.var, y);
     if (e.row >= 0) kkt_y[e.row] += elim_ratio[i] * elim_rhs[i];
   }
   VectorXd& work = kkt_work;
   for (int k = 0; k < nk; ++k) {
-    work[kkt_position[k]] = a[kept_vars[k]] - column_dot(kept_vars[k], kkt_y);
+    work[kkt_position[k]] = base[kept_vars[k]] - column_dot(kept_vars[k], kkt_y);
   }
-  for (int k = nk; k < size; ++k) work[kkt_position[k]] = a[nf + k - nk];
+  for (int k = nk; k < size; ++k) work[kkt_position[k]] = base[nf + k - nk];
   if (use_band) {
     band.Solve(work.data());
   } else {
@@ -583,7 +566,7 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& a, const VectorXd& y, V
     work.array() /= ldlt.vectorD().array();
     ldlt.matrixU().solveInPlace(work);
   }
-  v->setZero(a.size());
+  v->setZero(base.size());
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
   // G v over the kept variables holds each eliminated variable's coupling
@@ -609,11 +592,11 @@ bool InteriorPointSolver::Impl::ColdStart(Point* p) {
   // positive orthant when it is not strictly inside.
   const int me = static_cast<int>(E.rows());
   if (!Factorize(VectorXd::Ones(G.rows()))) return false;
-  VectorXd a(nf + me);
-  a.head(nf) = -qf;
-  a.tail(me) = b;
+  VectorXd base(nf + me);
+  base.head(nf) = -qf;
+  base.tail(me) = b;
   VectorXd v, Gx;
-  KktSolve(a, -h, &v, &Gx);
+  KktSolve(base, -h, &v, &Gx);
   p->x = v.head(nf);
   p->y = v.tail(me);
   p->z = Gx - h;
@@ -638,7 +621,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   double restart_mu = 0;  // store_restart: the first iterate below it is the restart point
   // The step's vectors, allocated once per call.
   VectorXd Px(nf), Gx(mi), Gtz(nf), Ety(nf), r_d(nf), r_e(me), r_i(mi), w(mi), inv_s(mi), inv_z(mi);
-  VectorXd a(nf + me), c_over_s(mi), wr(mi), scratch(mi), v(nf + me), dz(mi), ds(mi), Gdx(mi);
+  VectorXd base(nf + me), c_over_s(mi), wr(mi), scratch(mi), v(nf + me), dz(mi), ds(mi), Gdx(mi);
   // G x is carried along with x (G x + a G dx, G dx from the direction);
   // the rounding this adds is ~1e-16 of |G x| per step.
   MultiplyOuter(Gr, x, nullptr, Gx.data());
@@ -697,15 +680,15 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     if (!Factorize(w)) return QpStatus::kIterationLimit;
     // The direction for the complementarity target s z + c: dx, dy in v,
     // ds = -(r_i + G dx) and dz = W (r_i + G dx) - z - c / s. The
-    // right-hand side -r_d - G'(W r_i - z - c / s) is a - G'(W r_i - c / s),
-    // where a = G'z - r_d (and -r_e for the equality rows) is the same for
-    // the predictor (c = 0) and the corrector.
-    a.head(nf) = Gtz - r_d;
-    a.tail(me) = -r_e;
+    // right-hand side -r_d - G'(W r_i - z - c / s) is
+    // base - G'(W r_i - c / s), where base = G'z - r_d (and -r_e for the
+    // equality rows) is the same for the predictor (c = 0) and the corrector.
+    base.head(nf) = Gtz - r_d;
+    base.tail(me) = -r_e;
     wr = w.cwiseProduct(r_i);
     auto direction = [&](bool corrector) {
       if (corrector) scratch = wr - c_over_s;
-      KktSolve(a, corrector ? scratch : wr, &v, &Gdx);
+      KktSolve(base, corrector ? scratch : wr, &v, &Gdx);
       ds = -(r_i + Gdx);
       dz = -w.cwiseProduct(ds) - z;
       if (corrector) dz -= c_over_s;
