@@ -647,14 +647,20 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     const double objective = 0.5 * x.dot(Px) + qf.dot(x) + objective_offset;
     // A step that overflowed (data near 1e300) leaves no iterate to go on from.
     if (!std::isfinite(objective) || !std::isfinite(sz_sum)) return QpStatus::kIterationLimit;
-    const double dual_scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
-    const double primal_scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
-    const bool dual_ok = InfNorm(r_d) <= st.eps_abs + st.eps_rel * dual_scale;
-    const bool primal_ok =
-        std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * primal_scale;
+    // The residuals' norms are taken only once the gap is met, which on the
+    // benchmark QPs is the last test to pass: eight passes over the vectors
+    // saved in most steps.
+    auto dual_ok = [&] {
+      const double scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
+      return InfNorm(r_d) <= st.eps_abs + st.eps_rel * scale;
+    };
+    auto primal_ok = [&] {
+      const double scale = std::max({h_norm, InfNorm(Gx), InfNorm(s)});
+      return std::max(InfNorm(r_e), InfNorm(r_i)) <= st.eps_abs + st.eps_rel * scale;
+    };
     const bool gap_ok =
         max_complementarity <= st.eps_abs + st.eps_rel * std::max(1.0, std::abs(objective));
-    if (dual_ok && primal_ok && gap_ok) return QpStatus::kSolved;
+    if (gap_ok && dual_ok() && primal_ok()) return QpStatus::kSolved;
     // Infeasibility rays: growing duals with G'z + E'y ~ 0 and h'z + b'y < 0
     // (primal), or a growing x with Px ~ 0, q'x < 0, Ex ~ 0, Gx <= 0 (dual).
     const double dual_size = std::max(InfNorm(z), InfNorm(y));
