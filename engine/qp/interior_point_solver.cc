@@ -627,9 +627,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   MultiplyOuter(Gr, x, nullptr, Gx.data());
   for (int k = 0;; ++k) {
     MultiplyOuter(Pf, x, nullptr, Px.data());
-    MultiplyOuter(G, z, nullptr, Gtz.data());
     MultiplyOuter(E, y, nullptr, Ety.data());
-    r_d = Px + qf + Ety + Gtz;
     r_e.noalias() = Er * x;
     r_e -= b;
     r_i = Gx + s - h;
@@ -649,8 +647,11 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     if (!std::isfinite(objective) || !std::isfinite(sz_sum)) return QpStatus::kIterationLimit;
     // The residuals' norms are taken only once the gap is met, which on the
     // benchmark QPs is the last test to pass: eight passes over the vectors
-    // saved in most steps.
+    // saved in most steps, and the dual residual's product G'z (the
+    // direction does not need it).
     auto dual_ok = [&] {
+      MultiplyOuter(G, z, nullptr, Gtz.data());
+      r_d = Px + qf + Ety + Gtz;
       const double scale = std::max({q_norm, InfNorm(Px), InfNorm(Gtz), InfNorm(Ety)});
       return InfNorm(r_d) <= st.eps_abs + st.eps_rel * scale;
     };
@@ -666,6 +667,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     const double dual_size = std::max(InfNorm(z), InfNorm(y));
     if (dual_size > kRayMagnitude) {
       const double tol = st.eps_infeasible * dual_size;
+      MultiplyOuter(G, z, nullptr, Gtz.data());
       if (InfNorm(Gtz + Ety) <= tol && h.dot(z) + b.dot(y) < -tol) {
         return QpStatus::kPrimalInfeasible;
       }
@@ -687,9 +689,10 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
     // The direction for the complementarity target s z + c: dx, dy in v,
     // ds = -(r_i + G dx) and dz = W (r_i + G dx) - z - c / s. The
     // right-hand side -r_d - G'(W r_i - z - c / s) is
-    // base - G'(W r_i - c / s), where base = G'z - r_d (and -r_e for the
-    // equality rows) is the same for the predictor (c = 0) and the corrector.
-    base.head(nf) = Gtz - r_d;
+    // base - G'(W r_i - c / s), where base = G'z - r_d = -(P x + q + E'y)
+    // (and -r_e for the equality rows) is the same for the predictor (c = 0)
+    // and the corrector.
+    base.head(nf) = -(Px + qf + Ety);
     base.tail(me) = -r_e;
     wr = w.cwiseProduct(r_i);
     auto direction = [&](bool corrector) {
