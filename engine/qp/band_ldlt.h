@@ -30,8 +30,6 @@ class BandLdlt {
   // A size x size matrix of half-bandwidth `half_bandwidth`, all zero.
   void Resize(int size, int half_bandwidth);
 
-  int size() const { return size_; }
-  int half_bandwidth() const { return half_bandwidth_; }
   // Where entry (i, j), j <= i <= j + half_bandwidth, is in values().
   int64_t Position(int i, int j) const {
     return static_cast<int64_t>(j) * (half_bandwidth_ + 1) + (i - j);

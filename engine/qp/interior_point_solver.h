@@ -30,11 +30,13 @@
 //   [E                      -de I ] [dy] = [-r_e                        ]
 // The sparsity pattern and the order K is factorized in (see max_band_fill)
 // are computed when the row kinds change (Setup, or bounds that turn a row
-// into an equality); every Newton step refactorizes. The cold start is CVXOPT's, which puts the
-// duals at the scale of the costs: on trajectory QPs 12-17 Newton steps, where unit duals took 41.
-// After UpdateBounds the solve restarts from a still well-centred iterate of the last cold solve
-// (Gondzio and Grothey's warm start for interior-point re-optimization): on trajectory QPs whose
-// trust region is halved or doubled, 8-9 Newton steps instead of 12-13.
+// into an equality); every Newton step refactorizes. The cold start is
+// CVXOPT's, which puts the duals at the scale of the costs: on trajectory
+// QPs 12-17 Newton steps, where unit duals took 41. After UpdateBounds the
+// solve restarts from a still well-centred iterate of the last cold solve
+// (Gondzio and Grothey's warm start for interior-point re-optimization): on
+// trajectory QPs whose trust region is halved or doubled, 8-9 Newton steps
+// instead of 12-13.
 //
 // Not thread safe; one solver per worker.
 
