@@ -32,22 +32,26 @@ double MaxStep(const VectorXd& inv_v, const VectorXd& dv) {
   return rate > 1.0 ? 1.0 / rate : 1.0;
 }
 
-// y = base + M x (base = 0 when null) for a compressed M (every matrix
-// here is), by its outer vectors: the rows of a row-major M, or the columns
-// of a column-major M for M'x. Each is a plain dot product. It replaced
-// Eigen's sparse-dense product, which goes through its evaluators, in K's
-// assembly and the Newton step's products: bounds updates of the benchmark
-// QPs took 9% less time.
+// sum + (outer vector k of M)'x, summed in order: a row of a row-major M,
+// or a column of a column-major M. Plain loops; Eigen's sparse-dense
+// product, which goes through its evaluators, made the bounds updates of
+// the benchmark QPs 9% slower in K's assembly and the Newton step's
+// products.
 template <typename Matrix>
-void MultiplyOuter(const Matrix& M, const VectorXd& x, const double* base, double* y) {
-  const int* begin = M.outerIndexPtr();
+double OuterDot(const Matrix& M, Eigen::Index k, const VectorXd& x, double sum = 0.0) {
   const int* index = M.innerIndexPtr();
   const double* value = M.valuePtr();
-  for (Eigen::Index k = 0; k < M.outerSize(); ++k) {
-    double sum = base ? base[k] : 0.0;
-    for (int p = begin[k]; p < begin[k + 1]; ++p) sum += value[p] * x[index[p]];
-    y[k] = sum;
+  for (int p = M.outerIndexPtr()[k]; p < M.outerIndexPtr()[k + 1]; ++p) {
+    sum += value[p] * x[index[p]];
   }
+  return sum;
+}
+
+// y = base + M x (base = 0 when null) for a compressed M (every matrix
+// here is), by its outer vectors: M'x for a column-major M.
+template <typename Matrix>
+void MultiplyOuter(const Matrix& M, const VectorXd& x, const double* base, double* y) {
+  for (Eigen::Index k = 0; k < M.outerSize(); ++k) y[k] = OuterDot(M, k, x, base ? base[k] : 0.0);
 }
 
 }  // namespace
@@ -542,21 +546,16 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& base, const VectorXd& y
   // from the kept right-hand side: as if y's entry of its row grew by
   // c_j / d_j r_j. So the kept variables' right-hand side is one product
   // with G's columns, base_k - g_k'(y + those couplings).
-  auto column_dot = [&](int var, const VectorXd& u) {  // g_var'u
-    double sum = 0;
-    for (SparseMatrix::InnerIterator g(G, var); g; ++g) sum += g.value() * u[g.row()];
-    return sum;
-  };
   kkt_y = y;
   elim_rhs.resize(static_cast<Eigen::Index>(eliminated.size()));
   for (size_t i = 0; i < eliminated.size(); ++i) {
     const Eliminated& e = eliminated[i];
-    elim_rhs[i] = base[e.var] - column_dot(e.var, y);
+    elim_rhs[i] = base[e.var] - OuterDot(G, e.var, y);
     if (e.row >= 0) kkt_y[e.row] += elim_ratio[i] * elim_rhs[i];
   }
   VectorXd& work = kkt_work;
   for (int k = 0; k < nk; ++k) {
-    work[kkt_position[k]] = base[kept_vars[k]] - column_dot(kept_vars[k], kkt_y);
+    work[kkt_position[k]] = base[kept_vars[k]] - OuterDot(G, kept_vars[k], kkt_y);
   }
   for (int k = nk; k < size; ++k) work[kkt_position[k]] = base[nf + k - nk];
   if (use_band) {
@@ -570,16 +569,17 @@ void InteriorPointSolver::Impl::KktSolve(const VectorXd& base, const VectorXd& y
   for (int k = 0; k < nk; ++k) (*v)[kept_vars[k]] = work[kkt_position[k]];
   for (int k = nk; k < size; ++k) (*v)[nf + k - nk] = work[kkt_position[k]];
   // G v over the kept variables holds each eliminated variable's coupling
-  // (its row's entry); their own columns are added once they are known.
+  // (its row's entry); its own column is added once it is known. No other
+  // eliminated variable has an entry in its rows, so no coupling read later
+  // has been added to.
   Gv->resize(Gr.rows());
   MultiplyOuter(Gr, *v, nullptr, Gv->data());
   for (size_t i = 0; i < eliminated.size(); ++i) {
     const Eliminated& e = eliminated[i];
     const double coupling = e.row >= 0 ? (*Gv)[e.row] : 0.0;
-    (*v)[e.var] = elim_rhs[i] * elim_inv_d[i] - elim_ratio[i] * coupling;
-  }
-  for (const Eliminated& e : eliminated) {
-    for (SparseMatrix::InnerIterator g(G, e.var); g; ++g) (*Gv)[g.row()] += g.value() * (*v)[e.var];
+    const double v_e = elim_rhs[i] * elim_inv_d[i] - elim_ratio[i] * coupling;
+    (*v)[e.var] = v_e;
+    for (SparseMatrix::InnerIterator g(G, e.var); g; ++g) (*Gv)[g.row()] += g.value() * v_e;
   }
 }
 
@@ -628,7 +628,7 @@ QpStatus InteriorPointSolver::Impl::Newton(Point* p, bool store_restart, int* it
   for (int k = 0;; ++k) {
     MultiplyOuter(Pf, x, nullptr, Px.data());
     MultiplyOuter(E, y, nullptr, Ety.data());
-    r_e.noalias() = Er * x;
+    MultiplyOuter(Er, x, nullptr, r_e.data());
     r_e -= b;
     r_i = Gx + s - h;
     const double sz_sum = s.dot(z);
