@@ -11,6 +11,10 @@
 // (pairs the SRDF disables, and adjacent links, skipped). Joint limits are
 // checked at the waypoints (the interpolated states lie between them).
 //
+// In a cell (ValidateInTime), several robots move along timed motions; one
+// of them is checked the same way at sampled times, and also against every
+// link of the others where their motions have them at each time.
+//
 // Limitation: FCL detects mesh-mesh contact through triangle intersection,
 // so a link mesh entirely inside a mesh obstacle is not found; primitive
 // obstacles (every MotionBenchMaker scene) are solid.
@@ -21,8 +25,10 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "engine/collision/scene.h"
+#include "engine/common/joint_timeline.h"
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
 
@@ -31,6 +37,10 @@ namespace trajopt::collision {
 struct ValidationOptions {
   // Largest change of any DOF (rad or m) between consecutive checked states.
   double max_step = 0.005;
+  // ValidateInTime only: longest time (s) between consecutive checked states
+  // while any robot moves, as the cells' checker samples (cells_panda
+  // FORMAT.md, section 4); infinity bounds the joint step alone.
+  double max_time_step_s = 0.002;
   // A waypoint within this of a joint limit counts as inside it.
   double joint_limit_tolerance = 1e-6;
   bool check_self_collision = true;
@@ -38,19 +48,28 @@ struct ValidationOptions {
 
 // The first contact along the trajectory.
 struct TrajectoryContact {
-  double time = 0;     // waypoint index + fraction of the segment to the next one
-  std::string link;    // robot link
-  std::string other;   // obstacle id, or the other link's name
-  bool self = false;   // `other` is a link
+  // ValidateTrajectory: waypoint index + fraction of the segment to the next
+  // one; ValidateInTime: the time in seconds.
+  double time = 0;
+  std::string link;    // robot link; ValidateInTime: "robot/link"
+  std::string other;   // obstacle id, or the other link's name; ValidateInTime: "robot/link"
+  // ValidateInTime: the robot `other` belongs to when it is another robot's
+  // link, else empty (an obstacle id may contain '/' too). The initializer
+  // lets the other contacts leave it out under -Wmissing-field-initializers.
+  std::string other_robot = {};
+  bool self = false;   // `other` is a link of the same robot
   double depth_m = 0;  // FCL's penetration depth at that state (0 when it gives none)
 };
 
 struct JointLimitViolation {
+  // The waypoint (ValidateInTime: the timeline point) whose configuration it
+  // is; -1 for ValidateInTime's state at begin_s or end_s between two points.
   int waypoint = 0;
   std::string joint;
   double value = 0;
   double lower = 0;
   double upper = 0;
+  double time = 0;  // as TrajectoryContact::time
 };
 
 struct ValidationResult {
@@ -118,5 +137,34 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
 StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const Scene& scene,
                                               const std::vector<Eigen::VectorXd>& waypoints,
                                               const ValidationOptions& options = {});
+
+// A robot of a cell, placed in the scene frame, moving along `motion`.
+struct PlacedRobot {
+  std::string name;  // unique in the cell, non-empty, no '/'; contacts name its links "name/link"
+  const ValidatorRobot* robot = nullptr;
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  // its root link in the scene frame
+  const JointTimeline* motion = nullptr;  // full configurations (robot->model().num_dofs())
+};
+
+// Validates robots[moving] over [begin_s, end_s] (seconds): against the
+// scene, against itself (as ValidateTrajectory) and against every link of
+// every other robot, each placed where its motion has it at the same time.
+// The other robots are not checked against the scene or each other.
+//
+// Samples begin_s, end_s and every point of any robot's timeline between
+// them; each interval between two of those is cut into equal pieces so that
+// no DOF of any robot moves more than max_step and no piece is longer than
+// max_time_step_s; an interval in which no robot moves is checked once.
+// Joint limits of robots[moving] are checked at its timeline points inside
+// the interval and at begin_s and end_s.
+//
+// Errors (INVALID_ARGUMENT, naming the field): INVALID_OPTION,
+// INVALID_ROBOT_INDEX, MISSING_ROBOT, MISSING_MOTION, INVALID_ROBOT_NAME,
+// DUPLICATE_NAME, TRAJECTORY_SIZE_MISMATCH, NON_FINITE_VALUE,
+// INVALID_TIME_INTERVAL, and ValidatePose's for X_WB. Stops at the first
+// contact.
+StatusOr<ValidationResult> ValidateInTime(const std::vector<PlacedRobot>& robots, int moving,
+                                          const ValidatorScene& scene, double begin_s, double end_s,
+                                          const ValidationOptions& options = {});
 
 }  // namespace trajopt::collision
