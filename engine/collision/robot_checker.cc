@@ -81,6 +81,22 @@ void RobotCollisionChecker::SetActiveLinks(const std::vector<int>& links) {
   for (int l : links) active_link_[l] = true;
 }
 
+namespace {
+
+// The AABB of a shape's swept hull between two poses (the union of both boxes).
+void SweptBox(const btConvexShape& shape, const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1,
+              Eigen::Vector3d* lo, Eigen::Vector3d* hi) {
+  btVector3 lo0, hi0, lo1, hi1;
+  shape.getAabb(ToBt(X0), lo0, hi0);
+  shape.getAabb(ToBt(X1), lo1, hi1);
+  lo0.setMin(lo1);
+  hi0.setMax(hi1);
+  *lo = ToEigen(lo0);
+  *hi = ToEigen(hi0);
+}
+
+}  // namespace
+
 void RobotCollisionChecker::UpdateBoxes(const kinematics::KinematicsState& s0,
                                         const kinematics::KinematicsState& s1) {
   const auto& geometries = robot_->geometries();
@@ -88,13 +104,7 @@ void RobotCollisionChecker::UpdateBoxes(const kinematics::KinematicsState& s0,
     const auto& geometry = geometries[g];
     X_WG0_[g] = s0.X_WL(geometry.link) * geometry.X_LG;
     X_WG1_[g] = s1.X_WL(geometry.link) * geometry.X_LG;
-    btVector3 lo0, hi0, lo1, hi1;
-    geometry.shape->getAabb(ToBt(X_WG0_[g]), lo0, hi0);
-    geometry.shape->getAabb(ToBt(X_WG1_[g]), lo1, hi1);
-    lo0.setMin(lo1);
-    hi0.setMax(hi1);
-    lo_[g] = ToEigen(lo0);
-    hi_[g] = ToEigen(hi0);
+    SweptBox(*geometry.shape, X_WG0_[g], X_WG1_[g], &lo_[g], &hi_[g]);
   }
 }
 
@@ -205,6 +215,48 @@ void RobotCollisionChecker::SweptContacts(const kinematics::KinematicsState& sta
     }
     return true;
   });
+}
+
+void RobotCollisionChecker::SweptContactsWithRobot(const kinematics::KinematicsState& state0,
+                                                   const kinematics::KinematicsState& state1,
+                                                   const RobotCollisionModel& other,
+                                                   const Eigen::Isometry3d& X_WB,
+                                                   const kinematics::KinematicsState& other0,
+                                                   const kinematics::KinematicsState& other1,
+                                                   const ContactQuery& query, int first_object,
+                                                   std::vector<SweptContact>* contacts) {
+  ++stats_.queries;
+  UpdateBoxes(state0, state1);
+  const auto& geometries = robot_->geometries();
+  const auto& others = other.geometries();
+  const double margin = query.check_distance_m;
+  for (int h = 0; h < static_cast<int>(others.size()); ++h) {
+    const auto& b = others[h];
+    const Eigen::Isometry3d X_WL0 = X_WB * other0.X_WL(b.link);
+    const Eigen::Isometry3d X_WL1 = X_WB * other1.X_WL(b.link);
+    const Eigen::Isometry3d X_WH0 = X_WL0 * b.X_LG, X_WH1 = X_WL1 * b.X_LG;
+    Eigen::Vector3d lo, hi;
+    SweptBox(*b.shape, X_WH0, X_WH1, &lo, &hi);
+    const double arc_b = ArcCorrection(X_WH0, X_WH1, b.bounding_radius_m);
+    for (int g = 0; g < static_cast<int>(geometries.size()); ++g) {
+      const auto& a = geometries[g];
+      if (!active_link_[a.link] || !BoxesWithin(lo_[g], hi_[g], lo, hi, margin)) continue;
+      ++stats_.narrowphase_calls;
+      const SweptDistanceResult r =
+          SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *b.shape, X_WH0, X_WH1, margin);
+      if (r.distance >= margin) continue;
+      SweptContact c;
+      c.link = a.link;
+      c.geometry = a.index;
+      c.object = first_object + h;
+      c.distance_m = r.distance;
+      c.n_W = r.n_W;
+      c.arc_correction_m = arc_b + ArcCorrection(X_WG0_[g], X_WG1_[g], a.bounding_radius_m);
+      c.a = {r.a, state0.X_WL(a.link).inverse() * r.a.p0_W, state1.X_WL(a.link).inverse() * r.a.p1_W};
+      c.b = {r.b, X_WL0.inverse() * r.b.p0_W, X_WL1.inverse() * r.b.p1_W};
+      contacts->push_back(c);
+    }
+  }
 }
 
 bool RobotCollisionChecker::InCollision(const kinematics::KinematicsState& state,

@@ -138,6 +138,20 @@ class RobotCollisionChecker {
                      const kinematics::KinematicsState& state1, const ContactQuery& query,
                      std::vector<SweptContact>* contacts);
 
+  // Appends to `contacts` the swept contacts between this robot's active
+  // geometries (state0 to state1) and every geometry of another robot, whose
+  // root is at X_WB in this robot's world frame and which moves from other0
+  // to other1 over the same interval: the two motions happen at the same
+  // time, as in a cell where robots move together. A contact's `object` is
+  // first_object + the other geometry's index (other_link stays -1: only
+  // this robot's side is a variable).
+  void SweptContactsWithRobot(const kinematics::KinematicsState& state0,
+                              const kinematics::KinematicsState& state1,
+                              const RobotCollisionModel& other, const Eigen::Isometry3d& X_WB,
+                              const kinematics::KinematicsState& other0,
+                              const kinematics::KinematicsState& other1, const ContactQuery& query,
+                              int first_object, std::vector<SweptContact>* contacts);
+
   // True when some reported pair (world or self) has signed distance < 0;
   // stops at the first.
   bool InCollision(const kinematics::KinematicsState& state, const ContactQuery& query = {});

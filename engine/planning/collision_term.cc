@@ -12,12 +12,15 @@ class CollisionConstraint final : public sco::ConstraintTerm {
  public:
   CollisionConstraint(const kinematics::RobotModel& model, const TrajectoryLayout& layout,
                       collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-                      std::vector<double> safety_margins_m, double max_substep)
+                      std::vector<double> safety_margins_m, double max_substep,
+                      const MovingObstacles* moving, bool rest_contacts)
       : kin_(model, layout),
         checker_(checker),
         options_(options),
         margins_(std::move(safety_margins_m)),
         max_substep_(max_substep),
+        moving_(moving),
+        rest_contacts_(rest_contacts),
         J_(3, model.num_dofs()),
         gradient_(model.num_dofs()),
         q_(model.num_dofs()) {
@@ -31,6 +34,11 @@ class CollisionConstraint final : public sco::ConstraintTerm {
     self_query_.world = false;
     self_query_.self = options.self_collision && !options.swept_self_collision;
     discrete_.resize(layout.num_steps());
+    if (moving_ != nullptr) {
+      for (const MovingRobot& other : moving_->robots) {
+        other_states_.emplace_back(*other.geometry->model, *other.geometry->model);
+      }
+    }
   }
 
   const std::string& name() const override { return name_; }
@@ -90,12 +98,16 @@ class CollisionConstraint final : public sco::ConstraintTerm {
 
   // Splits each segment into equal sub-segments no DOF of which moves more
   // than max_substep_ (one sub-segment when max_substep_ is infinite), so
-  // that the swept hulls of straight sub-segments track the joint-space arc.
+  // that the swept hulls of straight sub-segments track the joint-space arc;
+  // with moving obstacles also where another robot changes direction, so
+  // that each robot moves along one straight joint-space line per query.
   void QuerySwept(const Eigen::VectorXd& x) {
     const TrajectoryLayout& layout = kin_.layout();
     const int T = layout.num_steps();
     const int K = layout.num_group_dofs();
-    int num_samples = 0, num_inner = 0;
+    int num_samples = 0;
+    num_inner_ = 0;
+    std::vector<double> fractions;
     for (int t = 0; t + 1 < T; ++t) {
       double max_step = 0;
       for (int k = 0; k < K; ++k) {
@@ -104,34 +116,96 @@ class CollisionConstraint final : public sco::ConstraintTerm {
       const int pieces = std::isfinite(max_substep_)
                              ? std::max(1, static_cast<int>(std::ceil(max_step / max_substep_)))
                              : 1;
-      SubState from{t, 0.0, &kin_.state(t)};
-      for (int p = 1; p <= pieces; ++p) {
-        SubState to{t, static_cast<double>(p) / pieces, nullptr};
-        if (p == pieces) {
-          to.state = &kin_.state(t + 1);
-        } else {
-          // Interpolated configurations live in inner_ (grown, never shrunk).
-          if (num_inner == static_cast<int>(inner_.size())) {
-            inner_.emplace_back(kin_.model());
+      fractions.clear();
+      for (int p = 1; p <= pieces; ++p) fractions.push_back(static_cast<double>(p) / pieces);
+      if (moving_ != nullptr) {
+        for (const MovingRobot& other : moving_->robots) {
+          for (double b : other.motion.BreakpointsIn(Time(t, 0.0), Time(t, 1.0))) {
+            fractions.push_back((b - moving_->start_time_s) / moving_->step_s - t);
           }
-          kinematics::KinematicsState& s = inner_[num_inner++];
-          q_ = kin_.state(t).q();
-          for (int k = 0; k < K; ++k) {
-            const double a = x(layout.var(t, k)), b = x(layout.var(t + 1, k));
-            q_(layout.group_dofs()[k]) = a + to.f * (b - a);
-          }
-          kinematics::ForwardKinematics(kin_.model(), q_, &s);
-          to.state = &s;
         }
-        if (num_samples == static_cast<int>(swept_.size())) swept_.emplace_back();
-        SweptSample& sample = swept_[num_samples++];
+        std::sort(fractions.begin(), fractions.end());
+      }
+      SubState from{t, 0.0, &kin_.state(t)};
+      for (double f : fractions) {
+        if (f <= from.f) continue;
+        SubState to{t, f, f >= 1.0 ? &kin_.state(t + 1) : &InnerState(x, t, f)};
+        if (f >= 1.0) to.f = 1.0;
+        SweptSample& sample = NextSample(&num_samples);
         sample.from = from;
         sample.to = to;
         checker_->SweptContacts(*from.state, *to.state, swept_query_, &sample.contacts);
+        AddMovingContacts(&sample);
         from = to;
+        if (to.f == 1.0) break;
+      }
+    }
+    // The rest at the goal: the last waypoint held while the others move on.
+    if (moving_ != nullptr && rest_contacts_) {
+      const SubState last{T - 2, 1.0, &kin_.state(T - 1)};
+      const double end = Time(T - 2, 1.0);
+      std::vector<double> times{end};
+      for (const MovingRobot& other : moving_->robots) {
+        for (double b : other.motion.BreakpointsIn(end, moving_->rest_until_s)) times.push_back(b);
+      }
+      times.push_back(std::max(end, moving_->rest_until_s));
+      std::sort(times.begin(), times.end());
+      for (size_t i = 0; i + 1 < times.size(); ++i) {
+        if (times[i + 1] <= times[i]) continue;
+        SweptSample& sample = NextSample(&num_samples);
+        sample.from = sample.to = last;
+        sample.contacts.clear();
+        AddMovingContacts(&sample, times[i], times[i + 1]);
       }
     }
     num_samples_ = num_samples;
+  }
+
+  SweptSample& NextSample(int* num_samples) {
+    if (*num_samples == static_cast<int>(swept_.size())) swept_.emplace_back();
+    return swept_[(*num_samples)++];
+  }
+
+  // The configuration at fraction f of segment t, in inner_ (grown, never
+  // shrunk: a deque keeps addresses stable).
+  const kinematics::KinematicsState& InnerState(const Eigen::VectorXd& x, int t, double f) {
+    const TrajectoryLayout& layout = kin_.layout();
+    if (num_inner_ == static_cast<int>(inner_.size())) inner_.emplace_back(kin_.model());
+    kinematics::KinematicsState& s = inner_[num_inner_++];
+    q_ = kin_.state(t).q();
+    for (int k = 0; k < layout.num_group_dofs(); ++k) {
+      const double a = x(layout.var(t, k)), b = x(layout.var(t + 1, k));
+      q_(layout.group_dofs()[k]) = a + f * (b - a);
+    }
+    kinematics::ForwardKinematics(kin_.model(), q_, &s);
+    return s;
+  }
+
+  // The time of fraction f of segment t on the moving obstacles' schedule.
+  double Time(int t, double f) const {
+    return moving_->start_time_s + (t + f) * moving_->step_s;
+  }
+
+  // Appends the contacts with the other robots over the sample's interval
+  // (by default its own times on the schedule).
+  void AddMovingContacts(SweptSample* sample, double begin = -1, double end = -1) {
+    if (moving_ == nullptr) return;
+    if (begin < 0) {
+      begin = Time(sample->from.t, sample->from.f);
+      end = Time(sample->to.t, sample->to.f);
+    }
+    int first_object = 0;
+    for (size_t r = 0; r < moving_->robots.size(); ++r) {
+      const MovingRobot& other = moving_->robots[r];
+      const kinematics::RobotModel& model = *other.geometry->model;
+      kinematics::ForwardKinematics(model, other.motion.At(begin), &other_states_[r].first);
+      kinematics::ForwardKinematics(model, other.motion.At(end), &other_states_[r].second);
+      checker_->SweptContactsWithRobot(*sample->from.state, *sample->to.state,
+                                       *other.geometry->collision, other.X_WB,
+                                       other_states_[r].first, other_states_[r].second,
+                                       swept_query_, first_object, &sample->contacts);
+      first_object += static_cast<int>(other.geometry->collision->geometries().size());
+    }
   }
 
   // Adds -w n' J dq for the point p_W on `link` at sub-state `s`; the
@@ -192,6 +266,10 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   CollisionOptions options_;
   std::vector<double> margins_;
   double max_substep_;
+  const MovingObstacles* moving_;  // null: a static scene
+  bool rest_contacts_;
+  // Per other robot: its states at the two ends of the interval queried.
+  std::vector<std::pair<kinematics::KinematicsState, kinematics::KinematicsState>> other_states_;
   collision::ContactQuery query_;        // discrete mode: world and self pairs
   collision::ContactQuery swept_query_;  // continuous mode: world pairs, swept
   collision::ContactQuery self_query_;   // continuous mode: self pairs, at waypoints
@@ -199,7 +277,8 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   std::vector<std::vector<collision::Contact>> discrete_;
   std::vector<SweptSample> swept_;  // the first num_samples_ are current
   int num_samples_ = 0;
-  std::deque<kinematics::KinematicsState> inner_;  // deque: stable addresses as it grows
+  std::deque<kinematics::KinematicsState> inner_;
+  int num_inner_ = 0;  // the first num_inner_ of inner_ are current
   Eigen::MatrixXd J_;
   Eigen::RowVectorXd gradient_;
   Eigen::VectorXd q_;
@@ -210,9 +289,11 @@ class CollisionConstraint final : public sco::ConstraintTerm {
 std::unique_ptr<sco::ConstraintTerm> MakeCollisionConstraint(
     const kinematics::RobotModel& model, const TrajectoryLayout& layout,
     collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-    std::vector<double> safety_margins_m, double max_substep) {
+    std::vector<double> safety_margins_m, double max_substep, const MovingObstacles* moving,
+    bool rest_contacts) {
   return std::make_unique<CollisionConstraint>(model, layout, checker, options,
-                                               std::move(safety_margins_m), max_substep);
+                                               std::move(safety_margins_m), max_substep, moving,
+                                               rest_contacts);
 }
 
 }  // namespace trajopt::planning

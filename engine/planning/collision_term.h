@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/collision/robot_checker.h"
+#include "engine/planning/moving_obstacles.h"
 #include "engine/planning/planner.h"
 #include "engine/planning/trajectory.h"
 #include "engine/sco/problem.h"
@@ -22,9 +23,16 @@ namespace trajopt::planning {
 // a long rotation (Eq. 27 bounds it by r phi^2 / 8 with r the distance to the
 // axis, which for a base joint is the whole arm), so the planner re-plans
 // with sub-segments when the validator finds a contact between waypoints.
+//
+// `moving` (continuous mode only; null: none) adds the other robots of a
+// cell: each sub-segment's swept hulls against theirs over the same
+// interval of its schedule, and with `rest_contacts` the last waypoint
+// against them until rest_until_s (pointless when the goal is fixed: its
+// violation could not change). `moving` must outlive the term.
 std::unique_ptr<sco::ConstraintTerm> MakeCollisionConstraint(
     const kinematics::RobotModel& model, const TrajectoryLayout& layout,
     collision::RobotCollisionChecker* checker, const CollisionOptions& options,
-    std::vector<double> safety_margins_m, double max_substep);
+    std::vector<double> safety_margins_m, double max_substep,
+    const MovingObstacles* moving = nullptr, bool rest_contacts = false);
 
 }  // namespace trajopt::planning

@@ -241,9 +241,46 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
                     fmt::format("= {} s; must be 0 (a point per waypoint) or in [0.001, 10] s",
                                 timing.control_period_s));
   }
+  if (request.moving) {
+    const MovingObstacles& m = *request.moving;
+    if (!(m.step_s > 0 && std::isfinite(m.step_s) && std::isfinite(m.start_time_s) &&
+          m.rest_until_s >= m.start_time_s && std::isfinite(m.rest_until_s))) {
+      return BadField("moving", "INVALID_SCHEDULE",
+                      fmt::format("start {} s, step {} s, rest until {} s: the step must be "
+                                  "positive and every time finite",
+                                  m.start_time_s, m.step_s, m.rest_until_s));
+    }
+    if (!request.collision.enabled || !request.collision.continuous) {
+      return BadField("collision.continuous", "MOVING_OBSTACLES_NEED_CONTINUOUS",
+                      "other robots move between waypoints: collision must be enabled and "
+                      "continuous");
+    }
+    for (const MovingRobot& other : m.robots) {
+      if (other.geometry == nullptr ||
+          other.motion.num_dofs() != other.geometry->model->num_dofs()) {
+        return BadField("moving", "INVALID_MOVING_ROBOT",
+                        fmt::format("robot '{}': no geometry, or a motion of the wrong size",
+                                    other.name));
+      }
+    }
+  }
   if (request.threads < 1) return BadField("threads", "INVALID_THREADS", "must be >= 1");
   TRAJOPT_RETURN_IF_ERROR(sco::Validate(request.sco));
   return r;
+}
+
+// |q(t+1, k) - q(t, k)| <= step, as two linear inequalities.
+void AddStepLimit(const TrajectoryLayout& layout, int t, int k, double step,
+                  sco::Problem* problem) {
+  sco::AffExpr upper, lower;
+  upper.AddTerm(layout.var(t + 1, k), 1.0);
+  upper.AddTerm(layout.var(t, k), -1.0);
+  upper.constant = -step;  // dq - step <= 0
+  lower.AddTerm(layout.var(t + 1, k), -1.0);
+  lower.AddTerm(layout.var(t, k), 1.0);
+  lower.constant = -step;  // -dq - step <= 0
+  problem->AddLinearConstraint(std::move(upper), sco::ConstraintType::kInequality);
+  problem->AddLinearConstraint(std::move(lower), sco::ConstraintType::kInequality);
 }
 
 // The trajectory optimization problem of one request (Sec. V): velocity and
@@ -268,15 +305,14 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
       if (request.joint_velocity_coeff > 0)
         problem.AddSquaredCost(request.joint_velocity_coeff, dq);
       const double v_max = model.velocity_limits()(r.group->dofs[k]);
-      if (request.max_step_time_s > 0 && std::isfinite(v_max)) {
-        const double step = v_max * request.max_step_time_s;
-        sco::AffExpr upper = dq, lower;
-        upper.constant = -step;  // dq - step <= 0
-        lower.AddTerm(layout.var(t + 1, k), -1.0);
-        lower.AddTerm(layout.var(t, k), 1.0);
-        lower.constant = -step;  // -dq - step <= 0
-        problem.AddLinearConstraint(std::move(upper), sco::ConstraintType::kInequality);
-        problem.AddLinearConstraint(std::move(lower), sco::ConstraintType::kInequality);
+      if (request.moving) {
+        // A plan in time must keep every limit, so a joint without one gets
+        // the default the time parameterization uses.
+        const double step = (std::isfinite(v_max) ? v_max : kDefaultMaxVelocity) *
+                            request.timing.velocity_scaling * request.moving->step_s;
+        AddStepLimit(layout, t, k, step, &problem);
+      } else if (request.max_step_time_s > 0 && std::isfinite(v_max)) {
+        AddStepLimit(layout, t, k, v_max * request.max_step_time_s, &problem);
       }
     }
   }
@@ -292,8 +328,11 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
     }
   }
   if (request.collision.enabled) {
-    problem.AddConstraint(
-        MakeCollisionConstraint(model, layout, checker, request.collision, r.margins, max_substep));
+    // A fixed goal cannot move out of the others' way: where it parks is
+    // the validator's to judge (and the cell's, before planning).
+    problem.AddConstraint(MakeCollisionConstraint(model, layout, checker, request.collision,
+                                                  r.margins, max_substep, request.moving.get(),
+                                                  /*rest_contacts=*/!r.goal));
   }
   if (r.pose_link >= 0) {
     problem.AddConstraint(
@@ -390,6 +429,46 @@ StatusOr<TimedPath> TimeGroupPath(const kinematics::RobotModel& model, const std
 
 namespace {
 
+// The waypoints of a plan in time as a timeline on its schedule.
+JointTimeline ScheduledTimeline(const MovingObstacles& moving,
+                                std::vector<Eigen::VectorXd> waypoints) {
+  std::vector<double> times(waypoints.size());
+  for (size_t t = 0; t < times.size(); ++t) times[t] = moving.start_time_s + t * moving.step_s;
+  return *JointTimeline::Create(std::move(times), std::move(waypoints));
+}
+
+// Validates the waypoints of a plan in time (full configurations) against the
+// scene and the other robots over the motion and the rest at its goal;
+// first_contact.time is in seconds.
+StatusOr<collision::ValidationResult> ValidateAmongMoving(
+    const collision::RobotGeometry& robot, const PreparedScene& scene,
+    const MovingObstacles& moving, const std::vector<Eigen::VectorXd>& waypoints) {
+  const JointTimeline mine = ScheduledTimeline(moving, waypoints);
+  std::vector<collision::PlacedRobot> placed{{moving.name, robot.validator.get(),
+                                              Eigen::Isometry3d::Identity(), &mine}};
+  for (const MovingRobot& other : moving.robots) {
+    placed.push_back({other.name, other.geometry->validator.get(), other.X_WB, &other.motion});
+  }
+  return collision::ValidateInTime(placed, 0, *scene.validator, mine.begin_s(),
+                                   std::max(mine.end_s(), moving.rest_until_s));
+}
+
+// A plan in time runs on its schedule, linear in joint space between
+// waypoints: the velocity at a point is that of the segment after it (0 at
+// the last), and accelerations are impulses at the waypoints, reported as 0.
+void TimeOnSchedule(const MovingObstacles& moving, PlanResult* result) {
+  const Eigen::MatrixXd& q = result->trajectory;
+  const int T = static_cast<int>(q.rows());
+  TimedPoints& timed = result->timed;
+  timed.time_from_start_s.resize(T);
+  for (int t = 0; t < T; ++t) timed.time_from_start_s[t] = t * moving.step_s;
+  timed.positions = q;
+  timed.velocities = Eigen::MatrixXd::Zero(T, q.cols());
+  for (int t = 0; t + 1 < T; ++t) timed.velocities.row(t) = (q.row(t + 1) - q.row(t)) / moving.step_s;
+  timed.accelerations = Eigen::MatrixXd::Zero(T, q.cols());
+  result->duration_s = (T - 1) * moving.step_s;
+}
+
 // Times `result` (PlanRequest::timing). A collision-free result's blends are
 // validated too, since the motion leaves the validated segments there; where
 // one would touch, the motion stops at the waypoints instead (no blends), so
@@ -398,6 +477,10 @@ namespace {
 StatusOr<Clock::duration> TimeResult(const collision::RobotGeometry& robot,
                                      const PreparedScene& scene, const PlanRequest& request,
                                      const Resolved& r, PlanResult* result) {
+  if (request.moving) {
+    TimeOnSchedule(*request.moving, result);
+    return Clock::duration{0};
+  }
   const kinematics::RobotModel& model = *robot.model;
   const std::vector<int>& dofs = r.group->dofs;
   Clock::duration validating{0};
@@ -568,15 +651,19 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
     for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
-    TRAJOPT_ASSIGN_OR_RETURN(
-        collision::ValidationResult v,
-        collision::ValidateTrajectory(*robot_->validator, *scene.validator, full));
+    TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v,
+                             request.moving
+                                 ? ValidateAmongMoving(*robot_, scene, *request.moving, full)
+                                 : collision::ValidateTrajectory(*robot_->validator,
+                                                                 *scene.validator, full));
     const Clock::time_point validate_end = Clock::now();
     out.collision_free = v.collision_free;
     out.within_limits = v.within_limits;
     if (v.first_contact) {
-      out.first_contact = Contact{v.first_contact->time, v.first_contact->link,
-                                  v.first_contact->other, v.first_contact->depth_m};
+      double time = v.first_contact->time;
+      if (request.moving) time = (time - request.moving->start_time_s) / request.moving->step_s;
+      out.first_contact = Contact{time, v.first_contact->link, v.first_contact->other,
+                                  v.first_contact->depth_m};
     }
     out.goal_error = GoalError(model, request, r, layout, a.sco.x);
     const bool start_exact = out.trajectory.row(0).transpose() == request.start;

@@ -26,6 +26,7 @@
 #include "engine/collision/validator.h"
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
+#include "engine/planning/moving_obstacles.h"
 #include "engine/planning/time_parameterization.h"
 #include "engine/sco/optimizer.h"
 
@@ -178,6 +179,15 @@ struct PlanRequest {
   InitKind init = InitKind::kMultiInit;
   Eigen::MatrixXd initial_trajectory;  // T x K, for kGiven
   TimingRequest timing;
+  // Other robots moving in time (a plan in a cell, cell.h): null for a
+  // static scene. With them the plan is a plan in time (moving_obstacles.h):
+  // every step takes moving->step_s, which caps each joint's step by its
+  // velocity limit (times timing.velocity_scaling) in place of
+  // max_step_time_s; the validator checks the motion against the others in
+  // time; and the result is timed by that schedule, linear in joint space
+  // between waypoints (timing.max_acceleration and control_period_s do not
+  // apply). Requires continuous collision.
+  std::shared_ptr<const MovingObstacles> moving;
   // Threads one plan may use for the multi-init portfolio.
   int threads = 1;
   sco::ScoOptions sco = PlanningScoOptions();
@@ -198,9 +208,11 @@ Status ValidatePlanRequest(const kinematics::RobotModel& model, const PlanReques
 
 // Where the independent validator found the first contact.
 struct Contact {
-  double time = 0;  // waypoint index + fraction of the segment
+  // Waypoint index + fraction of the segment; with moving obstacles past
+  // the last waypoint while the robot rests at its goal.
+  double time = 0;
   std::string link;
-  std::string other;  // obstacle id or link name
+  std::string other;  // obstacle id, link name, or "robot/link" of a moving robot
   double depth_m = 0;
 };
 
