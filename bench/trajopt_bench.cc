@@ -7,9 +7,15 @@
 //     --problems .../box_panda --planner trajopt-multi --planner ompl-rrtconnect
 //     --out results.json
 //
+// With --cells it plans every multi-robot cell (cell.yaml) below the folders
+// instead, or as well: tasks in order, each committed, summarized per layout.
+//
+//   trajopt-bench --cells .../cells_panda --out cells.json
+//
 // Progress goes to stderr; only the JSON goes to --out.
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -29,6 +35,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/ompl_rrtconnect.h"
+#include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/planning/planner.h"
 
@@ -385,21 +392,173 @@ class Runner {
   RrtConnectPlanner rrt_connect_;
 };
 
+int WriteResults(const json& results, const std::string& path) {
+  std::ofstream out(path);
+  out << results.dump(2) << "\n";
+  if (!out) {
+    std::cerr << "trajopt-bench: cannot write " << path << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+// --cells: every cell.yaml below the folders, its tasks planned in order
+// and committed (io::PlanCellTasks), timed per task (planning and the
+// commit's check), summarized per layout (the folder above the cell's).
+struct CellOutcome {
+  std::string layout, cell;
+  int tasks = 0, successes = 0;
+  int goal_blocked = 0;  // failures where another robot passes the goal later: prioritized planning's
+  bool timeline_clear = true;  // every robot against every other over the whole timeline, afterwards
+  std::vector<double> task_times_s, task_cpu_times_s;
+  std::vector<std::string> failures;  // "task i: why"
+  std::optional<std::string> error;
+};
+
+CellOutcome RunCell(const fs::path& file) {
+  CellOutcome o;
+  o.cell = file.parent_path().filename().string();
+  o.layout = file.parent_path().parent_path().filename().string();
+  auto spec = io::LoadCellYaml(file.string());
+  if (!spec.ok()) {
+    o.error = spec.status().ToString();
+    return o;
+  }
+  auto loaded = io::BuildCell(*spec);
+  if (!loaded.ok()) {
+    o.error = loaded.status().ToString();
+    return o;
+  }
+  o.tasks = static_cast<int>(loaded->tasks.size());
+  auto last = std::chrono::steady_clock::now();
+  std::clock_t last_cpu = std::clock();
+  auto results = io::PlanCellTasks(&*loaded, [&](int i, const planning::CellTaskResult& r) {
+    const auto now = std::chrono::steady_clock::now();
+    const std::clock_t now_cpu = std::clock();
+    o.task_times_s.push_back(std::chrono::duration<double>(now - last).count());
+    o.task_cpu_times_s.push_back(static_cast<double>(now_cpu - last_cpu) / CLOCKS_PER_SEC);
+    last = now;
+    last_cpu = now_cpu;
+    o.successes += r.plan.success;
+    o.goal_blocked += !r.plan.success && r.plan.message.starts_with("the goal is blocked");
+    if (!r.plan.success) {
+      o.failures.push_back(fmt::format("task {}: {} ({}){}", i, r.plan.message,
+                                       sco::ToString(r.plan.termination),
+                                       r.plan.first_contact
+                                           ? fmt::format(", contact {} with {}",
+                                                         r.plan.first_contact->link,
+                                                         r.plan.first_contact->other)
+                                           : ""));
+    }
+  });
+  if (!results.ok()) {
+    o.error = results.status().ToString();
+    return o;
+  }
+  const planning::Cell& cell = *loaded->cell;
+  for (int r = 0; r < static_cast<int>(cell.robots().size()); ++r) {
+    auto v = cell.ValidateTimeline(r, cell.timeline(r), 0.0);
+    o.timeline_clear = o.timeline_clear && v.ok() && v->collision_free;
+  }
+  return o;
+}
+
+json CellSummary(const std::vector<const CellOutcome*>& cells, const std::string& layout) {
+  int tasks = 0, successes = 0, all = 0, blocked = 0, clear = 0, errors = 0;
+  std::vector<double> times, cpu_times;
+  for (const CellOutcome* c : cells) {
+    tasks += c->tasks;
+    successes += c->successes;
+    all += !c->error && c->successes == c->tasks;
+    blocked += c->goal_blocked;
+    clear += !c->error && c->timeline_clear;
+    errors += c->error.has_value();
+    times.insert(times.end(), c->task_times_s.begin(), c->task_times_s.end());
+    cpu_times.insert(cpu_times.end(), c->task_cpu_times_s.begin(), c->task_cpu_times_s.end());
+  }
+  const double n = std::max<size_t>(1, cells.size());
+  return {{"layout", layout},
+          {"cells", cells.size()},
+          {"tasks", tasks},
+          {"task_success_rate", tasks ? static_cast<double>(successes) / tasks : 0.0},
+          {"cell_success_rate", all / n},
+          {"failures_goal_blocked", blocked},
+          {"timeline_clear_rate", clear / n},
+          {"errors", errors},
+          {"median_task_time_s", times.empty() ? 0.0 : Percentile(times, 0.5)},
+          {"mean_task_time_s", Mean(times)},
+          {"p95_task_time_s", times.empty() ? 0.0 : Percentile(times, 0.95)},
+          {"median_task_cpu_time_s", cpu_times.empty() ? 0.0 : Percentile(cpu_times, 0.5)}};
+}
+
+json RunCells(const std::vector<std::string>& dirs) {
+  std::vector<fs::path> files;
+  for (const std::string& dir : dirs) {
+    for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+      if (entry.path().filename() == "cell.yaml") files.push_back(entry.path());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<CellOutcome> outcomes;
+  for (size_t i = 0; i < files.size(); ++i) {
+    outcomes.push_back(RunCell(files[i]));
+    const CellOutcome& o = outcomes.back();
+    std::cerr << fmt::format("[{}/{}] {}/{} {}/{} tasks{}{}\n", i + 1, files.size(), o.layout,
+                             o.cell, o.successes, o.tasks, o.timeline_clear ? "" : " CONTACT",
+                             o.error ? "  error: " + *o.error : "");
+  }
+  json out;
+  out["cells"] = json::array();
+  std::map<std::string, std::vector<const CellOutcome*>> by_layout;
+  std::vector<const CellOutcome*> every;
+  for (const CellOutcome& o : outcomes) {
+    by_layout[o.layout].push_back(&o);
+    every.push_back(&o);
+    json row = {{"layout", o.layout}, {"cell", o.cell},         {"tasks", o.tasks},
+                {"successes", o.successes}, {"goal_blocked", o.goal_blocked},
+                {"timeline_clear", o.timeline_clear}, {"task_times_s", o.task_times_s},
+                {"failures", o.failures}};
+    if (o.error) row["error"] = *o.error;
+    out["cells"].push_back(row);
+  }
+  out["summary"] = json::array();
+  for (const auto& [layout, cells] : by_layout) out["summary"].push_back(CellSummary(cells, layout));
+  out["summary"].push_back(CellSummary(every, "all"));
+  for (const json& row : out["summary"]) {
+    std::cerr << fmt::format(
+        "cells {:<6} n={:<4} tasks {:<4} task success {:.3f}  cells all ok {:.3f}  goal-blocked "
+        "failures {}  timeline clear {:.3f}  median {:.4f} s  mean {:.4f} s  p95 {:.4f} s\n",
+        row["layout"].get<std::string>(), row["cells"].get<int>(), row["tasks"].get<int>(),
+        row["task_success_rate"].get<double>(), row["cell_success_rate"].get<double>(),
+        row["failures_goal_blocked"].get<int>(), row["timeline_clear_rate"].get<double>(),
+        row["median_task_time_s"].get<double>(), row["mean_task_time_s"].get<double>(),
+        row["p95_task_time_s"].get<double>());
+  }
+  return out;
+}
+
 int Main(int argc, char** argv) {
   CLI::App app{"Plans MotionBenchMaker problem folders and writes one results JSON."};
   std::string urdf, srdf, group = "panda_arm", out_path, filter;
   std::vector<std::string> dirs, planners;
   int threads = 1, limit = 0;
   RrtConnectOptions rrt_options;
-  app.add_option("--robot", urdf, "robot URDF")->required()->check(CLI::ExistingFile);
-  app.add_option("--srdf", srdf, "robot SRDF")->required()->check(CLI::ExistingFile);
+  std::vector<std::string> cell_dirs;
+  auto* robot_option =
+      app.add_option("--robot", urdf, "robot URDF")->check(CLI::ExistingFile);
+  auto* srdf_option = app.add_option("--srdf", srdf, "robot SRDF")->check(CLI::ExistingFile);
   app.add_option("--group", group, "planning group")->capture_default_str();
-  app.add_option("--problems", dirs, "an MBM problem folder (repeatable)")
-      ->required()
-      ->check(CLI::ExistingDirectory);
-  app.add_option("--planner", planners, "trajopt, trajopt-multi or ompl-rrtconnect (repeatable)")
-      ->required()
-      ->check(CLI::IsMember({kTrajOpt, kTrajOptMulti, kRrtConnect}));
+  auto* problems_option = app.add_option("--problems", dirs, "an MBM problem folder (repeatable)")
+                              ->check(CLI::ExistingDirectory);
+  auto* planner_option =
+      app.add_option("--planner", planners, "trajopt, trajopt-multi or ompl-rrtconnect (repeatable)")
+          ->check(CLI::IsMember({kTrajOpt, kTrajOptMulti, kRrtConnect}));
+  app.add_option("--cells", cell_dirs,
+                     "a folder of multi-robot cells (cell.yaml below it; repeatable)")
+          ->check(CLI::ExistingDirectory);
+  // MBM problems need a robot and planners; cells bring their own robots
+  // (and run in the same process, for ratios between the two).
+  problems_option->needs(robot_option, srdf_option, planner_option);
   app.add_option("--threads", threads, "threads one plan may use")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -424,6 +583,16 @@ int Main(int argc, char** argv) {
     std::cerr << "trajopt-bench: --filter: " << e.what() << "\n";
     return 2;
   }
+
+  if (dirs.empty() && cell_dirs.empty()) {
+    std::cerr << "trajopt-bench: give --problems or --cells\n";
+    return 2;
+  }
+  json results;
+  results["machine"] = {{"cpu_model", CpuModel()}, {"cores", std::thread::hardware_concurrency()}};
+  results["commit"] = GitCommit();
+  if (!cell_dirs.empty()) results["cells"] = RunCells(cell_dirs);
+  if (dirs.empty()) return WriteResults(results, out_path);
 
   auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
   if (!source.ok()) {
@@ -482,9 +651,6 @@ int Main(int argc, char** argv) {
     }
   }
 
-  json results;
-  results["machine"] = {{"cpu_model", CpuModel()}, {"cores", std::thread::hardware_concurrency()}};
-  results["commit"] = GitCommit();
   results["robot"] = urdf;
   results["group"] = group;
   results["threads_per_plan"] = threads;
@@ -494,12 +660,7 @@ int Main(int argc, char** argv) {
   for (const Outcome& o : outcomes) results["problems"].push_back(ToJson(o));
   results["summary"] = Summaries(outcomes, scenes, planners);
 
-  std::ofstream out(out_path);
-  out << results.dump(2) << "\n";
-  if (!out) {
-    std::cerr << "trajopt-bench: cannot write " << out_path << "\n";
-    return 1;
-  }
+  if (int written = WriteResults(results, out_path); written != 0) return written;
   for (const json& row : results["summary"]) {
     std::cerr << fmt::format(
         "{:<24} {:<15} n={:<4} success {:.3f}  median {:.4f} s  mean {:.4f} s  p95 {:.4f} s  "

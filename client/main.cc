@@ -4,6 +4,7 @@
 //   trajopt --server ADDR scenes push SCENE.yaml
 //   trajopt [--server ADDR] plan --robot URDF --srdf SRDF --scene S.yaml --request R.yaml
 //           [--planner trajopt|trajopt-multi] [--joint-limits joint_limits.yaml] [--json]
+//   trajopt [--server ADDR] cell plan CELL.yaml [--json]
 //   trajopt --server ADDR health
 //
 // Without --server, `plan` runs the engine in-process. --server may be given
@@ -20,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
+#include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/io/text_file.h"
 #include "server/convert.h"
@@ -154,6 +156,55 @@ int PlanInProcess(const PlanFlags& flags) {
   return Report(flags, wire);
 }
 
+// One task of `trajopt cell plan --json`: the cell format's result entry
+// (FORMAT.md section 3) plus collision_free and time_s.
+nlohmann::json CellTaskJson(const std::string& robot, const std::string& group,
+                            double start_time_s, const v1::PlanResult& result) {
+  nlohmann::json task = ToJson(PlanFlags{}, result);
+  for (const char* key : {"scene", "problem", "planner", "velocities", "accelerations"}) {
+    task.erase(key);
+  }
+  task["robot"] = robot;
+  task["group"] = group;
+  task["start_time_s"] = start_time_s;
+  return task;
+}
+
+int ReportCell(const nlohmann::json& tasks, bool json) {
+  int failed = 0;
+  for (const auto& task : tasks) failed += !task["success"].get<bool>();
+  if (json) {
+    std::cout << nlohmann::json{{"tasks", tasks}}.dump() << "\n";
+  } else {
+    for (const auto& task : tasks) {
+      std::cout << task["robot"].get<std::string>() << " " << task["group"].get<std::string>()
+                << " at " << task["start_time_s"].get<double>()
+                << " s  success: " << (task["success"].get<bool>() ? "yes" : "no")
+                << "  duration_s: " << task["duration_s"].get<double>()
+                << "  time_s: " << task["time_s"].get<double>() << "\n";
+    }
+  }
+  return failed == 0 ? 0 : 3;
+}
+
+int CellPlanInProcess(const std::string& path, bool json) {
+  auto spec = trajopt::io::LoadCellYaml(path);
+  if (!spec.ok()) return Fail(spec.status());
+  for (const std::string& warning : spec->warnings) std::cerr << "trajopt: " << warning << "\n";
+  auto cell = trajopt::io::BuildCell(*spec);
+  if (!cell.ok()) return Fail(cell.status());
+  nlohmann::json tasks = nlohmann::json::array();
+  auto planned = trajopt::io::PlanCellTasks(
+      &*cell, [&](int i, const trajopt::planning::CellTaskResult& result) {
+        v1::PlanResult wire;
+        trajopt::server::ToProto(result.plan, &wire);
+        const auto& task = cell->tasks[i];
+        tasks.push_back(CellTaskJson(task.robot, task.request.group, result.start_time_s, wire));
+      });
+  if (!planned.ok()) return Fail(planned.status());
+  return ReportCell(tasks, json);
+}
+
 int PlanRemote(trajopt::client::Client& client, const PlanFlags& flags) {
   auto model = LoadRobot(flags);  // to map the MoveIt request onto joint names
   if (!model.ok()) return Fail(model.status());
@@ -232,10 +283,20 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   plan->add_flag("--json", flags.json, "print the result as one JSON object");
 
+  auto* cell = app.add_subcommand("cell", "multi-robot cells");
+  cell->require_subcommand(1);
+  auto* cell_plan = cell->add_subcommand(
+      "plan", "plan a cell file's tasks in order, committing each (prioritized planning)");
+  std::string cell_yaml;
+  bool cell_json = false;
+  cell_plan->add_option("CELL", cell_yaml, "cell.yaml")->required()->check(CLI::ExistingFile);
+  cell_plan->add_flag("--json", cell_json, "print {\"tasks\": [...]} as one JSON object");
+
   auto* health = app.add_subcommand("health", "ask the server's gRPC health service");
   CLI11_PARSE(app, argc, argv);
 
   if (plan->parsed() && servers.empty()) return PlanInProcess(flags);
+  if (cell_plan->parsed() && servers.empty()) return CellPlanInProcess(cell_yaml, cell_json);
   if (servers.empty()) {
     std::cerr << "trajopt: this command needs --server ADDR\n";
     return 2;

@@ -1,6 +1,7 @@
 # Problem files: MoveIt PlanningScene / MotionPlanRequest YAML and the
-# original TrajOpt JSON. Sits above planning; nothing in engine/ includes it.
+# original TrajOpt JSON, multi-robot cell.yaml. Sits above planning; nothing in
+# engine/ includes it.
 trajopt_library(trajopt_io
-  SOURCES text_file.cc moveit_yaml.cc trajopt_json.cc
+  SOURCES text_file.cc moveit_yaml.cc trajopt_json.cc cell_file.cc cell_loader.cc
   DEPS trajopt_planning trajopt_collision trajopt_kinematics trajopt_common yaml-cpp
        nlohmann_json::nlohmann_json)
