@@ -16,6 +16,9 @@
 #                    libcpp-httplib-dev (Prometheus /metrics: prometheus-cpp is
 #                    not packaged in Debian 12) libseccomp-dev (the mesh
 #                    parser's sandbox)
+#                    golang-etcd-server-dev (etcd's v3 .proto files, which the
+#                    etcd client's stubs are generated from) etcd-server (where
+#                    replicas share cells; its tests start a real one)
 #   tests/benchmarks libgtest-dev libgmock-dev libbenchmark-dev
 #                    coinor-libipopt-dev (reference QP backend for cross-checks)
 #                    python3-grpcio python3-grpc-tools (a second-language client)
@@ -29,6 +32,7 @@ packages=(
   libqhull-dev libfcl-dev libompl-dev libyaml-cpp-dev nlohmann-json3-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libspdlog-dev libcli11-dev libcpp-httplib-dev libseccomp-dev
+  etcd-server golang-etcd-server-dev
   libgtest-dev libgmock-dev libbenchmark-dev coinor-libipopt-dev
   python3-grpcio python3-grpc-tools prometheus nginx-light
 )

@@ -35,3 +35,6 @@ target_include_directories(trajopt_proto SYSTEM PUBLIC ${out})
 target_link_libraries(trajopt_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # Where the .proto files live, for tests that generate other languages' stubs.
 set(TRAJOPT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
+
+# etcd v3 API stubs (trajopt_etcd_proto), from the Debian-installed files.
+add_subdirectory(etcd)

@@ -22,3 +22,8 @@ if(EXISTS ${TRAJOPT_MODELS_SOURCE})
   install(DIRECTORY ${TRAJOPT_MODELS_SOURCE}/ DESTINATION share/trajopt/models)
 endif()
 install(TARGETS trajopt-server RUNTIME DESTINATION bin)
+
+# The etcd v3 client through which replicas share cells (proto/etcd stubs).
+trajopt_library(trajopt_etcd
+  SOURCES etcd_client.cc
+  DEPS trajopt_etcd_proto trajopt_common gRPC::grpc++ Threads::Threads)

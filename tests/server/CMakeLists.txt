@@ -24,3 +24,7 @@ add_dependencies(concurrency_test trajopt-server)
 add_test(NAME python_client_test
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
                  ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR}/proto ${PROJECT_SOURCE_DIR})
+
+# The etcd client against a real etcd-server it starts itself (skips when
+# /usr/bin/etcd is missing).
+trajopt_test(etcd_client_test SOURCES etcd_client_test.cc DEPS trajopt_etcd)
