@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <exception>
+#include <string_view>
 #include <unordered_map>
 
 #include <fcl/fcl.h>
@@ -117,8 +118,8 @@ Status CheckWaypoints(const kinematics::RobotModel& model,
   return absl::OkStatus();
 }
 
-Status CheckInTime(const std::vector<PlacedRobot>& robots, int moving, double begin_s,
-                   double end_s, const ValidationOptions& options) {
+Status CheckInTime(const std::vector<PlacedRobot>& robots, int moving, double begin_s, double end_s,
+                   const ValidationOptions& options) {
   TRAJOPT_RETURN_IF_ERROR(CheckMaxStep(options));
   if (!(options.max_time_step_s > 0)) {
     return InvalidArgument("INVALID_OPTION",
@@ -134,9 +135,8 @@ Status CheckInTime(const std::vector<PlacedRobot>& robots, int moving, double be
                            fmt::format("begin_s = {}, end_s = {}; must be finite", begin_s, end_s));
   }
   if (end_s < begin_s) {
-    return InvalidArgument(
-        "INVALID_TIME_INTERVAL",
-        fmt::format("end_s = {} is before begin_s = {}", end_s, begin_s));
+    return InvalidArgument("INVALID_TIME_INTERVAL",
+                           fmt::format("end_s = {} is before begin_s = {}", end_s, begin_s));
   }
   std::unordered_map<std::string_view, size_t> seen;
   for (size_t i = 0; i < robots.size(); ++i) {
@@ -147,11 +147,13 @@ Status CheckInTime(const std::vector<PlacedRobot>& robots, int moving, double be
           fmt::format("robots[{}].name = '{}'; must be non-empty and without '/'", i, r.name));
     }
     if (auto [it, added] = seen.emplace(r.name, i); !added) {
-      return InvalidArgument("DUPLICATE_NAME", fmt::format("robots[{}].name = '{}'; robots[{}] has it too",
-                                                        i, r.name, it->second));
+      return InvalidArgument(
+          "DUPLICATE_NAME",
+          fmt::format("robots[{}].name = '{}'; robots[{}] has it too", i, r.name, it->second));
     }
     if (r.robot == nullptr) {
-      return InvalidArgument("MISSING_ROBOT", fmt::format("robots[{}].robot ('{}') is null", i, r.name));
+      return InvalidArgument("MISSING_ROBOT",
+                             fmt::format("robots[{}].robot ('{}') is null", i, r.name));
     }
     if (r.motion == nullptr) {
       return InvalidArgument("MISSING_MOTION",
@@ -284,8 +286,9 @@ class PosedRobot {
     }
   }
 
-  // Poses the parts at configuration q with the root at *X_WB (nullptr: the
-  // robot's own frame, computed exactly as before base poses existed). Does
+  // Poses the parts at configuration q with the root at *X_WB. nullptr poses
+  // them in the robot's own frame with no product by an identity, which could
+  // flip the sign of a zero and so change ValidateTrajectory's answers. Does
   // nothing and returns false when the robot is already posed at q.
   bool Pose(const Eigen::VectorXd& q, const Eigen::Isometry3d* X_WB) {
     if (posed_ && q == state_.q()) return false;
@@ -454,8 +457,8 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot, const
 }
 
 StatusOr<ValidationResult> ValidateInTime(const std::vector<PlacedRobot>& robots, int moving,
-                                          const ValidatorScene& scene, double begin_s,
-                                          double end_s, const ValidationOptions& options) {
+                                          const ValidatorScene& scene, double begin_s, double end_s,
+                                          const ValidationOptions& options) {
   TRAJOPT_RETURN_IF_ERROR(CheckInTime(robots, moving, begin_s, end_s, options));
   const PlacedRobot& me = robots[moving];
   const kinematics::RobotModel& model = me.robot->model();
@@ -520,12 +523,13 @@ StatusOr<ValidationResult> ValidateInTime(const std::vector<PlacedRobot>& robots
       for (size_t r = 0; r < n; ++r) {
         from[r] = robots[r].motion->At(t0);
         delta[r] = robots[r].motion->At(breakpoints[k + 1]) - from[r];
-        largest = std::max(largest, delta[r].cwiseAbs().maxCoeff());
+        if (delta[r].size() > 0) largest = std::max(largest, delta[r].cwiseAbs().maxCoeff());
       }
       const int64_t steps =
-          largest == 0 ? 1
-                       : std::max<int64_t>({1, static_cast<int64_t>(std::ceil(largest / options.max_step)),
-                                            static_cast<int64_t>(std::ceil(dt / options.max_time_step_s))});
+          largest == 0
+              ? 1
+              : std::max<int64_t>({1, static_cast<int64_t>(std::ceil(largest / options.max_step)),
+                                   static_cast<int64_t>(std::ceil(dt / options.max_time_step_s))});
       for (int64_t i = 0; i < steps; ++i) {
         const double f = static_cast<double>(i) / static_cast<double>(steps);
         for (size_t r = 0; r < n; ++r) q[r] = from[r] + f * delta[r];

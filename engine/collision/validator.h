@@ -51,8 +51,8 @@ struct TrajectoryContact {
   // ValidateTrajectory: waypoint index + fraction of the segment to the next
   // one; ValidateInTime: the time in seconds.
   double time = 0;
-  std::string link;    // robot link; ValidateInTime: "robot/link"
-  std::string other;   // obstacle id, or the other link's name; ValidateInTime: "robot/link"
+  std::string link;   // robot link; ValidateInTime: "robot/link"
+  std::string other;  // obstacle id, or the other link's name; ValidateInTime: "robot/link"
   // ValidateInTime: the robot `other` belongs to when it is another robot's
   // link, else empty (an obstacle id may contain '/' too). The initializer
   // lets the other contacts leave it out under -Wmissing-field-initializers.

@@ -252,7 +252,7 @@ StatusOr<CellTaskResult> PlanCellTask(const Cell& cell, const CellTask& task,
       if (v.collision_free) break;
       const collision::TrajectoryContact& c = *v.first_contact;
       // The scene, itself, or a robot that will not move away: blocked for good.
-      if (c.self || c.other.find('/') == std::string::npos || c.time >= cell.horizon_s() ||
+      if (c.other_robot.empty() || c.time >= cell.horizon_s() ||
           probe == kMaxArrivalProbes) {
         out.plan.message = "the goal is blocked: " + Describe(c);
         return out;
