@@ -7,7 +7,9 @@
 
 namespace trajopt {
 
-JointTimeline JointTimeline::Resting(Eigen::VectorXd q) { return JointTimeline({0.0}, {std::move(q)}); }
+JointTimeline JointTimeline::Resting(Eigen::VectorXd q) {
+  return JointTimeline({0.0}, {std::move(q)});
+}
 
 StatusOr<JointTimeline> JointTimeline::Create(std::vector<double> times_s,
                                               std::vector<Eigen::VectorXd> positions) {
@@ -15,9 +17,9 @@ StatusOr<JointTimeline> JointTimeline::Create(std::vector<double> times_s,
     return InvalidArgument("EMPTY_TRAJECTORY", "timeline: no points");
   }
   if (times_s.size() != positions.size()) {
-    return InvalidArgument("TRAJECTORY_SIZE_MISMATCH",
-                           fmt::format("timeline: {} times for {} positions", times_s.size(),
-                                       positions.size()));
+    return InvalidArgument(
+        "TRAJECTORY_SIZE_MISMATCH",
+        fmt::format("timeline: {} times for {} positions", times_s.size(), positions.size()));
   }
   for (size_t i = 0; i < times_s.size(); ++i) {
     if (positions[i].size() != positions[0].size()) {

@@ -25,9 +25,9 @@ Status AssignJoints(const kinematics::RobotModel& model,
     bool exists = false;
     for (const kinematics::Joint& j : model.joints()) exists = exists || j.name == joint;
     if (!exists) {
-      return InvalidField(field, "UNKNOWN_JOINT",
-                          fmt::format("{}: robot '{}' has no joint '{}'", field, model.name(),
-                                      joint));
+      return InvalidField(
+          field, "UNKNOWN_JOINT",
+          fmt::format("{}: robot '{}' has no joint '{}'", field, model.name(), joint));
     }
     warnings->push_back(fmt::format("{}: joint '{}' does not move; ignored", field, joint));
   }
@@ -54,15 +54,13 @@ StatusOr<LoadedCell> BuildCell(const CellSpec& spec) {
       TRAJOPT_ASSIGN_OR_RETURN(geometry, collision::RobotGeometry::Build(std::move(model)));
     }
     Eigen::VectorXd start = geometry->model->default_configuration();
-    TRAJOPT_RETURN_IF_ERROR(AssignJoints(*geometry->model, robot.start,
-                                         fmt::format("robots[{}].start", r), &start,
-                                         &out.warnings));
+    TRAJOPT_RETURN_IF_ERROR(AssignJoints(
+        *geometry->model, robot.start, fmt::format("robots[{}].start", r), &start, &out.warnings));
     robots.push_back({robot.name, geometry, robot.X_WB, std::move(start)});
   }
   const std::vector<planning::CellRobot> placed = robots;
-  TRAJOPT_ASSIGN_OR_RETURN(out.cell,
-                           planning::Cell::Create(std::move(robots),
-                                                  spec.scene.value_or(collision::Scene{})));
+  TRAJOPT_ASSIGN_OR_RETURN(
+      out.cell, planning::Cell::Create(std::move(robots), spec.scene.value_or(collision::Scene{})));
   for (size_t i = 0; i < spec.tasks.size(); ++i) {
     const CellTaskSpec& task = spec.tasks[i];
     const std::string field = fmt::format("tasks[{}]", i);
@@ -74,9 +72,9 @@ StatusOr<LoadedCell> BuildCell(const CellSpec& spec) {
     const kinematics::RobotModel& model = *placed[*r].geometry->model;
     const kinematics::Group* group = model.FindGroup(task.group);
     if (group == nullptr) {
-      return InvalidField(field + ".group", "UNKNOWN_GROUP",
-                          fmt::format("{}: robot '{}' has no group '{}'", field, task.robot,
-                                      task.group));
+      return InvalidField(
+          field + ".group", "UNKNOWN_GROUP",
+          fmt::format("{}: robot '{}' has no group '{}'", field, task.robot, task.group));
     }
     // Exactly the group's joints: a goal that names others, or misses one,
     // says something other than what would be planned.
@@ -88,9 +86,9 @@ StatusOr<LoadedCell> BuildCell(const CellSpec& spec) {
         if (group->dofs[j] == *dof) k = static_cast<int>(j);
       }
       if (k < 0) {
-        return InvalidField(field + ".goal", "JOINT_NOT_IN_GROUP",
-                            fmt::format("{}.goal: '{}' is not a joint of group '{}'", field, joint,
-                                        task.group));
+        return InvalidField(
+            field + ".goal", "JOINT_NOT_IN_GROUP",
+            fmt::format("{}.goal: '{}' is not a joint of group '{}'", field, joint, task.group));
       }
       goal(k) = value;
     }

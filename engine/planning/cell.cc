@@ -58,8 +58,8 @@ StatusOr<std::shared_ptr<const Cell>> Cell::Create(std::vector<CellRobot> robots
     const kinematics::RobotModel& model = *robot.geometry->model;
     if (robot.start.size() != model.num_dofs()) {
       return BadRobot(r, robot.name, "JOINT_COUNT_MISMATCH",
-                      fmt::format("start has {} values; the robot has {} DOFs",
-                                  robot.start.size(), model.num_dofs()));
+                      fmt::format("start has {} values; the robot has {} DOFs", robot.start.size(),
+                                  model.num_dofs()));
     }
     if (!robot.start.allFinite() || !robot.X_WB.matrix().allFinite()) {
       return BadRobot(r, robot.name, "NON_FINITE_VALUE", "a non-finite start or base pose");
@@ -119,8 +119,8 @@ StatusOr<collision::ValidationResult> Cell::ValidateTimeline(int r, const JointT
   std::vector<collision::PlacedRobot> placed;
   for (int o = 0; o < static_cast<int>(robots().size()); ++o) {
     const CellRobot& robot = robots()[o];
-    placed.push_back({robot.name, robot.geometry->validator.get(), robot.X_WB,
-                      o == r ? &mine : &timelines_[o]});
+    placed.push_back(
+        {robot.name, robot.geometry->validator.get(), robot.X_WB, o == r ? &mine : &timelines_[o]});
   }
   return collision::ValidateInTime(placed, r, validator_scene(), begin_s,
                                    std::max({begin_s, mine.end_s(), horizon_s()}));
@@ -155,10 +155,10 @@ Status Cell::CheckCommit(int r, const JointTimeline& motion) const {
     for (int d = 0; d < model.num_dofs(); ++d) {
       if (q[i](d) < model.lower_limits()(d) - kLimitTolerance ||
           q[i](d) > model.upper_limits()(d) + kLimitTolerance) {
-        return InvalidField("motion", "OUTSIDE_JOINT_LIMITS",
-                            fmt::format("point {}: joint '{}' = {} is outside [{}, {}]", i,
-                                        model.dof_name(d), q[i](d), model.lower_limits()(d),
-                                        model.upper_limits()(d)));
+        return InvalidField(
+            "motion", "OUTSIDE_JOINT_LIMITS",
+            fmt::format("point {}: joint '{}' = {} is outside [{}, {}]", i, model.dof_name(d),
+                        q[i](d), model.lower_limits()(d), model.upper_limits()(d)));
       }
       if (i > 0 && std::abs(q[i](d) - q[i - 1](d)) > v_max(d) * (t[i] - t[i - 1]) * (1 + 1e-9)) {
         return InvalidField("motion", "VELOCITY_LIMIT_EXCEEDED",
@@ -169,10 +169,11 @@ Status Cell::CheckCommit(int r, const JointTimeline& motion) const {
       }
     }
   }
-  TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v, ValidateTimeline(r, timelines_[r].Then(motion.begin_s(), motion), motion.begin_s()));
+  TRAJOPT_ASSIGN_OR_RETURN(
+      collision::ValidationResult v,
+      ValidateTimeline(r, timelines_[r].Then(motion.begin_s(), motion), motion.begin_s()));
   if (!v.collision_free) {
-    return FailedPrecondition("COLLISION", "the motion collides: " +
-                                               Describe(*v.first_contact));
+    return FailedPrecondition("COLLISION", "the motion collides: " + Describe(*v.first_contact));
   }
   return absl::OkStatus();
 }
@@ -252,8 +253,7 @@ StatusOr<CellTaskResult> PlanCellTask(const Cell& cell, const CellTask& task,
       if (v.collision_free) break;
       const collision::TrajectoryContact& c = *v.first_contact;
       // The scene, itself, or a robot that will not move away: blocked for good.
-      if (c.other_robot.empty() || c.time >= cell.horizon_s() ||
-          probe == kMaxArrivalProbes) {
+      if (c.other_robot.empty() || c.time >= cell.horizon_s() || probe == kMaxArrivalProbes) {
         out.plan.message = "the goal is blocked: " + Describe(c);
         return out;
       }
@@ -270,8 +270,8 @@ StatusOr<CellTaskResult> PlanCellTask(const Cell& cell, const CellTask& task,
     if (d >= min_duration && (durations.empty() || d > durations.back())) durations.push_back(d);
   }
   if (durations.empty()) {
-    out.plan.message = fmt::format("the task needs at least {:.3f} s; it has {:.3f} s",
-                                   min_duration, budget);
+    out.plan.message =
+        fmt::format("the task needs at least {:.3f} s; it has {:.3f} s", min_duration, budget);
     return out;
   }
   for (double duration : durations) {
@@ -292,7 +292,8 @@ StatusOr<CellTaskResult> PlanCellTask(const Cell& cell, const CellTask& task,
     for (size_t k = 0; k < group->dofs.size(); ++k) q(group->dofs[k]) = timed.positions(i, k);
     positions.push_back(std::move(q));
   }
-  TRAJOPT_ASSIGN_OR_RETURN(out.motion, JointTimeline::Create(std::move(times), std::move(positions)));
+  TRAJOPT_ASSIGN_OR_RETURN(out.motion,
+                           JointTimeline::Create(std::move(times), std::move(positions)));
   return out;
 }
 

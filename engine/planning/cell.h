@@ -30,7 +30,7 @@ struct CellRobot {
   std::string name;  // unique in the cell, non-empty, no '/'
   std::shared_ptr<const collision::RobotGeometry> geometry;
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  // its root in the scene frame
-  Eigen::VectorXd start;  // full configuration, within the limits
+  Eigen::VectorXd start;                                   // full configuration, within the limits
 };
 
 class Cell {

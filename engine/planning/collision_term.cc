@@ -182,9 +182,7 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   }
 
   // The time of fraction f of segment t on the moving obstacles' schedule.
-  double Time(int t, double f) const {
-    return moving_->start_time_s + (t + f) * moving_->step_s;
-  }
+  double Time(int t, double f) const { return moving_->start_time_s + (t + f) * moving_->step_s; }
 
   // Appends the contacts with the other robots over the sample's interval
   // (by default its own times on the schedule).

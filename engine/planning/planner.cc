@@ -214,9 +214,9 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
   const TimingRequest& timing = request.timing;
   if (timing.max_acceleration.size() != 0) {
     if (timing.max_acceleration.size() != K) {
-      return BadField("timing.max_acceleration", "JOINT_COUNT_MISMATCH",
-                      fmt::format("has {} values; the group has {} joints",
-                                  timing.max_acceleration.size(), K));
+      return BadField(
+          "timing.max_acceleration", "JOINT_COUNT_MISMATCH",
+          fmt::format("has {} values; the group has {} joints", timing.max_acceleration.size(), K));
     }
     for (int k = 0; k < K; ++k) {
       const double a = timing.max_acceleration(k);
@@ -258,9 +258,9 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     for (const MovingRobot& other : m.robots) {
       if (other.geometry == nullptr ||
           other.motion.num_dofs() != other.geometry->model->num_dofs()) {
-        return BadField("moving", "INVALID_MOVING_ROBOT",
-                        fmt::format("robot '{}': no geometry, or a motion of the wrong size",
-                                    other.name));
+        return BadField(
+            "moving", "INVALID_MOVING_ROBOT",
+            fmt::format("robot '{}': no geometry, or a motion of the wrong size", other.name));
       }
     }
   }
@@ -444,8 +444,8 @@ StatusOr<collision::ValidationResult> ValidateAmongMoving(
     const collision::RobotGeometry& robot, const PreparedScene& scene,
     const MovingObstacles& moving, const std::vector<Eigen::VectorXd>& waypoints) {
   const JointTimeline mine = ScheduledTimeline(moving, waypoints);
-  std::vector<collision::PlacedRobot> placed{{moving.name, robot.validator.get(),
-                                              Eigen::Isometry3d::Identity(), &mine}};
+  std::vector<collision::PlacedRobot> placed{
+      {moving.name, robot.validator.get(), Eigen::Isometry3d::Identity(), &mine}};
   for (const MovingRobot& other : moving.robots) {
     placed.push_back({other.name, other.geometry->validator.get(), other.X_WB, &other.motion});
   }
@@ -464,7 +464,8 @@ void TimeOnSchedule(const MovingObstacles& moving, PlanResult* result) {
   for (int t = 0; t < T; ++t) timed.time_from_start_s[t] = t * moving.step_s;
   timed.positions = q;
   timed.velocities = Eigen::MatrixXd::Zero(T, q.cols());
-  for (int t = 0; t + 1 < T; ++t) timed.velocities.row(t) = (q.row(t + 1) - q.row(t)) / moving.step_s;
+  for (int t = 0; t + 1 < T; ++t)
+    timed.velocities.row(t) = (q.row(t + 1) - q.row(t)) / moving.step_s;
   timed.accelerations = Eigen::MatrixXd::Zero(T, q.cols());
   result->duration_s = (T - 1) * moving.step_s;
 }
@@ -546,7 +547,8 @@ sco::ScoOptions PlanningScoOptions() {
   return options;
 }
 
-Planner::Planner(std::shared_ptr<const collision::RobotGeometry> robot) : robot_(std::move(robot)) {}
+Planner::Planner(std::shared_ptr<const collision::RobotGeometry> robot)
+    : robot_(std::move(robot)) {}
 
 StatusOr<std::shared_ptr<const PreparedScene>> PreparedScene::Build(const collision::Scene& scene) {
   auto prepared = std::make_shared<PreparedScene>();
@@ -651,19 +653,18 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
     out.trajectory = layout.ToMatrix(a.sco.x);
     std::vector<Eigen::VectorXd> full(T);
     for (int t = 0; t < T; ++t) layout.FullConfiguration(a.sco.x, t, &full[t]);
-    TRAJOPT_ASSIGN_OR_RETURN(collision::ValidationResult v,
-                             request.moving
-                                 ? ValidateAmongMoving(*robot_, scene, *request.moving, full)
-                                 : collision::ValidateTrajectory(*robot_->validator,
-                                                                 *scene.validator, full));
+    TRAJOPT_ASSIGN_OR_RETURN(
+        collision::ValidationResult v,
+        request.moving ? ValidateAmongMoving(*robot_, scene, *request.moving, full)
+                       : collision::ValidateTrajectory(*robot_->validator, *scene.validator, full));
     const Clock::time_point validate_end = Clock::now();
     out.collision_free = v.collision_free;
     out.within_limits = v.within_limits;
     if (v.first_contact) {
       double time = v.first_contact->time;
       if (request.moving) time = (time - request.moving->start_time_s) / request.moving->step_s;
-      out.first_contact = Contact{time, v.first_contact->link, v.first_contact->other,
-                                  v.first_contact->depth_m};
+      out.first_contact =
+          Contact{time, v.first_contact->link, v.first_contact->other, v.first_contact->depth_m};
     }
     out.goal_error = GoalError(model, request, r, layout, a.sco.x);
     const bool start_exact = out.trajectory.row(0).transpose() == request.start;

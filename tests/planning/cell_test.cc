@@ -97,7 +97,8 @@ TEST(CellTest, SecondRobotWaitsForTheFirst) {
   EXPECT_GT(left_done, 3.0);
 
   // Had it gone straight there at once, it would have met the left arm.
-  auto line = JointTimeline::Create({0.0, 2.0}, {cell->timeline(1).At(0), right->motion->positions().back()});
+  auto line = JointTimeline::Create({0.0, 2.0},
+                                    {cell->timeline(1).At(0), right->motion->positions().back()});
   ASSERT_TRUE(line.ok());
   EXPECT_EQ(ReasonOf(cell->CheckCommit(1, *line)), "COLLISION");
 }
@@ -159,13 +160,20 @@ TEST(CellTest, BadCells) {
   ASSERT_NE(panda, nullptr);
   const Eigen::VectorXd q = panda->model->default_configuration();
   EXPECT_EQ(ReasonOf(Cell::Create({}, {}).status()), "EMPTY_CELL");
-  EXPECT_EQ(ReasonOf(Cell::Create({{"a/b", panda, Eigen::Isometry3d::Identity(), q}}, {}).status()), "INVALID_ROBOT_NAME");
+  EXPECT_EQ(ReasonOf(Cell::Create({{"a/b", panda, Eigen::Isometry3d::Identity(), q}}, {}).status()),
+            "INVALID_ROBOT_NAME");
   Eigen::Isometry3d apart = Eigen::Isometry3d::Identity();
   apart.translation().x() = 2;
-  EXPECT_EQ(ReasonOf(Cell::Create({{"a", panda, Eigen::Isometry3d::Identity(), q}, {"a", panda, apart, q}}, {}).status()),
-            "DUPLICATE_ROBOT_NAME");
+  EXPECT_EQ(
+      ReasonOf(
+          Cell::Create({{"a", panda, Eigen::Isometry3d::Identity(), q}, {"a", panda, apart, q}}, {})
+              .status()),
+      "DUPLICATE_ROBOT_NAME");
   // Two robots on the same spot.
-  EXPECT_EQ(ReasonOf(Cell::Create({{"a", panda, Eigen::Isometry3d::Identity(), q}, {"b", panda, Eigen::Isometry3d::Identity(), q}}, {}).status()),
+  EXPECT_EQ(ReasonOf(Cell::Create({{"a", panda, Eigen::Isometry3d::Identity(), q},
+                                   {"b", panda, Eigen::Isometry3d::Identity(), q}},
+                                  {})
+                         .status()),
             "START_IN_COLLISION");
 }
 
