@@ -91,11 +91,11 @@ bool IsUnknownModel(const Status& status) {
 
 }  // namespace
 
-StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(const std::string& urdf_path,
-                                                         const std::string& srdf_path,
-                                                         const std::string& model_root) {
+StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(
+    const std::string& urdf_path, const std::string& srdf_path,
+    const std::vector<std::string>& package_paths) {
   TRAJOPT_ASSIGN_OR_RETURN(kinematics::RobotSource source,
-                           kinematics::RobotSourceFromFiles(urdf_path, srdf_path, model_root));
+                           kinematics::RobotSourceFromFiles(urdf_path, srdf_path, package_paths));
   v1::RegisterRobotRequest request;
   request.set_urdf(source.urdf_xml);
   request.set_srdf(source.srdf_xml);

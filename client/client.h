@@ -55,11 +55,11 @@ struct ClientOptions {
 inline constexpr char kAffinityMetadataKey[] = "x-trajopt-affinity";
 
 // The request a URDF needs: the XML, the SRDF, and every collision mesh it
-// names, read with the kinematics layer's URI resolution (package://,
-// file://, relative; nothing outside the model root).
-StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(const std::string& urdf_path,
-                                                         const std::string& srdf_path,
-                                                         const std::string& model_root = "");
+// names, read with the kinematics layer's URI resolution (package:// as ROS
+// resolves it, with `package_paths` as ROS_PACKAGE_PATH; file://, relative).
+StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(
+    const std::string& urdf_path, const std::string& srdf_path,
+    const std::vector<std::string>& package_paths = {});
 
 // Engine -> wire for what the client sends.
 void ToProto(const collision::Scene& scene,

@@ -525,11 +525,11 @@ class RobotModelBuilder {
     for (const auto& p : srdf_.disabled_pairs) {
       const auto a = m.FindLink(p.link1);
       const auto b = m.FindLink(p.link2);
-      if ((!a || !b) && options_.skip_unknown_disabled_pairs) continue;
       if (!a || !b) {
-        return SrdfError(
-            "UNKNOWN_LINK", p.line,
-            fmt::format("disable_collisions: link '{}' is not defined", a ? p.link2 : p.link1));
+        m.warnings_.push_back(
+            fmt::format("{}: line {}: disable_collisions: link '{}' is not defined; pair ignored",
+                        srdf_file_, p.line, a ? p.link2 : p.link1));
+        continue;
       }
       DisablePair(*a, *b);
     }

@@ -107,10 +107,6 @@ struct LoadOptions {
   // is the one farthest from the centroid, each next one the farthest from
   // those kept), so the reduced hull lies inside the full one.
   int max_hull_vertices = 0;
-  // Tesseract-style SRDFs name world objects in disable_collisions (the PR2's
-  // "table_link"); true skips pairs naming a link the URDF lacks instead of
-  // failing with UNKNOWN_LINK.
-  bool skip_unknown_disabled_pairs = false;
   // Reads a mesh file's triangles (engine/kinematics/mesh_loader.h): assimp
   // in this process by default; the service passes its sandboxed parser.
   MeshParser parse_mesh = ParseMeshFile;
@@ -141,23 +137,27 @@ struct RobotSource {
   std::string name;       // used in error messages, e.g. the URDF's path
   std::string srdf_name;  // used in SRDF error messages; empty: "<name> (SRDF)"
   // Returns the bytes of the mesh named by `uri` (exactly as the URDF spells
-  // it), or an error naming the URI (not found, outside the model root, ...).
+  // it), or an error naming the URI (not found, outside its folder, ...).
   std::function<StatusOr<std::string>(std::string_view uri)> read_mesh;
 };
 
-// Reads a URDF (and optional SRDF, "" for none) from disk. Mesh URIs resolve
-// inside the model root (`model_root`, default "": the URDF's folder):
-//   package://NAME/rest  root/NAME/rest, else root/rest
-//   package://rest       root/rest
-//   file:///abs, /abs    the absolute path
-//   file://rel, rel      relative to the URDF's folder
-// A URI that resolves outside the root (.., symlinks) is rejected with
-// MESH_OUTSIDE_ROOT, a missing file with MESH_NOT_FOUND. The PR2's URDF sits
-// in pr2_description/urdf/ and names package://<pkg>/urdf/...: pass
-// pr2_description/ as the root.
+// Reads a URDF (and optional SRDF, "" for none) from disk. Mesh URIs
+// resolve as ROS resolves them, inside the URDF's home: the package it
+// belongs to (its nearest folder with a package.xml), else its own folder.
+//   package://NAME/rest  rest inside the package NAME: the folder whose
+//                        package.xml names it, found in the URDF's folder or
+//                        one of its parents, else below a `package_paths`
+//                        folder (ROS_PACKAGE_PATH, up to 4 levels deep);
+//                        without such a package, home/NAME/rest, then
+//                        home/rest
+//   file:///abs, /abs    the absolute path, inside home
+//   file://rel, rel      relative to the URDF's folder, inside home
+// A URI must stay inside the package or home it resolves in: one that
+// leaves it (.., symlinks) is MESH_OUTSIDE_ROOT, a missing file
+// MESH_NOT_FOUND; a package path that does not exist is FILE_NOT_FOUND.
 StatusOr<RobotSource> RobotSourceFromFiles(const std::string& urdf_path,
                                            const std::string& srdf_path,
-                                           const std::string& model_root = "");
+                                           const std::vector<std::string>& package_paths = {});
 
 class RobotModel {
  public:
@@ -216,6 +216,11 @@ class RobotModel {
   // disables the pair, or the links are adjacent (joined by one joint).
   bool SelfCollisionDisabled(int link_a, int link_b) const;
 
+  // What loading passed over, one line each, as MoveIt warns of it: SRDF
+  // disabled pairs naming a link the URDF lacks (Tesseract SRDFs name world
+  // objects there, the PR2's "table_link").
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
  private:
   RobotModel() = default;
   friend class RobotModelBuilder;
@@ -232,6 +237,7 @@ class RobotModel {
   BaseJoint base_ = BaseJoint::kNone;
   std::vector<SrdfVirtualJoint> srdf_virtual_joints_;
   std::vector<std::vector<bool>> self_collision_disabled_;  // [link][link]
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace trajopt::kinematics

@@ -287,12 +287,10 @@ TEST(TrajOptJsonPr2, ImportsArmAroundTableForThePr2RightArm) {
   TRAJOPT_REQUIRE_SHARED(problem, "trajopt_json/arm_around_table.json");
   TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
   TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/supplemental_tesseract_trajopt/pr2.srdf");
-  TRAJOPT_REQUIRE_SHARED(root, "robots/pr2/pr2_description");
-  auto source = kinematics::RobotSourceFromFiles(urdf, srdf, root);
+  auto source = kinematics::RobotSourceFromFiles(urdf, srdf);
   ASSERT_TRUE(source.ok()) << source.status();
-  // The tesseract SRDF disables pairs with the world's table_link.
-  auto model = kinematics::RobotModel::Load(
-      *source, {.max_hull_vertices = 32, .skip_unknown_disabled_pairs = true});
+  // The tesseract SRDF disables pairs with the world's table_link: a warning.
+  auto model = kinematics::RobotModel::Load(*source, {.max_hull_vertices = 32});
   ASSERT_TRUE(model.ok()) << model.status();
 
   auto request = LoadTrajOptJson(problem, **model, {.group = "right_arm", .start = {}});

@@ -267,7 +267,7 @@ TEST(BadMesh, DotDotOutsideTheRoot) {
   auto source = RobotSourceFromFiles(urdf, "");
   ASSERT_TRUE(source.ok()) << source.status();
   ExpectError(*source, "MESH_OUTSIDE_ROOT",
-              {urdf, "link 'body'", "mesh '../secret.obj'", "outside the model root"});
+              {urdf, "link 'body'", "mesh '../secret.obj'", "outside the folder"});
 }
 
 TEST(BadMesh, AbsoluteFileUriOutsideTheRoot) {
@@ -276,7 +276,7 @@ TEST(BadMesh, AbsoluteFileUriOutsideTheRoot) {
   const std::string urdf = dir.Write("model/robot.urdf", MeshLink("file://" + secret));
   auto source = RobotSourceFromFiles(urdf, "");
   ASSERT_TRUE(source.ok()) << source.status();
-  ExpectError(*source, "MESH_OUTSIDE_ROOT", {"outside the model root"});
+  ExpectError(*source, "MESH_OUTSIDE_ROOT", {"outside the folder"});
 }
 
 TEST(BadMesh, SymlinkLeadingOutsideTheRoot) {
@@ -286,7 +286,7 @@ TEST(BadMesh, SymlinkLeadingOutsideTheRoot) {
   std::filesystem::create_symlink(secret, dir.path() / "model" / "link.obj");
   auto source = RobotSourceFromFiles(urdf, "");
   ASSERT_TRUE(source.ok()) << source.status();
-  ExpectError(*source, "MESH_OUTSIDE_ROOT", {"through a symlink", "outside the model root"});
+  ExpectError(*source, "MESH_OUTSIDE_ROOT", {"through a symlink", "outside the folder"});
 }
 
 TEST(BadMesh, EmptyMesh) {
@@ -335,11 +335,12 @@ TEST(BadFiles, MissingUrdfFile) {
   EXPECT_THAT(std::string(source.status().message()), HasSubstr("/nonexistent/robot.urdf"));
 }
 
-TEST(MeshUris, PackageFileAndRelativeFormsResolveInsideTheRoot) {
+TEST(MeshUris, PackageFileAndRelativeFormsResolveInsideTheUrdfsPackage) {
   TempDir dir;
+  dir.Write("pkg/package.xml", "<package format=\"3\"><name>pkg</name></package>");
   dir.Write("pkg/meshes/a.obj", kTetrahedronObj);
   const std::string urdf = dir.Write("pkg/urdf/robot.urdf", "");
-  auto source = RobotSourceFromFiles(urdf, "", (dir.path() / "pkg").string());
+  auto source = RobotSourceFromFiles(urdf, "");
   ASSERT_TRUE(source.ok()) << source.status();
   for (const std::string& uri : std::vector<std::string>{
            "package://pkg/meshes/a.obj", "package://other_name/meshes/a.obj",
@@ -349,6 +350,38 @@ TEST(MeshUris, PackageFileAndRelativeFormsResolveInsideTheRoot) {
     ASSERT_TRUE(bytes.ok()) << uri << ": " << bytes.status();
     EXPECT_EQ(*bytes, kTetrahedronObj);
   }
+}
+
+// package://NAME is the package whose package.xml names NAME, wherever its
+// folder is called: beside the URDF's package (a package path) or above it.
+TEST(MeshUris, PackagesAreFoundByTheirPackageXmlName) {
+  TempDir dir;
+  dir.Write("ws/src/robot_description/package.xml",
+            "<package format=\"3\"><name>my_robot_description</name></package>");
+  dir.Write("ws/src/robot_description/meshes/a.obj", kTetrahedronObj);
+  dir.Write("ws/src/grippers/hand/package.xml",
+            "<package format=\"2\"><name>hand_description</name></package>");
+  dir.Write("ws/src/grippers/hand/meshes/b.obj", kTetrahedronObj);
+  dir.Write("ws/src/grippers/hand/secret.txt", "not a mesh");
+  const std::string urdf = dir.Write("ws/src/robot_description/urdf/robot.urdf", "");
+
+  auto alone = RobotSourceFromFiles(urdf, "");
+  ASSERT_TRUE(alone.ok()) << alone.status();
+  EXPECT_TRUE(alone->read_mesh("package://my_robot_description/meshes/a.obj").ok());
+  // The other package is not above the URDF: only a package path finds it.
+  EXPECT_EQ(ReasonOf(alone->read_mesh("package://hand_description/meshes/b.obj").status()),
+            "MESH_NOT_FOUND");
+
+  auto source = RobotSourceFromFiles(urdf, "", {(dir.path() / "ws/src").string()});
+  ASSERT_TRUE(source.ok()) << source.status();
+  auto b = source->read_mesh("package://hand_description/meshes/b.obj");
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ(*b, kTetrahedronObj);
+  // Inside a package, never out of it.
+  EXPECT_EQ(ReasonOf(source->read_mesh("package://hand_description/../../x.obj").status()),
+            "MESH_OUTSIDE_ROOT");
+  EXPECT_EQ(ReasonOf(RobotSourceFromFiles(urdf, "", {"/nonexistent/ws"}).status()),
+            "FILE_NOT_FOUND");
 }
 
 // --- SRDF ---------------------------------------------------------------
@@ -430,11 +463,15 @@ TEST(BadSrdf, GroupStateWithAValueThatIsNoNumber) {
               "SRDF_PARSE_ERROR", {"joint 'j': value 'half' is not a number"});
 }
 
-TEST(BadSrdf, DisabledPairNamingAnUnknownLink) {
-  ExpectError(
-      SourceFromStrings(Urdf(kTwoLinks),
-                        Srdf(R"(<disable_collisions link1="a" link2="z" reason="Never"/>)")),
-      "UNKNOWN_LINK", {"test.srdf: line 1", "disable_collisions: link 'z'"});
+// MoveIt warns and goes on; so does the loader (Tesseract SRDFs name world
+// objects in their disabled pairs).
+TEST(BadSrdf, DisabledPairNamingAnUnknownLinkIsAWarning) {
+  auto model = RobotModel::Load(SourceFromStrings(
+      Urdf(kTwoLinks), Srdf(R"(<disable_collisions link1="a" link2="z" reason="Never"/>)")));
+  ASSERT_TRUE(model.ok()) << model.status();
+  ASSERT_EQ((*model)->warnings().size(), 1u);
+  EXPECT_THAT((*model)->warnings()[0], HasSubstr("test.srdf: line 1: disable_collisions: link "
+                                                 "'z' is not defined; pair ignored"));
 }
 
 TEST(BadSrdf, VirtualJointOfUnknownType) {

@@ -18,9 +18,8 @@ namespace {
 using testing::LoadDemoArm;
 
 std::shared_ptr<const RobotModel> LoadFiles(const std::string& urdf, const std::string& srdf,
-                                            const LoadOptions& options = {},
-                                            const std::string& root = "") {
-  auto source = RobotSourceFromFiles(urdf, srdf, root);
+                                            const LoadOptions& options = {}) {
+  auto source = RobotSourceFromFiles(urdf, srdf);
   EXPECT_TRUE(source.ok()) << source.status();
   if (!source.ok()) return nullptr;
   auto model = RobotModel::Load(*source, options);
@@ -127,8 +126,7 @@ TEST(PandaModel, SrdfGroupsAndGroupStatesResolveToDofs) {
 TEST(Pr2Model, LoadsWithPlanarBaseMimicJointsAndStlDaeMeshes) {
   TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
   TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/pr2_description/srdf/robot.xml");
-  TRAJOPT_REQUIRE_SHARED(root, "robots/pr2/pr2_description");
-  auto model = LoadFiles(urdf, srdf, {.base = BaseJoint::kPlanar}, root);
+  auto model = LoadFiles(urdf, srdf, {.base = BaseJoint::kPlanar});
   ASSERT_NE(model, nullptr);
   EXPECT_EQ(model->links()[0].name, "base_footprint_base");
   EXPECT_EQ(model->dof_name(0), "base_x");
@@ -148,9 +146,7 @@ TEST(Pr2Model, LoadsWithPlanarBaseMimicJointsAndStlDaeMeshes) {
 TEST(Pr2Model, TesseractSrdfDisablesItsPairs) {
   TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
   TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/supplemental_tesseract_trajopt/pr2.srdf");
-  TRAJOPT_REQUIRE_SHARED(root, "robots/pr2/pr2_description");
-  auto model =
-      LoadFiles(urdf, srdf, {.max_hull_vertices = 32, .skip_unknown_disabled_pairs = true}, root);
+  auto model = LoadFiles(urdf, srdf, {.max_hull_vertices = 32});
   ASSERT_NE(model, nullptr);
   const Group* left = model->FindGroup("left_arm");
   ASSERT_NE(left, nullptr);
@@ -164,17 +160,34 @@ TEST(Pr2Model, TesseractSrdfDisablesItsPairs) {
   EXPECT_GE(disabled, 850);  // less the pairs naming the world's table_link
 }
 
-TEST(Pr2Model, DisabledPairNamingAWorldObjectIsAnUnknownLinkByDefault) {
+// As MoveIt does: a disabled pair naming a link the URDF lacks is a warning.
+TEST(Pr2Model, DisabledPairNamingAWorldObjectIsAWarning) {
   TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
   TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/supplemental_tesseract_trajopt/pr2.srdf");
-  TRAJOPT_REQUIRE_SHARED(root, "robots/pr2/pr2_description");
-  auto source = RobotSourceFromFiles(urdf, srdf, root);
-  ASSERT_TRUE(source.ok()) << source.status();
-  auto model = RobotModel::Load(*source);
-  ASSERT_FALSE(model.ok());
-  EXPECT_EQ(ReasonOf(model.status()), "UNKNOWN_LINK");
-  EXPECT_THAT(std::string(model.status().message()),
+  auto model = LoadFiles(urdf, srdf, {.max_hull_vertices = 32});
+  ASSERT_NE(model, nullptr);
+  // Every pair naming table_link, the world's table, and no other.
+  ASSERT_FALSE(model->warnings().empty());
+  for (const std::string& warning : model->warnings()) {
+    EXPECT_THAT(warning, ::testing::HasSubstr("link 'table_link' is not defined; pair ignored"));
+  }
+  EXPECT_THAT(model->warnings()[0],
               ::testing::HasSubstr("pr2.srdf: line 175: disable_collisions: link 'table_link'"));
+}
+
+// ROS resolves package://NAME by the package.xml that names NAME: the PR2's
+// meshes are package://moveit_resources_pr2_description/urdf/..., and that
+// package is the URDF's parent folder, not a folder beside the URDF.
+TEST(Pr2Model, LoadsAsShippedThroughItsPackageXml) {
+  TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
+  TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/pr2_description/srdf/robot.xml");
+  auto model = LoadFiles(urdf, srdf);
+  ASSERT_NE(model, nullptr);
+  int meshes = 0;
+  for (const Link& link : model->links()) {
+    for (const auto& c : link.collision) meshes += std::holds_alternative<Mesh>(c.shape);
+  }
+  EXPECT_GT(meshes, 20);
 }
 
 TEST(AtlasModel, LoadsWithFloatingBaseAndRelativeObjMeshes) {
