@@ -270,7 +270,8 @@ Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> chan
       channel_(std::move(channel)),
       robots_(v1::RobotService::NewStub(channel_)),
       scenes_(v1::SceneService::NewStub(channel_)),
-      planner_(v1::PlannerService::NewStub(channel_)) {
+      planner_(v1::PlannerService::NewStub(channel_)),
+      cells_(v1::CellService::NewStub(channel_)) {
   for (const auto& replica : replicas) {
     replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica)});
   }
@@ -431,6 +432,48 @@ StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
     result = attempt();
   }
   return result;
+}
+
+StatusOr<v1::Cell> Client::CreateCell(const v1::Cell& cell) {
+  v1::CreateCellRequest request;
+  *request.mutable_cell() = cell;
+  v1::Cell created;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(cells_->CreateCell(NewContext().get(), request, &created)));
+  return created;
+}
+
+StatusOr<v1::Cell> Client::GetCell(const std::string& cell_id) {
+  v1::GetCellRequest request;
+  request.set_cell_id(cell_id);
+  v1::Cell cell;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(cells_->GetCell(NewContext().get(), request, &cell)));
+  return cell;
+}
+
+StatusOr<std::vector<v1::CellSummary>> Client::ListCells() {
+  v1::ListCellsResponse response;
+  TRAJOPT_RETURN_IF_ERROR(
+      FromGrpc(cells_->ListCells(NewContext().get(), v1::ListCellsRequest(), &response)));
+  return std::vector<v1::CellSummary>(response.cells().begin(), response.cells().end());
+}
+
+Status Client::DeleteCell(const std::string& cell_id) {
+  v1::DeleteCellRequest request;
+  request.set_cell_id(cell_id);
+  v1::DeleteCellResponse response;
+  return FromGrpc(cells_->DeleteCell(NewContext().get(), request, &response));
+}
+
+StatusOr<v1::CommitMotionResponse> Client::CommitMotion(const v1::CommitMotionRequest& request) {
+  v1::CommitMotionResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(cells_->CommitMotion(NewContext().get(), request, &response)));
+  return response;
+}
+
+StatusOr<v1::PlanInCellResponse> Client::PlanInCell(const v1::PlanInCellRequest& request) {
+  v1::PlanInCellResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(cells_->PlanInCell(NewContext().get(), request, &response)));
+  return response;
 }
 
 StatusOr<bool> Client::Health(const std::string& service) {

@@ -1,7 +1,8 @@
 #pragma once
 // The C++ client of trajopt-service: register robots from URDF files (with
-// the meshes they reference), push MoveIt scenes, plan (unary or streamed)
-// and ask the standard health service.
+// the meshes they reference), push MoveIt scenes, plan (unary or streamed),
+// keep multi-robot cells (plan and commit motions in them) and ask the
+// standard health service.
 //
 // Errors come back as trajopt::Status with the gRPC code, the server's
 // message and the ErrorInfo reason attached (trajopt::ReasonOf).
@@ -23,6 +24,10 @@
 // re-registrations and retries it triggers. A proxy that hashes on it
 // (deploy/nginx/trajopt-grpc.conf.in) sends them to the same replica; other
 // balancers ignore it.
+//
+// Cells are not re-created that way: a cell's revision is shared state that
+// a copy on another replica would fork, so the calls on cells return the
+// server's NOT_FOUND (UNKNOWN_CELL) as it is.
 
 #include <chrono>
 #include <functional>
@@ -90,6 +95,16 @@ class Client {
   StatusOr<v1::PlanResult> PlanStream(const v1::PlanRequest& request,
                                       const ProgressCallback& progress);
 
+  // Multi-robot cells (CellService). CommitMotion and PlanInCell with
+  // commit are ABORTED (CELL_REVISION_STALE) when the cell moved on from the
+  // revision they name: read it again, plan again, and retry.
+  StatusOr<v1::Cell> CreateCell(const v1::Cell& cell);
+  StatusOr<v1::Cell> GetCell(const std::string& cell_id);
+  StatusOr<std::vector<v1::CellSummary>> ListCells();
+  Status DeleteCell(const std::string& cell_id);
+  StatusOr<v1::CommitMotionResponse> CommitMotion(const v1::CommitMotionRequest& request);
+  StatusOr<v1::PlanInCellResponse> PlanInCell(const v1::PlanInCellRequest& request);
+
   // True when the server reports SERVING for `service` ("" = the server).
   StatusOr<bool> Health(const std::string& service = "");
 
@@ -114,6 +129,7 @@ class Client {
   std::unique_ptr<v1::RobotService::Stub> robots_;
   std::unique_ptr<v1::SceneService::Stub> scenes_;
   std::unique_ptr<v1::PlannerService::Stub> planner_;
+  std::unique_ptr<v1::CellService::Stub> cells_;
   struct Replica {
     std::unique_ptr<v1::RobotService::Stub> robots;
     std::unique_ptr<v1::SceneService::Stub> scenes;

@@ -1,8 +1,8 @@
 # The planning service: gRPC services over the engine facade
 # (engine/planning/planner.h), the worker pool, metrics and logs.
 trajopt_library(trajopt_server_lib
-  SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc worker_pool.cc metrics.cc
-          logging.cc services.cc server.cc
+  SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc cell_store.cc worker_pool.cc
+          metrics.cc logging.cc services.cc server.cc
   DEPS trajopt_proto trajopt_planning trajopt_kinematics trajopt_collision trajopt_io
        PkgConfig::SECCOMP
        gRPC::grpc++ gRPC::grpc++_reflection PkgConfig::HTTPLIB OpenSSL::Crypto

@@ -142,6 +142,49 @@ StatusOr<Shape> ShapeFromProto(const v1::SceneObject& object, std::string_view f
   return InvalidField(field, "MISSING_SHAPE", fmt::format("{}: no shape set", field));
 }
 
+Status CheckFinitePositions(const v1::JointState& state, std::string_view positions_field) {
+  for (int i = 0; i < state.positions_size(); ++i) {
+    TRAJOPT_RETURN_IF_ERROR(CheckFinite(state.positions(i), Indexed(positions_field, i)));
+  }
+  return absl::OkStatus();
+}
+
+// Writes the positions `state` names onto `values` (one per DOF of `dofs`, in
+// that order) and returns which slots it named; the others keep their
+// values. Positions need names here.
+StatusOr<std::vector<bool>> AssignNamedJoints(const v1::JointState& state,
+                                              const std::vector<int>& dofs,
+                                              const kinematics::RobotModel& model,
+                                              std::string_view what, std::string_view names_field,
+                                              std::string_view positions_field,
+                                              Eigen::VectorXd* values) {
+  TRAJOPT_RETURN_IF_ERROR(CheckFinitePositions(state, positions_field));
+  if (state.joint_names_size() != state.positions_size()) {
+    return InvalidField(positions_field, "JOINT_COUNT_MISMATCH",
+                        fmt::format("{} has {} values for {} joint names", positions_field,
+                                    state.positions_size(), state.joint_names_size()));
+  }
+  std::map<std::string, int> slot;  // joint name -> index into dofs
+  for (size_t i = 0; i < dofs.size(); ++i) slot[model.dof_name(dofs[i])] = static_cast<int>(i);
+  std::vector<bool> named(dofs.size(), false);
+  for (int i = 0; i < state.joint_names_size(); ++i) {
+    const std::string& name = state.joint_names(i);
+    auto it = slot.find(name);
+    if (it == slot.end()) {
+      return InvalidField(
+          Indexed(names_field, i), "UNKNOWN_JOINT",
+          fmt::format("{}[{}] = '{}' is not a joint of {}", names_field, i, name, what));
+    }
+    if (named[it->second]) {
+      return InvalidField(Indexed(names_field, i), "DUPLICATE_JOINT",
+                          fmt::format("{}[{}]: joint '{}' is listed twice", names_field, i, name));
+    }
+    named[it->second] = true;
+    (*values)[it->second] = state.positions(i);
+  }
+  return named;
+}
+
 // Maps a JointState onto the DOFs `dofs` (in that order). Without names,
 // positions are taken in order and must match in count.
 StatusOr<Eigen::VectorXd> JointValues(const v1::JointState& state, const std::vector<int>& dofs,
@@ -149,11 +192,9 @@ StatusOr<Eigen::VectorXd> JointValues(const v1::JointState& state, const std::ve
                                       std::string_view field) {
   const int n = static_cast<int>(dofs.size());
   const std::string positions_field = Field(field, "positions");
-  for (int i = 0; i < state.positions_size(); ++i) {
-    TRAJOPT_RETURN_IF_ERROR(CheckFinite(state.positions(i), Indexed(positions_field, i)));
-  }
   Eigen::VectorXd values(n);
   if (state.joint_names().empty()) {
+    TRAJOPT_RETURN_IF_ERROR(CheckFinitePositions(state, positions_field));
     if (state.positions_size() != n) {
       return InvalidField(positions_field, "JOINT_COUNT_MISMATCH",
                           fmt::format("{} has {} values; {} has {} joints", positions_field,
@@ -163,37 +204,23 @@ StatusOr<Eigen::VectorXd> JointValues(const v1::JointState& state, const std::ve
     return values;
   }
   const std::string names_field = Field(field, "joint_names");
-  if (state.joint_names_size() != state.positions_size()) {
-    return InvalidField(positions_field, "JOINT_COUNT_MISMATCH",
-                        fmt::format("{} has {} values for {} joint names", positions_field,
-                                    state.positions_size(), state.joint_names_size()));
-  }
-  std::map<std::string, int> slot;  // joint name -> index into dofs
-  for (int i = 0; i < n; ++i) slot[model.dof_name(dofs[i])] = i;
-  std::vector<bool> seen(n, false);
-  for (int i = 0; i < state.joint_names_size(); ++i) {
-    const std::string& name = state.joint_names(i);
-    auto it = slot.find(name);
-    if (it == slot.end()) {
-      return InvalidField(
-          Indexed(names_field, i), "UNKNOWN_JOINT",
-          fmt::format("{}[{}] = '{}' is not a joint of {}", names_field, i, name, what));
-    }
-    if (seen[it->second]) {
-      return InvalidField(Indexed(names_field, i), "DUPLICATE_JOINT",
-                          fmt::format("{}[{}]: joint '{}' is listed twice", names_field, i, name));
-    }
-    seen[it->second] = true;
-    values[it->second] = state.positions(i);
-  }
+  TRAJOPT_ASSIGN_OR_RETURN(
+      const std::vector<bool> named,
+      AssignNamedJoints(state, dofs, model, what, names_field, positions_field, &values));
   for (int i = 0; i < n; ++i) {
-    if (!seen[i]) {
+    if (!named[i]) {
       return InvalidField(
           names_field, "MISSING_JOINT",
           fmt::format("{} lacks joint '{}' of {}", names_field, model.dof_name(dofs[i]), what));
     }
   }
   return values;
+}
+
+std::vector<int> AllDofs(const kinematics::RobotModel& model) {
+  std::vector<int> dofs(model.num_dofs());
+  for (int d = 0; d < model.num_dofs(); ++d) dofs[d] = d;
+  return dofs;
 }
 
 // The longest Duration protobuf defines (10,000 years).
@@ -386,12 +413,23 @@ StatusOr<collision::SceneObject> FromProto(const v1::SceneObject& object,
 
 StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
                                           const kinematics::RobotModel& model,
-                                          const Eigen::VectorXd& max_acceleration) {
+                                          const Eigen::VectorXd& max_acceleration,
+                                          const Eigen::VectorXd* configuration) {
   planning::PlanRequest out;
+  // The robot's configuration, when given, places the group's start and the
+  // joints outside it.
+  const auto start_at_configuration = [&](const kinematics::Group& group) {
+    out.start.resize(static_cast<int>(group.dofs.size()));
+    for (size_t k = 0; k < group.dofs.size(); ++k) {
+      out.start[static_cast<int>(k)] = (*configuration)[group.dofs[k]];
+    }
+    out.fixed_positions = *configuration;
+  };
   if (!request.trajopt_json_problem().empty()) {
     io::TrajOptJsonOptions options;
     options.group = request.group();
-    if (!request.group().empty() && request.start().positions_size() > 0) {
+    if (configuration == nullptr && !request.group().empty() &&
+        request.start().positions_size() > 0) {
       const kinematics::Group* group = model.FindGroup(request.group());
       if (group == nullptr) {
         return InvalidField(
@@ -406,6 +444,10 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
                                        model, options);
     if (!parsed.ok()) return WithField(parsed.status(), "trajopt_json_problem");
     out = *std::move(parsed);
+    if (configuration != nullptr) {
+      if (const kinematics::Group* group = model.FindGroup(out.group))
+        start_at_configuration(*group);
+    }
     TRAJOPT_RETURN_IF_ERROR(ApplyScoOptions(request.sco(), &out.sco));
     return out;
   }
@@ -418,11 +460,15 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
   }
   const std::string what = fmt::format("group '{}'", group->name);
   out.group = group->name;
-  TRAJOPT_ASSIGN_OR_RETURN(out.start,
-                           JointValues(request.start(), group->dofs, model, what, "start"));
+  if (configuration != nullptr) {
+    start_at_configuration(*group);
+  } else {
+    TRAJOPT_ASSIGN_OR_RETURN(out.start,
+                             JointValues(request.start(), group->dofs, model, what, "start"));
+  }
 
-  if (request.fixed_joints().positions_size() > 0 ||
-      request.fixed_joints().joint_names_size() > 0) {
+  if (configuration == nullptr && (request.fixed_joints().positions_size() > 0 ||
+                                   request.fixed_joints().joint_names_size() > 0)) {
     std::vector<int> dofs;
     for (int i = 0; i < request.fixed_joints().joint_names_size(); ++i) {
       const std::string& name = request.fixed_joints().joint_names(i);
@@ -552,6 +598,132 @@ std::string WireField(const std::string& field, const v1::PlanRequest& request) 
   // The QP's and the other SCO settings the wire does not carry one by one.
   if (field.rfind("sco.", 0) == 0 && field.find('.', 4) != std::string::npos) return "sco";
   return field;
+}
+
+std::string WireField(const std::string& field, const v1::PlanInCellRequest& request) {
+  if (field.empty() || field == "robot" || field == "start_time" || field == "end_by") return field;
+  return "plan." + WireField(field, request.plan());
+}
+
+void ToProto(const kinematics::RobotModel& model, const Eigen::VectorXd& q, v1::JointState* out) {
+  for (int d = 0; d < model.num_dofs(); ++d) {
+    out->add_joint_names(model.dof_name(d));
+    out->add_positions(q[d]);
+  }
+}
+
+StatusOr<planning::CellRobot> FromProto(const v1::CellRobot& robot,
+                                        std::shared_ptr<const collision::RobotGeometry> geometry,
+                                        std::string_view field) {
+  planning::CellRobot out;
+  out.name = robot.name();
+  TRAJOPT_ASSIGN_OR_RETURN(out.X_WB, FromProto(robot.base_pose(), Field(field, "base_pose")));
+  const kinematics::RobotModel& model = *geometry->model;
+  out.start = model.default_configuration();
+  TRAJOPT_RETURN_IF_ERROR(AssignNamedJoints(robot.start(), AllDofs(model), model,
+                                            fmt::format("cell robot '{}'", robot.name()),
+                                            Field(field, "start.joint_names"),
+                                            Field(field, "start.positions"), &out.start)
+                              .status());
+  out.geometry = std::move(geometry);
+  return out;
+}
+
+StatusOr<JointTimeline> FromProto(const v1::TimedMotion& motion, const planning::CellRobot& robot,
+                                  const JointTimeline& current, std::string_view field) {
+  const kinematics::RobotModel& model = *robot.geometry->model;
+  TRAJOPT_ASSIGN_OR_RETURN(const double start_s,
+                           Seconds(motion.start_time(), Field(field, "start_time")));
+  const v1::JointTrajectory& trajectory = motion.trajectory();
+  const std::string names_field = Field(field, "trajectory.joint_names");
+  const std::string points_field = Field(field, "trajectory.points");
+  const std::string what = fmt::format("cell robot '{}'", robot.name);
+  const std::vector<int> dofs = AllDofs(model);
+  const Eigen::VectorXd resting = current.At(start_s);
+  std::vector<double> times_s;
+  std::vector<Eigen::VectorXd> positions;
+  for (int i = 0; i < trajectory.points_size(); ++i) {
+    const std::string point_field = Indexed(points_field, i);
+    const v1::TrajectoryPoint& point = trajectory.points(i);
+    TRAJOPT_ASSIGN_OR_RETURN(
+        const double t, Seconds(point.time_from_start(), Field(point_field, "time_from_start")));
+    if (i == 0 && t != 0) {
+      return InvalidField(
+          Field(point_field, "time_from_start"), "FIRST_TIME_NOT_ZERO",
+          fmt::format("{}.time_from_start = {} s; a motion's first point is at 0", point_field, t));
+    }
+    v1::JointState state;
+    *state.mutable_joint_names() = trajectory.joint_names();
+    *state.mutable_positions() = point.positions();
+    Eigen::VectorXd q = resting;
+    TRAJOPT_RETURN_IF_ERROR(AssignNamedJoints(state, dofs, model, what, names_field,
+                                              Field(point_field, "positions"), &q)
+                                .status());
+    times_s.push_back(start_s + t);
+    positions.push_back(std::move(q));
+  }
+  auto timeline = JointTimeline::Create(std::move(times_s), std::move(positions));
+  if (!timeline.ok()) return WithField(timeline.status(), points_field);
+  return timeline;
+}
+
+void ToProto(const JointTimeline& motion, const planning::CellRobot& robot, v1::TimedMotion* out) {
+  // To the nearest nanosecond, so that the wire form reads back as the motion.
+  const auto set = [](double seconds, google::protobuf::Duration* d) {
+    SetDuration(
+        std::chrono::round<std::chrono::nanoseconds>(std::chrono::duration<double>(seconds)), d);
+  };
+  const kinematics::RobotModel& model = *robot.geometry->model;
+  out->set_robot(robot.name);
+  set(motion.begin_s(), out->mutable_start_time());
+  v1::JointTrajectory* trajectory = out->mutable_trajectory();
+  for (int d = 0; d < model.num_dofs(); ++d) trajectory->add_joint_names(model.dof_name(d));
+  for (size_t i = 0; i < motion.times_s().size(); ++i) {
+    v1::TrajectoryPoint* point = trajectory->add_points();
+    for (int d = 0; d < model.num_dofs(); ++d) point->add_positions(motion.positions()[i][d]);
+    set(motion.times_s()[i] - motion.begin_s(), point->mutable_time_from_start());
+  }
+}
+
+std::string CommitWireField(const Status& status) {
+  if (ReasonOf(status) == "MOTION_IN_PROGRESS") return "motion.start_time";
+  const std::string field = FieldOf(status);
+  return field == "motion" ? "motion.trajectory.points" : field;
+}
+
+StatusOr<planning::CellTask> FromProto(const v1::PlanInCellRequest& request,
+                                       const planning::Cell& cell, int r) {
+  const v1::PlanRequest& plan = request.plan();
+  const auto set_by_cell = [](std::string_view field, std::string_view what) {
+    return InvalidField(field, "FIELD_SET_BY_CELL",
+                        fmt::format("{} is set; a plan in a cell takes {} from the cell, so it "
+                                    "must be unset",
+                                    field, what));
+  };
+  if (!plan.robot_id().empty()) return set_by_cell("plan.robot_id", "its robot");
+  if (plan.has_scene()) return set_by_cell("plan.scene", "its obstacles");
+  if (plan.has_inline_scene()) return set_by_cell("plan.inline_scene", "its obstacles");
+  if (plan.has_start()) return set_by_cell("plan.start", "its start (where the robot is then)");
+  if (plan.has_fixed_joints()) {
+    return set_by_cell("plan.fixed_joints", "the joints outside the group (where they are then)");
+  }
+  planning::CellTask task;
+  task.robot = cell.robots()[r].name;
+  TRAJOPT_ASSIGN_OR_RETURN(task.start_time_s, Seconds(request.start_time(), "start_time"));
+  if (request.has_end_by()) {
+    TRAJOPT_ASSIGN_OR_RETURN(const double end_by_s, Seconds(request.end_by(), "end_by"));
+    task.end_by_s = end_by_s;
+  }
+  const Eigen::VectorXd configuration = cell.timeline(r).At(task.start_time_s);
+  // The cell's schedule times the motion, so no acceleration limits apply.
+  auto converted =
+      FromProto(plan, *cell.robots()[r].geometry->model, Eigen::VectorXd(), &configuration);
+  if (!converted.ok()) {
+    const std::string field = FieldOf(converted.status());
+    return WithField(converted.status(), field.empty() ? "plan" : "plan." + field);
+  }
+  task.request = *std::move(converted);
+  return task;
 }
 
 v1::Termination ToProto(sco::Termination termination) {

@@ -171,6 +171,7 @@ std::string Metrics::Exposition() const {
     Gauge("trajopt_workers", "Worker threads.", gauges_.workers, &out);
     Gauge("trajopt_robots_loaded", "Robot models held in memory.", gauges_.robots_loaded, &out);
     Gauge("trajopt_scenes_loaded", "Scenes held in memory.", gauges_.scenes_loaded, &out);
+    Gauge("trajopt_cells_loaded", "Multi-robot cells held in memory.", gauges_.cells_loaded, &out);
     Gauge("trajopt_robot_bytes", "URDF, SRDF and mesh bytes of the robots held.",
           gauges_.robot_bytes, &out);
     Gauge("trajopt_scene_bytes", "Memory of the stored scenes (serialized and estimated worlds).",

@@ -40,6 +40,7 @@ class Metrics {
     std::function<double()> workers;
     std::function<double()> robots_loaded;
     std::function<double()> scenes_loaded;
+    std::function<double()> cells_loaded;
     std::function<double()> robot_bytes;  // held against --max-robot-bytes
     std::function<double()> scene_bytes;  // held against --max-scene-bytes
   };

@@ -53,12 +53,6 @@ kinematics::BaseJoint ToBaseJoint(v1::BaseJointType type) {
   }
 }
 
-std::string RandomSceneId() {
-  std::random_device device;
-  std::uniform_int_distribution<uint64_t> dist;
-  return fmt::format("scene-{:016x}", dist(device));
-}
-
 // What a stored scene holds in memory: its proto and the collision worlds
 // built from it (the optimizer's convex pieces and broadphase, the
 // validator's FCL objects and BVHs). The worlds took 2.2-2.4 KB per
@@ -90,6 +84,19 @@ Status StorageFull(std::string_view what, int64_t stored, int64_t adding, int64_
 }
 
 }  // namespace
+
+Status CheckIdLength(std::string_view id, std::string_view field) {
+  if (id.size() <= collision::kMaxIdBytes) return absl::OkStatus();
+  return InvalidField(
+      field, "ID_TOO_LONG",
+      fmt::format("{} has {} bytes; at most {}", field, id.size(), collision::kMaxIdBytes));
+}
+
+std::string RandomId(std::string_view kind) {
+  std::random_device device;
+  std::uniform_int_distribution<uint64_t> dist;
+  return fmt::format("{}-{:016x}", kind, dist(device));
+}
 
 Status RobotRegistry::CheckLimits(const v1::RegisterRobotRequest& request) const {
   if (request.meshes_size() > limits_.max_mesh_count) {
@@ -266,12 +273,8 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene scene) {
   auto stored = std::make_shared<StoredScene>();
-  if (scene.scene_id().size() > collision::kMaxIdBytes) {
-    return InvalidField("scene.scene_id", "ID_TOO_LONG",
-                        fmt::format("scene.scene_id has {} bytes; at most {}",
-                                    scene.scene_id().size(), collision::kMaxIdBytes));
-  }
-  if (scene.scene_id().empty()) scene.set_scene_id(RandomSceneId());
+  TRAJOPT_RETURN_IF_ERROR(CheckIdLength(scene.scene_id(), "scene.scene_id"));
+  if (scene.scene_id().empty()) scene.set_scene_id(RandomId("scene"));
   scene.set_version(1);
   stored->size_bytes = static_cast<int64_t>(scene.ByteSizeLong()) + WorldBytes(scene.objects());
   TRAJOPT_RETURN_IF_ERROR(CheckBudget("", stored->size_bytes));  // before converting anything
@@ -281,11 +284,11 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene sce
   stored->scene = std::move(scene);
   std::lock_guard lock(mu_);
   if (scenes_.count(stored->scene.scene_id()) > 0) {
-    return WithField(WithReason(absl::AlreadyExistsError(fmt::format(
-                                    "scene.scene_id: scene '{}' exists; update it instead",
-                                    stored->scene.scene_id())),
-                                "SCENE_EXISTS"),
-                     "scene.scene_id");
+    return WithField(
+        AlreadyExists("SCENE_EXISTS", fmt::format("scene.scene_id: scene '{}' exists; update it "
+                                                  "instead",
+                                                  stored->scene.scene_id())),
+        "scene.scene_id");
   }
   TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked("", stored->size_bytes));
   stored_bytes_ += stored->size_bytes;

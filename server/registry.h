@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "engine/collision/robot_geometry.h"
@@ -95,6 +96,12 @@ class RobotRegistry {
   std::map<std::string, std::shared_ptr<const RegisteredRobot>> robots_;
   int64_t stored_bytes_ = 0;  // total_size_bytes of robots_
 };
+
+// Ids a client may choose (scenes, cells, requests) are echoed in logs and
+// errors: ID_TOO_LONG naming `field` past collision::kMaxIdBytes.
+Status CheckIdLength(std::string_view id, std::string_view field);
+// "<kind>-<16 random hex digits>", for a resource the client did not name.
+std::string RandomId(std::string_view kind);
 
 struct StoredScene {
   v1::Scene scene;  // as given (objects in the scene's frame), with id and version

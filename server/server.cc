@@ -108,6 +108,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   std::unique_ptr<Server> server(new Server(options));
   server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
   server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get(), options.scene_limits);
+  server->cells_ = std::make_unique<CellStore>(server->robots_.get(), server->scenes_.get());
   for (const std::string& dir : options.model_dirs) {
     TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
   }
@@ -116,18 +117,21 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   WorkerPool* pool = server->pool_.get();
   RobotRegistry* robots = server->robots_.get();
   SceneRegistry* scenes = server->scenes_.get();
+  CellStore* cells = server->cells_.get();
   server->metrics_->SetGauges({
       .queue_depth = [pool] { return static_cast<double>(pool->queued()); },
       .busy_workers = [pool] { return static_cast<double>(pool->busy()); },
       .workers = [pool] { return static_cast<double>(pool->workers()); },
       .robots_loaded = [robots] { return static_cast<double>(robots->size()); },
       .scenes_loaded = [scenes] { return static_cast<double>(scenes->size()); },
+      .cells_loaded = [cells] { return static_cast<double>(cells->size()); },
       .robot_bytes = [robots] { return static_cast<double>(robots->stored_bytes()); },
       .scene_bytes = [scenes] { return static_cast<double>(scenes->stored_bytes()); },
   });
 
   ServiceContext context{robots,
                          scenes,
+                         cells,
                          pool,
                          server->metrics_.get(),
                          options.max_message_bytes,
@@ -135,6 +139,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   server->robot_service_ = std::make_unique<RobotServiceImpl>(context);
   server->scene_service_ = std::make_unique<SceneServiceImpl>(context);
   server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
+  server->cell_service_ = std::make_unique<CellServiceImpl>(context);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -149,6 +154,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   builder.RegisterService(server->robot_service_.get());
   builder.RegisterService(server->scene_service_.get());
   builder.RegisterService(server->planner_service_.get());
+  builder.RegisterService(server->cell_service_.get());
   server->grpc_ = builder.BuildAndStart();
   if (server->grpc_ == nullptr || server->grpc_port_ == 0) {
     return WithReason(

@@ -1,6 +1,6 @@
 #pragma once
-// The trajopt-server process minus flag parsing: registries, worker pool,
-// gRPC services (with the standard health service and reflection) and the
+// The trajopt-server process minus flag parsing: registries, cells, worker
+// pool, gRPC services (with the standard health service and reflection) and the
 // Prometheus /metrics endpoint.
 
 #include <chrono>
@@ -27,6 +27,8 @@ class WorkerPool;
 class RobotServiceImpl;
 class SceneServiceImpl;
 class PlannerServiceImpl;
+class CellServiceImpl;
+class CellStore;
 
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";         // port 0 picks a free one
@@ -69,11 +71,13 @@ class Server {
   ServerOptions options_;
   std::unique_ptr<RobotRegistry> robots_;
   std::unique_ptr<SceneRegistry> scenes_;
+  std::unique_ptr<CellStore> cells_;
   std::unique_ptr<Metrics> metrics_;
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<RobotServiceImpl> robot_service_;
   std::unique_ptr<SceneServiceImpl> scene_service_;
   std::unique_ptr<PlannerServiceImpl> planner_service_;
+  std::unique_ptr<CellServiceImpl> cell_service_;
   std::unique_ptr<grpc::Server> grpc_;
   std::unique_ptr<httplib::Server> http_;
   std::thread http_thread_;

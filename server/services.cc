@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 #include <deque>
+#include <functional>
 #include <mutex>
+#include <optional>
 #include <random>
 
 #include "server/convert.h"
@@ -197,81 +199,85 @@ grpc::Status SceneServiceImpl::DeleteScene(grpc::ServerContext* ctx,
 
 namespace {
 
-// A validated plan, ready for a worker.
-struct PlanInputs {
-  std::string request_id;
-  std::shared_ptr<const RegisteredRobot> robot;
-  std::shared_ptr<const StoredScene> stored_scene;  // null for inline scenes
-  // An inline scene is converted by the worker (its convex hulls can take
-  // seconds), under the queue's admission and after the deadline check. The
-  // request outlives the call, so this points into it.
-  const v1::Scene* inline_scene = nullptr;
-  planning::PlanRequest request;
-  std::chrono::system_clock::time_point deadline;  // max(): none
-  Clock::time_point received;
-};
-
-Status Prepare(const ServiceContext& context, const v1::PlanRequest& wire, PlanInputs* inputs) {
-  TRAJOPT_RETURN_IF_ERROR(CheckSize(context, wire));
-  TRAJOPT_ASSIGN_OR_RETURN(inputs->robot, context.robots->Get(wire.robot_id(), "robot_id"));
-  switch (wire.scene_source_case()) {
-    case v1::PlanRequest::kScene: {
-      TRAJOPT_ASSIGN_OR_RETURN(
-          inputs->stored_scene,
-          context.scenes->Get(wire.scene().scene_id(), wire.scene().version(), "scene."));
-      break;
-    }
-    case v1::PlanRequest::kInlineScene: {
-      TRAJOPT_RETURN_IF_ERROR(context.scenes->CheckInline(wire.inline_scene()));
-      inputs->inline_scene = &wire.inline_scene();
-      break;
-    }
-    case v1::PlanRequest::SCENE_SOURCE_NOT_SET:
-      break;  // no obstacles
-  }
-  const kinematics::RobotModel& model = *inputs->robot->geometry->model;
-  TRAJOPT_ASSIGN_OR_RETURN(inputs->request,
-                           FromProto(wire, model, inputs->robot->max_acceleration));
-  if (Status valid = planning::ValidatePlanRequest(model, inputs->request); !valid.ok()) {
-    return WithField(valid, WireField(FieldOf(valid), wire));
+// The server's checks of a converted plan: planning::ValidatePlanRequest and
+// the --max-plan-* limits. `wire_field` names an engine field path as the
+// request spells it.
+Status CheckPlan(const ServiceContext& context, const kinematics::RobotModel& model,
+                 const planning::PlanRequest& request,
+                 const std::function<std::string(const std::string&)>& wire_field) {
+  if (Status valid = planning::ValidatePlanRequest(model, request); !valid.ok()) {
+    return WithField(valid, wire_field(FieldOf(valid)));
   }
   const PlanLimits& limits = context.plan_limits;
-  const sco::ScoOptions& sco = inputs->request.sco;
+  const sco::ScoOptions& sco = request.sco;
   if (sco.time_limit > limits.max_time) {
-    return InvalidField("sco.time_limit", "ABOVE_SERVER_LIMIT",
-                        fmt::format("sco.time_limit = {} s; this server plans for at most {} s "
-                                    "(--max-plan-time-s)",
-                                    sco.time_limit.count() / 1e3, limits.max_time.count() / 1e3));
+    const std::string field = wire_field("sco.time_limit");
+    return InvalidField(
+        field, "ABOVE_SERVER_LIMIT",
+        fmt::format("{} = {} s; this server plans for at most {} s (--max-plan-time-s)", field,
+                    sco.time_limit.count() / 1e3, limits.max_time.count() / 1e3));
   }
   if (sco.max_iterations > limits.max_iterations) {
-    return InvalidField("sco.max_iterations", "ABOVE_SERVER_LIMIT",
-                        fmt::format("sco.max_iterations = {}; this server runs at most {} "
-                                    "(--max-plan-iterations)",
-                                    sco.max_iterations, limits.max_iterations));
+    const std::string field = wire_field("sco.max_iterations");
+    return InvalidField(field, "ABOVE_SERVER_LIMIT",
+                        fmt::format("{} = {}; this server runs at most {} (--max-plan-iterations)",
+                                    field, sco.max_iterations, limits.max_iterations));
   }
   return absl::OkStatus();
 }
 
-// The receiving end of a plan on a worker: a unary or a streaming call.
-// Complete() is the last thing a worker does with a sink: it finishes the
-// RPC, after which gRPC may delete the reactor at any time.
-class PlanSink {
+Status DeadlineExceeded() {
+  return WithReason(absl::DeadlineExceededError("the call's deadline passed before the plan "
+                                                "finished"),
+                    "DEADLINE_EXCEEDED");
+}
+
+Status ShuttingDown() {
+  return WithReason(absl::UnavailableError("the server is shutting down"), "SHUTTING_DOWN");
+}
+
+// A plan through the worker pool, as Plan, PlanStream and PlanInCell run
+// one: admission, the call's deadline as the solve's time limit,
+// cancellation, logs and metrics. A subclass prepares and solves its
+// request; its reactor delivers progress and the result. Complete() is the
+// last thing done with a call: it finishes the RPC, after which gRPC may
+// delete the reactor at any time.
+class PlanCall {
  public:
-  PlanSink(const ServiceContext& context, const char* method)
+  PlanCall(const ServiceContext& context, const char* method)
       : context_(context), method_(method) {}
-  virtual ~PlanSink() = default;
-  bool cancelled() const { return cancelled_.load(); }
+  virtual ~PlanCall() = default;
+
+  // Validates and queues the call, or completes it at once with the error.
+  // `wire` is the request (it outlives the call).
+  void Start(grpc::CallbackServerContext* ctx, const google::protobuf::Message& wire,
+             const std::string& wire_request_id) {
+    Status submitted = Submit(ctx, wire, wire_request_id);
+    if (!submitted.ok()) Complete(submitted, nullptr);
+  }
+
+ protected:
+  // On the gRPC thread, before the call is queued: checks and converts the
+  // request, and sets robot_id_ for the log.
+  virtual Status Prepare() = 0;
+  // The prepared request, whose SCO time limit the deadline bounds.
+  virtual planning::PlanRequest& engine_request() = 0;
+  // On a worker: the plan.
+  virtual StatusOr<planning::PlanResult> Solve(const planning::ProgressCallback& progress) = 0;
+  // On a worker, once the plan goes back to the client, after every check
+  // that could still make the call fail: PlanInCell commits it here, so
+  // that no motion is committed for a call that then ends in an error.
+  virtual Status Accept() { return absl::OkStatus(); }
   virtual void Progress(const sco::IterationSummary& summary) = 0;
   virtual void Complete(const Status& status, v1::PlanResult* result) = 0;
 
- protected:
   // Logs and counts the call and returns its gRPC status.
   grpc::Status Record(const Status& status, const v1::PlanResult* result) {
     RequestLog entry;
-    entry.request_id = inputs_.request_id;
+    entry.request_id = request_id_;
     entry.method = method_;
-    entry.robot_id = inputs_.robot ? inputs_.robot->info.robot_id() : "";
-    entry.duration = Clock::now() - inputs_.received;
+    entry.robot_id = robot_id_;
+    entry.duration = Clock::now() - received_;
     entry.code = CodeName(status.code());
     if (!status.ok()) entry.reason = ReasonOrDefault(status);
     if (result != nullptr) {
@@ -285,178 +291,181 @@ class PlanSink {
     return ToGrpcStatus(status);
   }
 
- public:
-  PlanInputs inputs_;
-
- protected:
   const ServiceContext& context_;
-  const char* method_;
+  std::string request_id_;
+  std::string robot_id_;
   std::atomic<bool> cancelled_{false};
+
+ private:
+  Status Submit(grpc::CallbackServerContext* ctx, const google::protobuf::Message& wire,
+                const std::string& wire_request_id) {
+    received_ = Clock::now();
+    request_id_ = RequestIdOf(*ctx, wire_request_id);
+    deadline_ = ctx->deadline();
+    TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_request_id, "request_id"));
+    TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, wire));
+    TRAJOPT_RETURN_IF_ERROR(Prepare());
+    switch (context_.pool->Submit([this](bool run) {
+      if (run) return Run();
+      Complete(ShuttingDown(), nullptr);
+    })) {
+      case WorkerPool::SubmitResult::kAccepted:
+        return absl::OkStatus();
+      case WorkerPool::SubmitResult::kQueueFull:
+        return ResourceExhausted(
+            "QUEUE_FULL",
+            fmt::format("all {} workers are busy and {} requests are queued; retry later",
+                        context_.pool->workers(), context_.pool->queue_capacity()),
+            context_.metrics->RetryDelay());
+      case WorkerPool::SubmitResult::kStopped:
+        break;
+    }
+    return ShuttingDown();
+  }
+
+  // On a worker: plan and complete the call.
+  void Run() {
+    const auto dequeued = Clock::now();
+    if (cancelled_) return Complete(StoppedStatus(), nullptr);
+    // The call's deadline bounds the solve: the time left becomes the SCO
+    // time limit when it is the smaller one.
+    bool deadline_bound = false;
+    std::chrono::milliseconds& time_limit = engine_request().sco.time_limit;
+    if (deadline_ != std::chrono::system_clock::time_point::max()) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline_ - std::chrono::system_clock::now());
+      if (left.count() <= 0) return Complete(StoppedStatus(), nullptr);
+      if (left < time_limit) {
+        time_limit = left;
+        deadline_bound = true;
+      }
+    }
+    const planning::ProgressCallback progress = [this](const sco::IterationSummary& s) {
+      if (cancelled_) return false;
+      Progress(s);
+      return true;
+    };
+    auto result = Solve(progress);
+    if (!result.ok()) return Complete(result.status(), nullptr);
+    if (result->termination == sco::Termination::kCancelled) {
+      return Complete(StoppedStatus(), nullptr);
+    }
+    // The deadline ends the plan when it is what stopped the solve (which
+    // may stop up to a millisecond early), and when it passed meanwhile:
+    // a multi-init plan that ran out of time returns its best attempt, whose
+    // own termination can be anything, and the client has stopped waiting.
+    if (deadline_bound &&
+        (result->termination == sco::Termination::kTimeLimit || DeadlinePassed())) {
+      return Complete(DeadlineExceeded(), nullptr);
+    }
+    if (Status accepted = Accept(); !accepted.ok()) return Complete(accepted, nullptr);
+    v1::PlanResult wire;
+    ToProto(*result, &wire);
+    auto* queue_time = wire.mutable_timings()->mutable_queue_time();
+    const auto queued_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(dequeued - received_).count();
+    queue_time->set_seconds(queued_ns / 1'000'000'000);
+    queue_time->set_nanos(static_cast<int>(queued_ns % 1'000'000'000));
+    Complete(absl::OkStatus(), &wire);
+  }
+
+  // gRPC keeps deadlines to the millisecond: its deadline cancel (OnCancel)
+  // came up to 0.6 ms before ctx->deadline() here, and the client, whose own
+  // timer had not fired yet, took the server's CANCELLED for the answer. A
+  // stop within a millisecond of the deadline is the deadline's.
+  bool DeadlinePassed() const {
+    return std::chrono::system_clock::now() + std::chrono::milliseconds(1) >= deadline_;
+  }
+
+  // Why a plan that stopped early stopped: the deadline, or the client.
+  Status StoppedStatus() const {
+    if (DeadlinePassed()) return DeadlineExceeded();
+    return WithReason(absl::CancelledError("the client cancelled the call"), "CANCELLED");
+  }
+
+  const char* method_;
+  Clock::time_point received_;
+  std::chrono::system_clock::time_point deadline_;
 };
 
-Status DeadlineExceeded() {
-  return WithReason(absl::DeadlineExceededError("the call's deadline passed before the plan "
-                                                "finished"),
-                    "DEADLINE_EXCEEDED");
-}
-
-// gRPC keeps deadlines to the millisecond: its deadline cancel (OnCancel)
-// came up to 0.6 ms before ctx->deadline() here, and the client, whose own
-// timer had not fired yet, took the server's CANCELLED for the answer. A
-// stop within a millisecond of the deadline is the deadline's.
-bool DeadlinePassed(const PlanInputs& inputs) {
-  return std::chrono::system_clock::now() + std::chrono::milliseconds(1) >= inputs.deadline;
-}
-
-// Why a plan that stopped early stopped: the deadline, or the client.
-Status StoppedStatus(const PlanInputs& inputs) {
-  if (DeadlinePassed(inputs)) return DeadlineExceeded();
-  return WithReason(absl::CancelledError("the client cancelled the call"), "CANCELLED");
-}
-
-// Converts the inline scene (none: an empty one) and plans in it.
-StatusOr<planning::PlanResult> PlanInline(const ServiceContext& context,
-                                          const planning::Planner& planner,
-                                          const PlanInputs& inputs,
-                                          const planning::ProgressCallback& progress) {
-  collision::Scene scene;
-  if (inputs.inline_scene != nullptr) {
-    TRAJOPT_ASSIGN_OR_RETURN(scene, context.scenes->ToWorld(inputs.inline_scene->frame(),
-                                                            inputs.inline_scene->objects(),
-                                                            "inline_scene."));
-  }
-  return planner.Plan(scene, inputs.request, progress);
-}
-
-Status ShuttingDown() {
-  return WithReason(absl::UnavailableError("the server is shutting down"), "SHUTTING_DOWN");
-}
-
-// Runs on a worker: plan and complete the sink.
-void RunPlan(const ServiceContext& context, PlanSink* sink) {
-  PlanInputs& inputs = sink->inputs_;
-  const auto dequeued = Clock::now();
-  if (sink->cancelled()) return sink->Complete(StoppedStatus(inputs), nullptr);
-  // The call's deadline bounds the solve: the time left becomes the SCO
-  // time limit when it is the smaller one.
-  bool deadline_bound = false;
-  if (inputs.deadline != std::chrono::system_clock::time_point::max()) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-        inputs.deadline - std::chrono::system_clock::now());
-    if (left.count() <= 0) return sink->Complete(StoppedStatus(inputs), nullptr);
-    if (left < inputs.request.sco.time_limit) {
-      inputs.request.sco.time_limit = left;
-      deadline_bound = true;
-    }
-  }
-  const planning::Planner planner(inputs.robot->geometry);
-  const planning::ProgressCallback progress = [sink](const sco::IterationSummary& s) {
-    if (sink->cancelled()) return false;
-    sink->Progress(s);
-    return true;
-  };
-  auto result = inputs.stored_scene
-                    ? planner.Plan(*inputs.stored_scene->world, inputs.request, progress)
-                    : PlanInline(context, planner, inputs, progress);
-  if (!result.ok()) return sink->Complete(result.status(), nullptr);
-  if (result->termination == sco::Termination::kCancelled) {
-    return sink->Complete(StoppedStatus(inputs), nullptr);
-  }
-  // The deadline ends the plan when it is what stopped the solve (which
-  // may stop up to a millisecond early), and when it passed meanwhile:
-  // a multi-init plan that ran out of time returns its best attempt, whose
-  // own termination can be anything, and the client has stopped waiting.
-  if (deadline_bound &&
-      (result->termination == sco::Termination::kTimeLimit || DeadlinePassed(inputs))) {
-    return sink->Complete(DeadlineExceeded(), nullptr);
-  }
-  v1::PlanResult wire;
-  ToProto(*result, &wire);
-  auto* queue_time = wire.mutable_timings()->mutable_queue_time();
-  const auto queued_ns =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(dequeued - inputs.received).count();
-  queue_time->set_seconds(queued_ns / 1'000'000'000);
-  queue_time->set_nanos(static_cast<int>(queued_ns % 1'000'000'000));
-  sink->Complete(absl::OkStatus(), &wire);
-}
-
-// Validates and queues; returns the error to finish with right away, if any.
-Status Submit(const ServiceContext& context, grpc::CallbackServerContext* ctx,
-              const v1::PlanRequest& wire, PlanSink* sink) {
-  PlanInputs& inputs = sink->inputs_;
-  inputs.received = Clock::now();
-  inputs.request_id = RequestIdOf(*ctx, wire.request_id());
-  inputs.deadline = ctx->deadline();
-  if (wire.request_id().size() > collision::kMaxIdBytes) {
-    return InvalidField("request_id", "ID_TOO_LONG",
-                        fmt::format("request_id has {} bytes; at most {}", wire.request_id().size(),
-                                    collision::kMaxIdBytes));
-  }
-  TRAJOPT_RETURN_IF_ERROR(Prepare(context, wire, &inputs));
-  switch (context.pool->Submit([&context, sink](bool run) {
-    if (run) return RunPlan(context, sink);
-    sink->Complete(ShuttingDown(), nullptr);
-  })) {
-    case WorkerPool::SubmitResult::kAccepted:
-      return absl::OkStatus();
-    case WorkerPool::SubmitResult::kQueueFull:
-      return ResourceExhausted(
-          "QUEUE_FULL",
-          fmt::format("all {} workers are busy and {} requests are queued; retry later",
-                      context.pool->workers(), context.pool->queue_capacity()),
-          context.metrics->RetryDelay());
-    case WorkerPool::SubmitResult::kStopped:
-      break;
-  }
-  return ShuttingDown();
-}
-
-class UnaryPlanReactor final : public grpc::ServerUnaryReactor, public PlanSink {
+// Plan and PlanStream: one robot in a stored scene, an inline one, or none.
+class ScenePlan : public PlanCall {
  public:
-  UnaryPlanReactor(const ServiceContext& context, v1::PlanResponse* response)
-      : PlanSink(context, "Plan"), response_(response) {}
+  ScenePlan(const ServiceContext& context, const char* method, const v1::PlanRequest* wire)
+      : PlanCall(context, method), wire_(wire) {}
 
-  void Progress(const sco::IterationSummary&) override {}
-  void Complete(const Status& status, v1::PlanResult* result) override {
-    if (result != nullptr) {
-      response_->set_request_id(inputs_.request_id);
-      response_->mutable_result()->Swap(result);
+ protected:
+  Status Prepare() override {
+    TRAJOPT_ASSIGN_OR_RETURN(robot_, context_.robots->Get(wire_->robot_id(), "robot_id"));
+    robot_id_ = robot_->info.robot_id();
+    switch (wire_->scene_source_case()) {
+      case v1::PlanRequest::kScene: {
+        TRAJOPT_ASSIGN_OR_RETURN(
+            stored_scene_,
+            context_.scenes->Get(wire_->scene().scene_id(), wire_->scene().version(), "scene."));
+        break;
+      }
+      case v1::PlanRequest::kInlineScene: {
+        TRAJOPT_RETURN_IF_ERROR(context_.scenes->CheckInline(wire_->inline_scene()));
+        break;
+      }
+      case v1::PlanRequest::SCENE_SOURCE_NOT_SET:
+        break;  // no obstacles
     }
-    Finish(Record(status, result != nullptr ? &response_->result() : nullptr));
+    const kinematics::RobotModel& model = *robot_->geometry->model;
+    TRAJOPT_ASSIGN_OR_RETURN(request_, FromProto(*wire_, model, robot_->max_acceleration));
+    return CheckPlan(context_, model, request_,
+                     [this](const std::string& field) { return WireField(field, *wire_); });
   }
+  planning::PlanRequest& engine_request() override { return request_; }
+  StatusOr<planning::PlanResult> Solve(const planning::ProgressCallback& progress) override {
+    const planning::Planner planner(robot_->geometry);
+    if (stored_scene_ != nullptr) return planner.Plan(*stored_scene_->world, request_, progress);
+    // An inline scene is converted here, by the worker (its convex hulls
+    // can take seconds), under the queue's admission and after the deadline
+    // check.
+    collision::Scene scene;
+    if (wire_->has_inline_scene()) {
+      TRAJOPT_ASSIGN_OR_RETURN(
+          scene, context_.scenes->ToWorld(wire_->inline_scene().frame(),
+                                          wire_->inline_scene().objects(), "inline_scene."));
+    }
+    return planner.Plan(scene, request_, progress);
+  }
+
+ private:
+  const v1::PlanRequest* wire_;
+  std::shared_ptr<const RegisteredRobot> robot_;
+  std::shared_ptr<const StoredScene> stored_scene_;  // null for inline scenes
+  planning::PlanRequest request_;
+};
+
+class UnaryPlanReactor final : public grpc::ServerUnaryReactor, public ScenePlan {
+ public:
+  UnaryPlanReactor(const ServiceContext& context, const v1::PlanRequest* request,
+                   v1::PlanResponse* response)
+      : ScenePlan(context, "Plan", request), response_(response) {}
+
   void OnCancel() override { cancelled_ = true; }
   void OnDone() override { delete this; }
 
  private:
+  void Progress(const sco::IterationSummary&) override {}
+  void Complete(const Status& status, v1::PlanResult* result) override {
+    if (result != nullptr) {
+      response_->set_request_id(request_id_);
+      response_->mutable_result()->Swap(result);
+    }
+    Finish(Record(status, result != nullptr ? &response_->result() : nullptr));
+  }
+
   v1::PlanResponse* response_;
 };
 
-class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, public PlanSink {
+class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, public ScenePlan {
  public:
-  explicit StreamPlanReactor(const ServiceContext& context) : PlanSink(context, "PlanStream") {}
-
-  void Progress(const sco::IterationSummary& summary) override {
-    v1::PlanEvent event;
-    event.set_request_id(inputs_.request_id);
-    ToProto(summary, event.mutable_progress());
-    std::unique_lock lock(mu_);
-    pending_.push_back(std::move(event));
-    Pump(lock);
-  }
-
-  void Complete(const Status& status, v1::PlanResult* result) override {
-    const grpc::Status grpc_status = Record(status, result);
-    std::unique_lock lock(mu_);
-    if (result != nullptr) {
-      v1::PlanEvent event;
-      event.set_request_id(inputs_.request_id);
-      event.mutable_result()->Swap(result);
-      pending_.push_back(std::move(event));
-    }
-    final_status_ = grpc_status;
-    finish_requested_ = true;
-    Pump(lock);
-  }
+  StreamPlanReactor(const ServiceContext& context, const v1::PlanRequest* request)
+      : ScenePlan(context, "PlanStream", request) {}
 
   void OnWriteDone(bool ok) override {
     std::unique_lock lock(mu_);
@@ -471,6 +480,29 @@ class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, 
   void OnDone() override { delete this; }
 
  private:
+  void Progress(const sco::IterationSummary& summary) override {
+    v1::PlanEvent event;
+    event.set_request_id(request_id_);
+    ToProto(summary, event.mutable_progress());
+    std::unique_lock lock(mu_);
+    pending_.push_back(std::move(event));
+    Pump(lock);
+  }
+
+  void Complete(const Status& status, v1::PlanResult* result) override {
+    const grpc::Status grpc_status = Record(status, result);
+    std::unique_lock lock(mu_);
+    if (result != nullptr) {
+      v1::PlanEvent event;
+      event.set_request_id(request_id_);
+      event.mutable_result()->Swap(result);
+      pending_.push_back(std::move(event));
+    }
+    final_status_ = grpc_status;
+    finish_requested_ = true;
+    Pump(lock);
+  }
+
   // Starts the next write, or finishes once the worker is done and every
   // event is written. gRPC calls happen after unlocking: Finish may delete
   // this reactor on another thread.
@@ -500,22 +532,166 @@ class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, 
   grpc::Status final_status_;
 };
 
+// PlanInCell: one robot's task among the other robots' committed motions, in
+// the revision it read when it arrived, and committed conditioned on that
+// revision when asked.
+class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
+ public:
+  CellPlanReactor(const ServiceContext& context, const v1::PlanInCellRequest* request,
+                  v1::PlanInCellResponse* response)
+      : PlanCall(context, "PlanInCell"), wire_(request), response_(response) {}
+
+  void OnCancel() override { cancelled_ = true; }
+  void OnDone() override { delete this; }
+
+ private:
+  Status Prepare() override {
+    TRAJOPT_ASSIGN_OR_RETURN(snapshot_,
+                             context_.cells->Get(wire_->cell_id(), wire_->expected_revision()));
+    const planning::Cell& cell = *snapshot_->cell;
+    TRAJOPT_ASSIGN_OR_RETURN(robot_, FindCellRobot(cell, wire_->robot(), "robot"));
+    robot_id_ = snapshot_->description.robots(robot_).robot_id();
+    TRAJOPT_ASSIGN_OR_RETURN(task_, FromProto(*wire_, cell, robot_));
+    return CheckPlan(context_, *cell.robots()[robot_].geometry->model, task_.request,
+                     [this](const std::string& field) { return WireField(field, *wire_); });
+  }
+  planning::PlanRequest& engine_request() override { return task_.request; }
+  StatusOr<planning::PlanResult> Solve(const planning::ProgressCallback& progress) override {
+    auto planned = planning::PlanCellTask(*snapshot_->cell, task_, progress);
+    if (!planned.ok()) {
+      return WithField(planned.status(), WireField(FieldOf(planned.status()), *wire_));
+    }
+    motion_ = std::move(planned->motion);
+    return std::move(planned->plan);
+  }
+  Status Accept() override {
+    if (!wire_->commit() || !motion_) return absl::OkStatus();
+    auto committed =
+        context_.cells->Commit(wire_->cell_id(), snapshot_->revision, robot_, *motion_);
+    if (!committed.ok()) {
+      Status status = committed.status();
+      // The motion is the server's, not a request field: only a stale or
+      // deleted cell is the request's to fix.
+      const std::string reason = ReasonOf(status);
+      if (reason != "CELL_REVISION_STALE" && reason != "UNKNOWN_CELL") {
+        status.ErasePayload(kFieldPayloadUrl);
+      }
+      return status;
+    }
+    committed_revision_ = (*committed)->revision;
+    return absl::OkStatus();
+  }
+  void Progress(const sco::IterationSummary&) override {}
+  void Complete(const Status& status, v1::PlanResult* result) override {
+    if (result != nullptr) {
+      response_->set_request_id(request_id_);
+      response_->mutable_result()->Swap(result);
+      response_->set_revision(snapshot_->revision);
+      response_->set_committed_revision(committed_revision_);
+      *response_->mutable_start_time() = wire_->start_time();
+    }
+    Finish(Record(status, result != nullptr ? &response_->result() : nullptr));
+  }
+
+  const v1::PlanInCellRequest* wire_;
+  v1::PlanInCellResponse* response_;
+  std::shared_ptr<const CellState> snapshot_;  // the revision planned against
+  int robot_ = -1;
+  planning::CellTask task_;
+  std::optional<JointTimeline> motion_;  // set when the plan succeeded
+  int64_t committed_revision_ = 0;
+};
+
 }  // namespace
 
 grpc::ServerUnaryReactor* PlannerServiceImpl::Plan(grpc::CallbackServerContext* ctx,
                                                    const v1::PlanRequest* request,
                                                    v1::PlanResponse* response) {
-  auto* reactor = new UnaryPlanReactor(context_, response);
-  Status submitted = Submit(context_, ctx, *request, reactor);
-  if (!submitted.ok()) reactor->Complete(submitted, nullptr);
+  auto* reactor = new UnaryPlanReactor(context_, request, response);
+  reactor->Start(ctx, *request, request->request_id());
   return reactor;
 }
 
 grpc::ServerWriteReactor<v1::PlanEvent>* PlannerServiceImpl::PlanStream(
     grpc::CallbackServerContext* ctx, const v1::PlanRequest* request) {
-  auto* reactor = new StreamPlanReactor(context_);
-  Status submitted = Submit(context_, ctx, *request, reactor);
-  if (!submitted.ok()) reactor->Complete(submitted, nullptr);
+  auto* reactor = new StreamPlanReactor(context_, request);
+  reactor->Start(ctx, *request, request->request_id());
+  return reactor;
+}
+
+// ------------------------------------------------------------------- cells
+
+grpc::Status CellServiceImpl::CreateCell(grpc::ServerContext* ctx,
+                                         const v1::CreateCellRequest* request, v1::Cell* response) {
+  const auto start = Clock::now();
+  Status status = CheckSize(context_, *request);
+  if (status.ok()) {
+    auto created = context_.cells->Create(request->cell());
+    if (created.ok()) *response = (*created)->description;
+    status = created.status();
+  }
+  return Finish(context_, "CreateCell", RequestIdOf(*ctx, ""), start, status);
+}
+
+grpc::Status CellServiceImpl::GetCell(grpc::ServerContext* ctx, const v1::GetCellRequest* request,
+                                      v1::Cell* response) {
+  const auto start = Clock::now();
+  auto state = context_.cells->Get(request->cell_id(), 0);
+  if (state.ok()) *response = (*state)->description;
+  return Finish(context_, "GetCell", RequestIdOf(*ctx, ""), start, state.status());
+}
+
+grpc::Status CellServiceImpl::ListCells(grpc::ServerContext* ctx, const v1::ListCellsRequest*,
+                                        v1::ListCellsResponse* response) {
+  const auto start = Clock::now();
+  for (v1::CellSummary& summary : context_.cells->List()) {
+    *response->add_cells() = std::move(summary);
+  }
+  return Finish(context_, "ListCells", RequestIdOf(*ctx, ""), start, absl::OkStatus());
+}
+
+grpc::Status CellServiceImpl::DeleteCell(grpc::ServerContext* ctx,
+                                         const v1::DeleteCellRequest* request,
+                                         v1::DeleteCellResponse*) {
+  const auto start = Clock::now();
+  return Finish(context_, "DeleteCell", RequestIdOf(*ctx, ""), start,
+                context_.cells->Delete(request->cell_id()));
+}
+
+grpc::Status CellServiceImpl::CommitMotion(grpc::ServerContext* ctx,
+                                           const v1::CommitMotionRequest* request,
+                                           v1::CommitMotionResponse* response) {
+  const auto start = Clock::now();
+  std::string robot_id;
+  const auto commit = [&]() -> Status {
+    TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, *request));
+    // Joints the motion does not name stay where the robot is in the
+    // revision the request names, which Commit then holds it to.
+    TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const CellState> state,
+                             context_.cells->Get(request->cell_id(), request->expected_revision()));
+    const planning::Cell& cell = *state->cell;
+    TRAJOPT_ASSIGN_OR_RETURN(const int r,
+                             FindCellRobot(cell, request->motion().robot(), "motion.robot"));
+    robot_id = state->description.robots(r).robot_id();
+    TRAJOPT_ASSIGN_OR_RETURN(JointTimeline motion, FromProto(request->motion(), cell.robots()[r],
+                                                             cell.timeline(r), "motion"));
+    auto committed =
+        context_.cells->Commit(request->cell_id(), request->expected_revision(), r, motion);
+    if (!committed.ok()) {
+      return WithField(committed.status(), CommitWireField(committed.status()));
+    }
+    response->set_revision((*committed)->revision);
+    return absl::OkStatus();
+  };
+  const Status status = commit();
+  return Finish(context_, "CommitMotion", RequestIdOf(*ctx, ""), start, status, robot_id);
+}
+
+grpc::ServerUnaryReactor* CellServiceImpl::PlanInCell(grpc::CallbackServerContext* ctx,
+                                                      const v1::PlanInCellRequest* request,
+                                                      v1::PlanInCellResponse* response) {
+  auto* reactor = new CellPlanReactor(context_, request, response);
+  reactor->Start(ctx, *request, request->request_id());
   return reactor;
 }
 

@@ -1,9 +1,10 @@
 #pragma once
-// The gRPC services. Robot and scene calls are short lookups or one robot
-// load, served on gRPC's synchronous thread pool. Plans use the callback API:
-// the reactor validates the request, hands it to the worker pool and returns;
-// the worker finishes the call (and writes the stream's events), so no gRPC
-// thread ever waits for a solve.
+// The gRPC services. Robot, scene and cell calls are short lookups, one
+// robot load or one commit check, served on gRPC's synchronous thread pool.
+// Plans (Plan, PlanStream, PlanInCell) use the callback API: the reactor
+// validates the request, hands it to the worker pool and returns; the worker
+// finishes the call (and writes the stream's events), so no gRPC thread ever
+// waits for a solve.
 
 #include <atomic>
 #include <chrono>
@@ -11,6 +12,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "server/cell_store.h"
 #include "server/metrics.h"
 #include "server/registry.h"
 #include "server/worker_pool.h"
@@ -29,6 +31,7 @@ struct PlanLimits {
 struct ServiceContext {
   RobotRegistry* robots = nullptr;
   SceneRegistry* scenes = nullptr;
+  CellStore* cells = nullptr;
   WorkerPool* pool = nullptr;
   Metrics* metrics = nullptr;
   // Requests larger than this get RESOURCE_EXHAUSTED / MESSAGE_TOO_LARGE
@@ -78,6 +81,30 @@ class PlannerServiceImpl final : public v1::PlannerService::CallbackService {
                                  v1::PlanResponse* response) override;
   grpc::ServerWriteReactor<v1::PlanEvent>* PlanStream(grpc::CallbackServerContext* ctx,
                                                       const v1::PlanRequest* request) override;
+
+ private:
+  ServiceContext context_;
+};
+
+// Cell CRUD and CommitMotion are synchronous; PlanInCell goes through the
+// worker pool as Plan does.
+class CellServiceImpl final
+    : public v1::CellService::WithCallbackMethod_PlanInCell<v1::CellService::Service> {
+ public:
+  explicit CellServiceImpl(ServiceContext context) : context_(context) {}
+  grpc::Status CreateCell(grpc::ServerContext* ctx, const v1::CreateCellRequest* request,
+                          v1::Cell* response) override;
+  grpc::Status GetCell(grpc::ServerContext* ctx, const v1::GetCellRequest* request,
+                       v1::Cell* response) override;
+  grpc::Status ListCells(grpc::ServerContext* ctx, const v1::ListCellsRequest* request,
+                         v1::ListCellsResponse* response) override;
+  grpc::Status DeleteCell(grpc::ServerContext* ctx, const v1::DeleteCellRequest* request,
+                          v1::DeleteCellResponse* response) override;
+  grpc::Status CommitMotion(grpc::ServerContext* ctx, const v1::CommitMotionRequest* request,
+                            v1::CommitMotionResponse* response) override;
+  grpc::ServerUnaryReactor* PlanInCell(grpc::CallbackServerContext* ctx,
+                                       const v1::PlanInCellRequest* request,
+                                       v1::PlanInCellResponse* response) override;
 
  private:
   ServiceContext context_;

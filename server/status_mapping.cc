@@ -81,6 +81,10 @@ Status Aborted(std::string_view reason, std::string_view message) {
   return WithReason(absl::AbortedError(ToAbsl(message)), reason);
 }
 
+Status AlreadyExists(std::string_view reason, std::string_view message) {
+  return WithReason(absl::AlreadyExistsError(ToAbsl(message)), reason);
+}
+
 Status ResourceExhausted(std::string_view reason, std::string_view message,
                          std::chrono::milliseconds retry_delay) {
   return WithRetryDelay(WithReason(absl::ResourceExhaustedError(ToAbsl(message)), reason),

@@ -32,6 +32,7 @@ Status WithRetryDelay(Status status, std::chrono::milliseconds delay);
 
 // Shorthands for the errors the service itself produces.
 Status Aborted(std::string_view reason, std::string_view message);
+Status AlreadyExists(std::string_view reason, std::string_view message);
 Status ResourceExhausted(std::string_view reason, std::string_view message,
                          std::chrono::milliseconds retry_delay);
 

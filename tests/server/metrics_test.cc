@@ -69,7 +69,8 @@ TEST_F(MetricsTest, PromtoolAcceptsTheExpositionWithEveryFamily) {
         "# TYPE trajopt_collision_queries_total counter", "trajopt_collision_queries_total 0",
         "# TYPE trajopt_sco_iterations histogram", "trajopt_queue_depth 0",
         "trajopt_busy_workers 0", "trajopt_workers 1", "trajopt_robots_loaded 1",
-        "trajopt_scenes_loaded 0", "trajopt_robot_bytes", "trajopt_scene_bytes 0",
+        "trajopt_scenes_loaded 0", "trajopt_cells_loaded 0", "trajopt_robot_bytes",
+        "trajopt_scene_bytes 0",
         "process_resident_memory_bytes", "process_cpu_seconds_total",
         "process_start_time_seconds"}) {
     EXPECT_NE(metrics.find(family), std::string::npos) << family << "\n" << metrics;
