@@ -22,6 +22,9 @@
 #   tests/benchmarks libgtest-dev libgmock-dev libbenchmark-dev
 #                    coinor-libipopt-dev (reference QP backend for cross-checks)
 #                    python3-grpcio python3-grpc-tools (a second-language client)
+#                    python3-numpy python3-yaml python3-tqdm python3-setuptools
+#                    python3-wheel python3-venv python3-pytest (the Python
+#                    package client/python, installed offline into a venv by its tests)
 #                    prometheus (promtool and a real scraper) nginx-light (gRPC
 #                    load balancer for the multi-replica test)
 set -euo pipefail
@@ -34,7 +37,8 @@ packages=(
   libspdlog-dev libcli11-dev libcpp-httplib-dev libseccomp-dev
   etcd-server golang-etcd-server-dev
   libgtest-dev libgmock-dev libbenchmark-dev coinor-libipopt-dev
-  python3-grpcio python3-grpc-tools prometheus nginx-light
+  python3-grpcio python3-grpc-tools python3-numpy python3-yaml python3-tqdm python3-setuptools
+  python3-wheel python3-venv python3-pytest prometheus nginx-light
 )
 
 missing=()
