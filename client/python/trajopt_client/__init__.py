@@ -13,14 +13,15 @@ what the dataclasses here do not cover.
 """
 
 from trajopt_client._stubs import trajopt_pb2 as pb
-from trajopt_client.client import Client, JointValues, PlanOptions, PoseGoal, plan_request
+from trajopt_client.client import (CellPlan, CellRef, CellRobot, Client, JointValues, PlanOptions,
+                                   PoseGoal, plan_request)
 from trajopt_client.errors import TrajoptError
 from trajopt_client.meshes import bundle_meshes
 from trajopt_client.results import Contact, PlanResult, Progress, Robot, Timings
 from trajopt_client.scene import Box, Capsule, Cylinder, Mesh, Pose, Scene, SceneRef, Shape, Sphere
 
 __all__ = [
-    "Box", "Capsule", "Client", "Contact", "Cylinder", "JointValues", "Mesh", "PlanOptions",
+    "Box", "Capsule", "CellPlan", "CellRef", "CellRobot", "Client", "Contact", "Cylinder", "JointValues", "Mesh", "PlanOptions",
     "PlanResult", "Pose", "PoseGoal", "Progress", "Robot", "Scene", "SceneRef", "Shape",
     "Sphere", "Timings", "TrajoptError", "bundle_meshes", "pb", "plan_request",
 ]

@@ -108,6 +108,42 @@ def plan_request(robot: Robot | str, group: str, start: JointValues,
     return request
 
 
+@dataclass(frozen=True)
+class CellRobot:
+    """A registered robot placed in a cell: `name` is unique in the cell (no
+    "/"), `base_pose` its root link in the cell frame, `start` its joints
+    before its first motion (joints not named: 0 clamped into the limits)."""
+
+    name: str
+    robot: Robot | str
+    base_pose: Pose = Pose()
+    start: Mapping[str, float] | None = None
+
+
+@dataclass(frozen=True)
+class CellRef:
+    """A cell on the server at one revision (every commit adds 1)."""
+
+    cell_id: str
+    revision: int
+
+
+@dataclass(frozen=True)
+class CellPlan:
+    """PlanInCell's answer: the timed result (times relative to
+    start_time_s), the revision planned against and, when committed, the
+    revision with the motion (0: not committed)."""
+
+    result: PlanResult
+    start_time_s: float
+    revision: int
+    committed_revision: int
+
+
+def _duration_s(d: Any) -> float:
+    return d.seconds + d.nanos * 1e-9
+
+
 class Client:
     """One connection to a trajopt-server (or a load balancer in front of
     several). Every method raises TrajoptError when the call fails.
@@ -135,6 +171,7 @@ class Client:
         self._robots = rpc.RobotServiceStub(self._channel)
         self._scenes = rpc.SceneServiceStub(self._channel)
         self._planner = rpc.PlannerServiceStub(self._channel)
+        self._cells = rpc.CellServiceStub(self._channel)
 
     def close(self) -> None:
         """Closes the channel; calls in flight are cancelled."""
@@ -287,6 +324,102 @@ class Client:
         if results != 1:
             raise TrajoptError(grpc.StatusCode.INTERNAL, "STREAM_PROTOCOL_ERROR",
                                f"the stream ended with {results} results; expected exactly one")
+
+
+    # ------------------------------------------------------------- cells
+
+    def create_cell(self, robots: Sequence[CellRobot], scene: Scene | None = None,
+                    cell_id: str = "") -> CellRef:
+        """Creates a cell: robots sharing one workspace among the static
+        obstacles of `scene` (cell frame), at revision 1.
+
+        Args:
+            robots: the robots, each registered first (register_robot).
+            scene: the static obstacles; None: none.
+            cell_id: the id to store it under; "": the server picks one.
+        """
+        cell = pb.Cell(cell_id=cell_id)
+        for robot in robots:
+            wire = cell.robots.add(name=robot.name, robot_id=robot.robot.robot_id
+                                   if isinstance(robot.robot, Robot) else robot.robot)
+            wire.base_pose.CopyFrom(robot.base_pose.to_proto())
+            if robot.start:
+                _set_joints(robot.start, wire.start)
+        if scene is not None:
+            cell.objects.extend(scene.to_proto().objects)
+        created = self._call(self._cells.CreateCell, pb.CreateCellRequest(cell=cell))
+        return CellRef(created.cell_id, created.revision)
+
+    def get_cell(self, cell_id: str) -> pb.Cell:
+        """The cell as the server keeps it: robots, objects, and every
+        committed motion in commit order, at its current revision."""
+        return self._call(self._cells.GetCell, pb.GetCellRequest(cell_id=cell_id))
+
+    def delete_cell(self, cell_id: str) -> None:
+        """Deletes the cell and its committed motions."""
+        self._call(self._cells.DeleteCell, pb.DeleteCellRequest(cell_id=cell_id))
+
+    def commit_motion(self, cell: CellRef, robot: str, start_time_s: float,
+                      joint_names: Sequence[str], times_s: Sequence[float],
+                      positions: Sequence[Sequence[float]] | np.ndarray) -> CellRef:
+        """Commits a timed motion of one robot if the cell is still at
+        cell.revision (else TrajoptError ABORTED / CELL_REVISION_STALE) and it
+        touches nothing at any time (else FAILED_PRECONDITION / COLLISION).
+
+        Args:
+            cell: the cell at the revision the motion was made for.
+            robot: the cell robot's name.
+            start_time_s: when the motion begins, in cell time.
+            joint_names, times_s, positions: the points, times relative to
+                start_time_s from 0, linear in joint space between them.
+
+        Returns:
+            The cell at its new revision.
+        """
+        motion = pb.TimedMotion(robot=robot)
+        motion.start_time.FromNanoseconds(round(start_time_s * 1e9))
+        motion.trajectory.joint_names.extend(joint_names)
+        for t, q in zip(times_s, np.asarray(positions, float)):
+            point = motion.trajectory.points.add()
+            point.positions.extend(float(v) for v in q)
+            point.time_from_start.FromNanoseconds(round(float(t) * 1e9))
+        response = self._call(self._cells.CommitMotion, pb.CommitMotionRequest(
+            cell_id=cell.cell_id, expected_revision=cell.revision, motion=motion))
+        return CellRef(cell.cell_id, response.revision)
+
+    def plan_in_cell(self, cell: CellRef | str, robot: str, group: str,
+                     goal: JointValues | PoseGoal, start_time_s: float, *,
+                     end_by_s: float | None = None, commit: bool = False,
+                     options: PlanOptions | None = None, request_id: str = "") -> CellPlan:
+        """Plans a motion of one robot of a cell that avoids the obstacles
+        and every other robot where its committed motions have it, at the
+        same time, its rest at the goal included; with `commit`, commits it
+        in the same call (conditioned on the revision planned against).
+
+        Args:
+            cell: a CellRef (its revision must still be current), or a cell
+                id (the current revision).
+            robot: the cell robot's name; it starts from where the cell has
+                it at start_time_s.
+            group, goal, options, request_id: as plan().
+            start_time_s: when the motion begins, in cell time.
+            end_by_s: when set, the motion must end by then.
+        """
+        request = plan_request("", group, [], goal, options=options)
+        request.ClearField("start")
+        wire = pb.PlanInCellRequest(request_id=request_id, robot=robot, commit=commit)
+        if isinstance(cell, CellRef):
+            wire.cell_id, wire.expected_revision = cell.cell_id, cell.revision
+        else:
+            wire.cell_id = cell
+        wire.plan.CopyFrom(request)
+        wire.start_time.FromNanoseconds(round(start_time_s * 1e9))
+        if end_by_s is not None:
+            wire.end_by.FromNanoseconds(round(end_by_s * 1e9))
+        response = self._call(self._cells.PlanInCell, wire)
+        return CellPlan(PlanResult.from_proto(response.result, response.request_id),
+                        _duration_s(response.start_time), response.revision,
+                        response.committed_revision)
 
 
 def _progress_bar(total: int | None) -> Any:
