@@ -13,8 +13,8 @@ namespace {
 
 // The accuracy the SCO issue asks of subproblems (residuals <= 1e-6
 // relative), which is also what engine/planning solves with.
-InteriorPointSettings BenchSettings() {
-  InteriorPointSettings settings;
+QpSettings BenchSettings() {
+  QpSettings settings;
   settings.eps_abs = 1e-6;
   settings.eps_rel = 1e-6;
   return settings;

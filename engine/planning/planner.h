@@ -130,7 +130,7 @@ inline constexpr int kMaxNumSteps = 1000;
 // 1,000 steps of an 18-joint PR2, 588 of a 34-joint Atlas. Past it memory
 // grows beyond what a server can give one plan: 1,000 steps of a 99-joint
 // chain took 9.6 GB. (The QP subproblems have their own limit,
-// qp::InteriorPointSettings::max_kkt_terms.)
+// qp::QpSettings::max_kkt_terms.)
 inline constexpr int kMaxTrajectoryVariables = 20'000;
 
 // Joints the URDF gives no velocity limit, and joints a request gives no

@@ -7,7 +7,7 @@
 // what it does ship, Ipopt needs about 58 ms per trajectory-sized QP, Clp's
 // primal() returns wrong optima on QPs while reporting success, and Clp's
 // barrier is slower still (measured on this project's benchmark VM). Ipopt is
-// the independent reference in tests/qp only.
+// a second backend in tests/qp only, the reference of the QP zoo.
 //
 // Why interior point and not ADMM: SCO subproblems are nearly linear programs
 // (l1 penalty slacks with costs mu * c up to 1e5 and little curvature).
@@ -38,25 +38,24 @@
 // trajectory QPs whose trust region is halved or doubled, 8-9 Newton steps
 // instead of 12-13.
 //
-// Not thread safe; one solver per worker.
+// The solver is split by phase: presolve.h (the rows split by kind, the
+// fixed variables substituted out, and the way back), kkt_system.h (the
+// Newton system: its pattern, eliminations, order and LDL') and
+// interior_point_solver.cc (the cold start, the restart and the Newton loop).
 
-#include <chrono>
 #include <memory>
 
 #include <Eigen/Core>
 
 #include "engine/common/status.h"
 #include "engine/qp/qp_problem.h"
+#include "engine/qp/qp_solver.h"
 
 namespace trajopt::qp {
 
+// The interior point's own settings; the tolerances, the iteration limit and
+// the size budget are the QpSettings of Setup.
 struct InteriorPointSettings {
-  // Stop when the primal and dual residuals and every complementarity
-  // product s_i z_i are below eps_abs + eps_rel * (the scale of the terms
-  // they are made of).
-  double eps_abs = 1e-9;
-  double eps_rel = 1e-9;
-  int max_iterations = 100;  // Newton steps per Solve, for the restart and the cold solve each
   // Fraction of the distance to the boundary a step may go (keeps s, z > 0).
   double step_to_boundary = 0.995;
   // Primal and dual regularization of the KKT system (it stays
@@ -89,74 +88,28 @@ struct InteriorPointSettings {
   // holds 1.6 times its entries (504 for 308), and the band LDL' took 17%
   // off a bounds update's time. 0: always the sparse LDL'.
   double max_band_fill = 4.0;
-  // The most terms g_ri g_rj (the pairs of coefficients of one inequality
-  // row, counted once per finite side) the KKT matrix may be assembled from,
-  // 12 bytes each: Setup refuses a larger problem (RESOURCE_EXHAUSTED /
-  // QP_TOO_LARGE) before allocating. Dense rows make it grow as their length
-  // squared: a 99-joint arm's 200-step plan, whose swept self-collision rows
-  // have ~200 coefficients each, took a server to 16 GB.
-  int64_t max_kkt_terms = 25'000'000;
 };
 
-// "InteriorPointSettings.max_iterations = 0; must be >= 1"; reason "INVALID_QP_SETTINGS".
+// "InteriorPointSettings.step_to_boundary = 1.5; must be in (0, 1)"; reason
+// "INVALID_QP_SETTINGS".
 Status Validate(const InteriorPointSettings& settings);
 
-// The terms a row of A with `nonzeros` entries and bounds l <= a'x <= u adds
-// to the KKT assembly (see max_kkt_terms): k (k + 1) / 2 per finite side of
-// an inequality row of k >= 2 entries, none otherwise.
-int64_t KktTermsOfRow(int64_t nonzeros, double l, double u);
-// OK when `terms` (a sum of KktTermsOfRow) is within settings.max_kkt_terms,
-// else RESOURCE_EXHAUSTED / QP_TOO_LARGE. Setup applies it; a caller that
-// assembles a QP can apply it before building A.
-Status CheckKktTerms(int64_t terms, const InteriorPointSettings& settings);
-
-// What the solver determined; the state of `x`/`y` in each case is stated.
-enum class QpStatus {
-  kSolved,            // x, y meet the tolerances
-  kPrimalInfeasible,  // no x satisfies l <= Ax <= u; y holds the dual ray
-  kDualInfeasible,    // the objective is unbounded below; x holds the ray
-  kIterationLimit,    // x, y are the last iterate (feasible for the bounds only
-                      // approximately); max_iterations Newton steps used, or
-                      // fewer when the iteration broke down (a factorization
-                      // failed, or data near 1e300 overflowed)
-};
-const char* ToString(QpStatus status);
-
-struct QpSolution {
-  QpStatus status = QpStatus::kIterationLimit;
-  Eigen::VectorXd x;             // primal solution, n (or certificate, see QpStatus)
-  Eigen::VectorXd y;             // duals of l <= Ax <= u, m: y_i > 0 at upper, < 0 at lower bound
-  double objective = 0.0;        // 0.5 x'Px + q'x (NaN unless kSolved)
-  double primal_residual = 0.0;  // ||Ax - proj_[l,u](Ax)||inf
-  double dual_residual = 0.0;    // ||Px + q + A'y||inf
-  int iterations = 0;            // Newton steps in this Solve (a restart's and a cold solve's)
-  std::chrono::nanoseconds solve_time{0};
-};
-
-class InteriorPointSolver {
+class InteriorPointSolver final : public QpSolver {
  public:
-  InteriorPointSolver();
-  ~InteriorPointSolver();
+  // `settings` are validated by Setup.
+  explicit InteriorPointSolver(const InteriorPointSettings& settings = {});
+  ~InteriorPointSolver() override;
   InteriorPointSolver(InteriorPointSolver&&) noexcept;
   InteriorPointSolver& operator=(InteriorPointSolver&&) noexcept;
 
-  // Takes `problem` (validated) unless its KKT matrix is too large (see
-  // max_kkt_terms, counted for its bounds). Cheap: the factorization happens
-  // in Solve.
-  Status Setup(const QpProblem& problem, const InteriorPointSettings& settings = {});
-  // New bounds, same rows (an SCO trust-region step): the next Solve
-  // restarts from the last cold solve (see restart_mu_fraction).
-  Status UpdateBounds(const Eigen::VectorXd& l, const Eigen::VectorXd& u);
-
-  // Solves the current problem. Requires a successful Setup.
-  const QpSolution& Solve();
-
  private:
+  Status DoSetup(const QpProblem& problem, const QpSettings& settings) override;
+  // The next Solve restarts from the last cold solve (see restart_mu_fraction).
+  void DoUpdateBounds(const Eigen::VectorXd& l, const Eigen::VectorXd& u) override;
+  void DoSolve(QpSolution* solution) override;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-// Convenience: Setup + Solve on a fresh solver.
-StatusOr<QpSolution> SolveQp(const QpProblem& problem, const InteriorPointSettings& settings = {});
 
 }  // namespace trajopt::qp

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <utility>
 
@@ -59,7 +60,8 @@ class Sco {
         options_(options),
         callback_(callback),
         n_(problem.num_variables()),
-        start_(Clock::now()) {}
+        start_(Clock::now()),
+        solver_(qp::MakeQpSolver(options.qp_backend)) {}
 
   ScoResult Run(const VectorXd& x0);
 
@@ -101,7 +103,7 @@ class Sco {
   // The QP: columns [delta (n), slacks]; rows [identity over all columns,
   // linear constraints, one row per hinge/abs piece].
   qp::QpProblem qp_;
-  qp::InteriorPointSolver solver_;
+  std::unique_ptr<qp::QpSolver> solver_;
 };
 
 Evaluation Sco::Evaluate(const VectorXd& x) {
@@ -416,16 +418,16 @@ ScoResult Sco::Run(const VectorXd& x0) {
         TrustRegionBounds(x, s);
         Status status;
         if (!qp_ready) {
-          status = solver_.Setup(qp_, options_.qp);
+          status = solver_->Setup(qp_, options_.qp);
           qp_ready = status.ok();
         } else {
-          status = solver_.UpdateBounds(qp_.l, qp_.u);
+          status = solver_->UpdateBounds(qp_.l, qp_.u);
         }
         if (!status.ok()) {
           times_.qp += Clock::now() - tq;
           return qp_setup_failed(status);
         }
-        const qp::QpSolution& sol = solver_.Solve();
+        const qp::QpSolution& sol = solver_->Solve();
         times_.qp += Clock::now() - tq;
         ++result.qp_solves;
         ++summary.qp_solves;
@@ -437,7 +439,7 @@ ScoResult Sco::Run(const VectorXd& x0) {
         if (sol.status == qp::QpStatus::kPrimalInfeasible ||
             sol.status == qp::QpStatus::kDualInfeasible) {
           return finish(Termination::kQpFailure,
-                        fmt::format("QP subproblem {} after {} Newton steps (iteration {})",
+                        fmt::format("QP subproblem {} after {} QP iterations (iteration {})",
                                     qp::ToString(sol.status), sol.iterations, iteration));
         }
         // A solve that overflowed (cost weights near the largest double)
@@ -445,7 +447,7 @@ ScoResult Sco::Run(const VectorXd& x0) {
         // terms, and their collision queries, at NaN.
         if (!sol.x.allFinite()) {
           return finish(Termination::kQpFailure,
-                        fmt::format("QP subproblem gave a non-finite step ({}, {} Newton steps, "
+                        fmt::format("QP subproblem gave a non-finite step ({}, {} QP iterations, "
                                     "iteration {})",
                                     qp::ToString(sol.status), sol.iterations, iteration));
         }

@@ -12,8 +12,9 @@
 //     if max violation <= ctol: done, else mu <- k mu
 //
 // Merit = exact cost + mu * sum_j c_j viol_j(x). QP subproblems are solved by
-// engine/qp (a Mehrotra interior-point method): per convexification one QP is set up and
-// factorized; the trust-region loop only changes its bounds.
+// an engine/qp backend (ScoOptions::qp_backend) through its QpSolver
+// interface: per convexification one QP is set up; the trust-region loop
+// only changes its bounds.
 //
 // Deterministic: the same problem, x0 and options give bit-identical results
 // (no unordered containers, no time-dependent decisions except time_limit).
@@ -26,7 +27,7 @@
 #include <Eigen/Core>
 
 #include "engine/common/status.h"
-#include "engine/qp/interior_point_solver.h"
+#include "engine/qp/qp_solver.h"
 #include "engine/sco/problem.h"
 
 namespace trajopt::sco {
@@ -72,8 +73,9 @@ struct ScoOptions {
   double penalty_dominance_stop = 0.0;
   // Wall-clock budget of the whole Optimize call; checked before every QP.
   std::chrono::milliseconds time_limit{10'000};
-  // The QP solver's settings.
-  qp::InteriorPointSettings qp;
+  // The QP subproblems' backend, and the settings every backend reads.
+  qp::QpBackend qp_backend = qp::QpBackend::kInteriorPoint;
+  qp::QpSettings qp;
 };
 
 // "ScoOptions.max_iterations = -1; must be >= 0"; reason "INVALID_SCO_OPTIONS".
@@ -134,7 +136,7 @@ struct ScoResult {
   int penalty_increases = 0;
   std::vector<IterationSummary> iterations;
   int qp_solves = 0;
-  int qp_iterations = 0;  // Newton steps over all solves
+  int qp_iterations = 0;  // the QP backend's iterations over all solves (Newton steps)
   // QP solves that hit the QP iteration limit; their inexact steps were
   // still tried (the ratio test guards them).
   int qp_inaccurate_solves = 0;

@@ -1,10 +1,15 @@
 #include "tests/qp/ipopt_reference.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptData.hpp>
 #include <IpTNLP.hpp>
+
+#include "engine/qp/sparse_products.h"
 
 namespace trajopt::qp::testing {
 namespace {
@@ -109,14 +114,16 @@ class QpNlp : public Ipopt::TNLP {
   }
 
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
-                         const Number*, Index, const Number*, const Number*, Number obj_value,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+                         const Number*, Index m, const Number*, const Number* lambda, Number,
+                         const Ipopt::IpoptData* data, Ipopt::IpoptCalculatedQuantities*) override {
     x_ = Eigen::Map<const Eigen::VectorXd>(x, n);
-    objective_ = obj_value;
+    // Ipopt's Lagrangian is f + lambda'g, the sign convention of QpSolution::y.
+    y_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    iterations_ = data == nullptr ? 0 : static_cast<int>(data->iter_count());
   }
 
-  Eigen::VectorXd x_;
-  double objective_ = 0.0;
+  Eigen::VectorXd x_, y_;
+  int iterations_ = 0;
 
  private:
   const QpProblem& problem_;
@@ -126,12 +133,25 @@ class QpNlp : public Ipopt::TNLP {
 
 }  // namespace
 
-IpoptResult SolveWithIpopt(const QpProblem& problem) {
-  Ipopt::SmartPtr<QpNlp> nlp = new QpNlp(problem);
+Status IpoptQpSolver::DoSetup(const QpProblem& problem, const QpSettings& settings) {
+  problem_ = problem;
+  settings_ = settings;
+  return absl::OkStatus();
+}
+
+void IpoptQpSolver::DoUpdateBounds(const Eigen::VectorXd& l, const Eigen::VectorXd& u) {
+  problem_.l = l;
+  problem_.u = u;
+}
+
+void IpoptQpSolver::DoSolve(QpSolution* solution) {
+  QpSolution& sol = *solution;
+  sol = QpSolution{};
+  Ipopt::SmartPtr<QpNlp> nlp = new QpNlp(problem_);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetNumericValue("tol", 1e-10);
+  app->Options()->SetNumericValue("tol", std::min(settings_.eps_abs, settings_.eps_rel));
   // Ipopt relaxes every bound by 1e-8 by default, which lowers the optimum of
   // LP-like QPs (90 hinge slacks at cost 200 move it by 1.8e-4): compare
   // against the exact bounds.
@@ -140,19 +160,39 @@ IpoptResult SolveWithIpopt(const QpProblem& problem) {
   app->Options()->SetStringValue("jac_c_constant", "yes");
   app->Options()->SetStringValue("jac_d_constant", "yes");
   app->Options()->SetStringValue("mu_strategy", "adaptive");
-  app->Options()->SetIntegerValue("max_iter", 3000);
-  IpoptResult result;
-  if (app->Initialize() != Ipopt::Solve_Succeeded) return result;
+  app->Options()->SetIntegerValue("max_iter", settings_.max_iterations);
+  if (app->Initialize() != Ipopt::Solve_Succeeded) return;
   const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
-  result.status = static_cast<int>(status);
-  result.x = nlp->x_;
-  result.objective = nlp->objective_;
-  if (status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level) {
-    result.outcome = IpoptResult::Outcome::kOptimal;
-  } else if (status == Ipopt::Infeasible_Problem_Detected) {
-    result.outcome = IpoptResult::Outcome::kInfeasible;
+  const int n = problem_.num_variables(), m = problem_.num_constraints();
+  sol.x = nlp->x_.size() == n ? nlp->x_ : Eigen::VectorXd::Zero(n);
+  sol.y = nlp->y_.size() == m ? nlp->y_ : Eigen::VectorXd::Zero(m);
+  sol.iterations = nlp->iterations_;
+  switch (status) {
+    case Ipopt::Solve_Succeeded:
+    case Ipopt::Solved_To_Acceptable_Level:
+      sol.status = QpStatus::kSolved;
+      break;
+    case Ipopt::Infeasible_Problem_Detected:
+      sol.status = QpStatus::kPrimalInfeasible;
+      sol.x.setZero();
+      sol.y.setZero();
+      break;
+    case Ipopt::Diverging_Iterates:
+      sol.status = QpStatus::kDualInfeasible;
+      sol.x /= InfNorm(sol.x);
+      sol.y.setZero();
+      break;
+    default:
+      sol.status = QpStatus::kIterationLimit;
+      break;
   }
-  return result;
+  const Eigen::VectorXd Ax = problem_.A * sol.x;
+  const Eigen::VectorXd dual = problem_.P.selfadjointView<Eigen::Upper>() * sol.x + problem_.q +
+                               problem_.A.transpose() * sol.y;
+  sol.primal_residual = InfNorm(Ax - Ax.cwiseMax(problem_.l).cwiseMin(problem_.u));
+  sol.dual_residual = InfNorm(dual);
+  sol.objective = sol.status == QpStatus::kSolved ? Objective(problem_, sol.x)
+                                                  : std::numeric_limits<double>::quiet_NaN();
 }
 
 }  // namespace trajopt::qp::testing

@@ -482,7 +482,7 @@ TEST(TrustRegionSco, AQpPastItsKktTermLimitIsAQpFailureThatCountsARepeatedVariab
   EXPECT_EQ(result->termination, Termination::kQpFailure);
   EXPECT_EQ(result->message,
             "QP setup failed: the QP's KKT matrix would be assembled from 6 terms; at most 5 "
-            "(InteriorPointSettings.max_kkt_terms)");
+            "(QpSettings.max_kkt_terms)");
   EXPECT_EQ(result->qp_solves, 0);
 }
 
