@@ -433,8 +433,7 @@ class RobotModelBuilder {
         return InvalidArgument(
             "INVALID_GEOMETRY",
             fmt::format("{}: link '{}' has {} <collision> elements, of which urdfdom read {}",
-                        file_, link.name, collision_counts[link.name],
-                        u->collision_array.size()));
+                        file_, link.name, collision_counts[link.name], u->collision_array.size()));
       }
       for (size_t i = 0; i < u->collision_array.size(); ++i) {
         const urdf::Collision& c = *u->collision_array[i];
@@ -688,6 +687,127 @@ class RobotModelBuilder {
   std::map<std::string, Group> resolved_groups_;
   std::set<std::string> resolving_;
 };
+
+StatusOr<std::shared_ptr<const RobotModel>> RobotModel::Compose(
+    std::string name, const std::vector<Part>& parts, const std::string& joined,
+    const std::vector<std::string>& joined_groups) {
+  std::shared_ptr<RobotModel> m(new RobotModel());
+  m->name_ = std::move(name);
+  m->links_.push_back(Link{"world", -1, {}});
+  int num_dofs = 0;
+  for (const Part& part : parts) {
+    if (part.model == nullptr || part.prefix.empty() ||
+        part.prefix.find('/') != std::string::npos || part.model->base_ != BaseJoint::kNone) {
+      return InvalidArgument("INVALID_PART",
+                             fmt::format("composite '{}': part '{}' needs a model without a base "
+                                         "joint and a non-empty prefix without '/'",
+                                         m->name_, part.prefix));
+    }
+    for (const Part& other : parts) {
+      if (&other != &part && other.prefix == part.prefix) {
+        return InvalidArgument("INVALID_PART", fmt::format("composite '{}': prefix '{}' is used "
+                                                           "twice",
+                                                           m->name_, part.prefix));
+      }
+    }
+    num_dofs += part.model->num_dofs();
+  }
+  m->lower_.resize(num_dofs);
+  m->upper_.resize(num_dofs);
+  m->velocity_.resize(num_dofs);
+  m->default_q_.resize(num_dofs);
+  m->supporting_joints_.resize(1);
+  m->supporting_dofs_.resize(1);
+  std::vector<int> link_offsets;
+  int dof_offset = 0;
+  for (const Part& part : parts) {
+    const RobotModel& p = *part.model;
+    const std::string prefix = part.prefix + "/";
+    const int link_offset = static_cast<int>(m->links_.size());
+    // One more joint per part: the fixed joint from the world to its root.
+    const int joint_offset = static_cast<int>(m->joints_.size()) + 1;
+    link_offsets.push_back(link_offset);
+    Joint mount;
+    mount.name = prefix + "mount";
+    mount.parent_link = 0;
+    mount.child_link = link_offset;
+    mount.X_PJ = part.X_WR;
+    mount.is_virtual = true;
+    m->joints_.push_back(std::move(mount));
+    for (const Link& link : p.links_) {
+      Link renamed = link;
+      renamed.name = prefix + link.name;
+      renamed.parent_joint =
+          link.parent_joint < 0 ? joint_offset - 1 : link.parent_joint + joint_offset;
+      m->links_.push_back(std::move(renamed));
+    }
+    for (const Joint& joint : p.joints_) {
+      Joint renamed = joint;
+      renamed.name = prefix + joint.name;
+      renamed.parent_link += link_offset;
+      renamed.child_link += link_offset;
+      if (renamed.dof >= 0) renamed.dof += dof_offset;
+      if (renamed.mimic_dof >= 0) renamed.mimic_dof += dof_offset;
+      m->joints_.push_back(std::move(renamed));
+    }
+    for (int d = 0; d < p.num_dofs(); ++d) m->dof_joint_.push_back(p.dof_joint_[d] + joint_offset);
+    m->lower_.segment(dof_offset, p.num_dofs()) = p.lower_;
+    m->upper_.segment(dof_offset, p.num_dofs()) = p.upper_;
+    m->velocity_.segment(dof_offset, p.num_dofs()) = p.velocity_;
+    m->default_q_.segment(dof_offset, p.num_dofs()) = p.default_q_;
+    for (size_t l = 0; l < p.links_.size(); ++l) {
+      std::vector<JointSupport> joints;
+      std::vector<int> dofs;
+      for (JointSupport s : p.supporting_joints_[l]) {
+        s.joint += joint_offset;
+        s.dof += dof_offset;
+        joints.push_back(s);
+      }
+      for (int d : p.supporting_dofs_[l]) dofs.push_back(d + dof_offset);
+      m->supporting_joints_.push_back(std::move(joints));
+      m->supporting_dofs_.push_back(std::move(dofs));
+    }
+    for (Group group : p.groups_) {
+      group.name = prefix + group.name;
+      for (int& d : group.dofs) d += dof_offset;
+      if (!group.tip_link.empty()) group.tip_link = prefix + group.tip_link;
+      m->groups_.push_back(std::move(group));
+    }
+    for (GroupState state : p.group_states_) {
+      state.group = prefix + state.group;
+      m->group_states_.push_back(std::move(state));
+    }
+    for (const std::string& warning : p.warnings_) m->warnings_.push_back(prefix + ": " + warning);
+    dof_offset += p.num_dofs();
+  }
+  if (!joined_groups.empty()) {
+    Group together{joined, {}, ""};
+    for (const std::string& group : joined_groups) {
+      const Group* g = m->FindGroup(group);
+      if (g == nullptr) {
+        return InvalidArgument("UNKNOWN_GROUP",
+                               fmt::format("composite '{}': no group '{}'", m->name_, group));
+      }
+      together.dofs.insert(together.dofs.end(), g->dofs.begin(), g->dofs.end());
+    }
+    m->groups_.push_back(std::move(together));
+  }
+  const size_t n = m->links_.size();
+  m->self_collision_disabled_.assign(n, std::vector<bool>(n, false));
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const RobotModel& p = *parts[i].model;
+    for (size_t a = 0; a < p.links_.size(); ++a) {
+      for (size_t b = 0; b < p.links_.size(); ++b) {
+        m->self_collision_disabled_[link_offsets[i] + a][link_offsets[i] + b] =
+            p.self_collision_disabled_[a][b];
+      }
+    }
+    // The world link has no geometry; its mount joints make it adjacent.
+    m->self_collision_disabled_[0][link_offsets[i]] = true;
+    m->self_collision_disabled_[link_offsets[i]][0] = true;
+  }
+  return std::shared_ptr<const RobotModel>(std::move(m));
+}
 
 StatusOr<std::shared_ptr<const RobotModel>> RobotModel::Load(const RobotSource& source,
                                                              const LoadOptions& options) {

@@ -174,6 +174,24 @@ class RobotModel {
   static StatusOr<std::shared_ptr<const RobotModel>> Load(const RobotSource& source,
                                                           const LoadOptions& options = {});
 
+  // One robot of a composite: its links and joints named "<prefix>/<name>",
+  // its root link fixed at X_WR in the composite's root frame.
+  struct Part {
+    std::string prefix;
+    std::shared_ptr<const RobotModel> model;
+    Eigen::Isometry3d X_WR = Eigen::Isometry3d::Identity();
+  };
+  // Several robots as one (a cell's robots planned together): a root link
+  // "world" carrying each part. DOFs are the parts' in order; groups, group
+  // states and disabled pairs are each part's, prefixed; every pair of links
+  // of two parts is checked for collision. One more group, `joined`, has the
+  // DOFs of the (prefixed) groups `joined_groups`, in order. Parts need
+  // distinct, non-empty prefixes without '/' and no base joint of their own
+  // (INVALID_ARGUMENT INVALID_PART); UNKNOWN_GROUP for a group no part has.
+  static StatusOr<std::shared_ptr<const RobotModel>> Compose(
+      std::string name, const std::vector<Part>& parts, const std::string& joined = "",
+      const std::vector<std::string>& joined_groups = {});
+
   const std::string& name() const { return name_; }
 
   // Links in topological order: a parent precedes its children; 0 is the root.

@@ -58,6 +58,10 @@ class Cell {
   // end included (COLLISION: FAILED_PRECONDITION naming the contact). The
   // independent validator decides.
   Status CheckCommit(int r, const JointTimeline& motion) const;
+  // The same for motions of several robots that move at once (a coordinated
+  // plan): each robot checked against the others where their new motions
+  // have them.
+  Status CheckCommits(const std::vector<std::pair<int, JointTimeline>>& motions) const;
   // Validates robot r moving along `timeline` (in place of its own) from
   // begin_s until every motion of the cell has ended, against the scene,
   // itself and the other robots where their timelines have them.
@@ -68,14 +72,24 @@ class Cell {
 
   // The static scene in robot r's frame, prepared for planning.
   const PreparedScene& scene_for(int r) const { return *shared_->prepared[r]; }
+  // The static scene in the cell frame, prepared for planning.
+  const PreparedScene& scene() const { return *shared_->world; }
   const collision::ValidatorScene& validator_scene() const { return *shared_->validator; }
 
  private:
   struct Shared {
     std::vector<CellRobot> robots;
     std::vector<std::shared_ptr<const PreparedScene>> prepared;  // per robot, in its frame
+    std::shared_ptr<const PreparedScene> world;                  // in the cell frame
     std::shared_ptr<const collision::ValidatorScene> validator;  // in the scene frame
   };
+  // Checks one motion alone (sizes, start, limits, velocity; not collision).
+  Status CheckMotion(int r, const JointTimeline& motion) const;
+  // Robot r along timelines[r] against the scene, itself and the others
+  // along theirs, from begin_s until every timeline has ended.
+  StatusOr<collision::ValidationResult> Validate(const std::vector<JointTimeline>& timelines, int r,
+                                                 double begin_s) const;
+
   std::shared_ptr<const Shared> shared_;
   std::vector<JointTimeline> timelines_;
 };
@@ -99,6 +113,36 @@ struct CellTaskResult {
   // plan adds to the cell. Empty positions when the plan did not succeed.
   std::optional<JointTimeline> motion;
 };
+
+// Several robots of a cell planned as one problem, all moving at once from
+// start_time_s (hand-overs, tight spaces), each to a joint goal, among the
+// other robots' committed motions; they are one robot to the optimizer
+// (kinematics::RobotModel::Compose), so every pair of their links is kept
+// apart at every step.
+struct CoordinatedTask {
+  struct Member {
+    std::string robot;
+    std::string group;
+    Eigen::VectorXd goal;  // one value per group DOF
+  };
+  std::vector<Member> members;  // at least two, distinct robots
+  double start_time_s = 0;
+  std::optional<double> end_by_s;
+  // Costs, collision options, num_steps, sco...; group, start, goal and
+  // moving are the task's.
+  PlanRequest options;
+};
+
+struct CoordinatedResult {
+  PlanResult plan;  // joint names "<robot>/<joint>"; timed points relative to start_time_s
+  double start_time_s = 0;
+  // Per member robot (cell index), its motion in absolute time: what
+  // committing the plan adds (Cell::CheckCommits). Empty unless it succeeded.
+  std::vector<std::pair<int, JointTimeline>> motions;
+};
+
+StatusOr<CoordinatedResult> PlanCoordinated(const Cell& cell, const CoordinatedTask& task,
+                                            const ProgressCallback& progress = {});
 
 // Plans `task` among the others' committed motions. The motion is planned on
 // a schedule (PlanRequest::moving) whose duration is tried from short to

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <tuple>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -230,6 +231,58 @@ TEST(DemoArm, IsASevenDofArmWithTheDocumentedProportions) {
   EXPECT_NEAR(state.X_WL(*model->FindLink("link_7")).translation().x(), 0.80, 1e-12);
   // The tool carries three boxes.
   EXPECT_EQ(model->links()[*model->FindLink("tool")].collision.size(), 3u);
+}
+
+// Two demo arms as one robot: each part's links where its own model puts
+// them, moved by its base pose; pairs within a part as the part has them,
+// pairs across parts all checked.
+TEST(ComposedModel, PlacesEachPartAndChecksPairsAcrossParts) {
+  const auto arm = LoadDemoArm();
+  ASSERT_NE(arm, nullptr);
+  Eigen::Isometry3d X_WR = Eigen::Isometry3d::Identity();
+  X_WR.translation() = Eigen::Vector3d(0.9, 0, 0);
+  X_WR.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  auto composite =
+      RobotModel::Compose("pair", {{"a", arm, Eigen::Isometry3d::Identity()}, {"b", arm, X_WR}},
+                          "both", {"a/arm", "b/arm"});
+  ASSERT_TRUE(composite.ok()) << composite.status();
+  const RobotModel& m = **composite;
+  ASSERT_EQ(m.num_dofs(), 2 * arm->num_dofs());
+  EXPECT_EQ(m.dof_name(0), "a/" + arm->dof_name(0));
+  EXPECT_EQ(m.dof_name(arm->num_dofs()), "b/" + arm->dof_name(0));
+  ASSERT_NE(m.FindGroup("both"), nullptr);
+  EXPECT_EQ(m.FindGroup("both")->dofs.size(), 2 * arm->FindGroup("arm")->dofs.size());
+
+  const Eigen::VectorXd qa = testing::RandomConfiguration(*arm, 1);
+  const Eigen::VectorXd qb = testing::RandomConfiguration(*arm, 2);
+  Eigen::VectorXd q(m.num_dofs());
+  q << qa, qb;
+  KinematicsState whole(m), part(*arm);
+  ForwardKinematics(m, q, &whole);
+  for (const auto& [prefix, q_part, X] :
+       {std::tuple{"a/", qa, Eigen::Isometry3d::Identity()}, std::tuple{"b/", qb, X_WR}}) {
+    ForwardKinematics(*arm, q_part, &part);
+    for (int l = 0; l < static_cast<int>(arm->links().size()); ++l) {
+      const int c = *m.FindLink(prefix + arm->links()[l].name);
+      EXPECT_TRUE((X * part.X_WL(l)).isApprox(whole.X_WL(c), 1e-12)) << prefix << l;
+    }
+  }
+  testing::ExpectJacobiansMatchFiniteDifferences(m, q);
+  const int n = static_cast<int>(arm->links().size());
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const std::string a = arm->links()[i].name, b = arm->links()[j].name;
+      EXPECT_EQ(m.SelfCollisionDisabled(*m.FindLink("a/" + a), *m.FindLink("a/" + b)),
+                arm->SelfCollisionDisabled(i, j));
+      EXPECT_FALSE(m.SelfCollisionDisabled(*m.FindLink("a/" + a), *m.FindLink("b/" + b)));
+    }
+  }
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  EXPECT_EQ(ReasonOf(RobotModel::Compose("x", {{"a", arm, I}, {"a", arm, X_WR}}).status()),
+            "INVALID_PART");
+  EXPECT_EQ(ReasonOf(RobotModel::Compose("x", {{"a/b", arm, I}}).status()), "INVALID_PART");
+  EXPECT_EQ(ReasonOf(RobotModel::Compose("x", {{"a", arm, I}}, "j", {"a/none"}).status()),
+            "UNKNOWN_GROUP");
 }
 
 }  // namespace

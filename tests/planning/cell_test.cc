@@ -154,6 +154,48 @@ TEST(CellTest, CommitChecksStartLimitsAndVelocity) {
   EXPECT_EQ(ReasonOf(moved->CheckCommit(0, *overlapping)), "MOTION_IN_PROGRESS");
 }
 
+// The left arm rests over the middle where the right arm must go, and goes
+// home meanwhile: planned as one problem, both move at once and never meet.
+TEST(CellTest, CoordinatedPlanMovesTwoArmsAtOnce) {
+  TRAJOPT_REQUIRE_SHARED(dir, "robots/panda");
+  const auto panda = LoadPanda(dir);
+  ASSERT_NE(panda, nullptr);
+  FacingPair pair = MakeFacingPair(panda);
+  ASSERT_NE(pair.cell, nullptr);
+  Eigen::VectorXd reached = pair.cell->timeline(0).At(0);
+  reached.head(7) = pair.reach;
+  auto there = JointTimeline::Create({0.0, 2.0}, {pair.cell->timeline(0).At(0), reached});
+  ASSERT_TRUE(there.ok());
+  ASSERT_TRUE(pair.cell->CheckCommit(0, *there).ok());
+  const auto cell = pair.cell->WithMotion(0, *there);
+
+  CoordinatedTask task;
+  task.members = {{"left", "panda_arm", pair.ready}, {"right", "panda_arm", pair.reach}};
+  task.start_time_s = 2.0;
+  auto planned = PlanCoordinated(*cell, task);
+  ASSERT_TRUE(planned.ok()) << planned.status();
+  ASSERT_TRUE(planned->plan.success) << planned->plan.message;
+  ASSERT_EQ(planned->motions.size(), 2u);
+  EXPECT_EQ(planned->plan.joint_names.front(), "left/panda_joint1");
+  EXPECT_TRUE(cell->CheckCommits(planned->motions).ok());
+  // Each motion alone, against the other robot where it was, is refused:
+  // the right arm's goal is where the left one rested.
+  EXPECT_EQ(ReasonOf(cell->CheckCommit(1, planned->motions[1].second)), "COLLISION");
+  auto both =
+      cell->WithMotion(0, planned->motions[0].second)->WithMotion(1, planned->motions[1].second);
+  for (int r = 0; r < 2; ++r) {
+    auto v = both->ValidateTimeline(r, both->timeline(r), 0.0);
+    ASSERT_TRUE(v.ok()) << v.status();
+    EXPECT_TRUE(v->collision_free) << r;
+  }
+  CoordinatedTask alone = task;
+  alone.members.pop_back();
+  EXPECT_EQ(ReasonOf(PlanCoordinated(*cell, alone).status()), "TOO_FEW_MEMBERS");
+  CoordinatedTask twice = task;
+  twice.members[1].robot = "left";
+  EXPECT_EQ(ReasonOf(PlanCoordinated(*cell, twice).status()), "DUPLICATE_MEMBER");
+}
+
 TEST(CellTest, BadCells) {
   TRAJOPT_REQUIRE_SHARED(dir, "robots/panda");
   const auto panda = LoadPanda(dir);
