@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -91,12 +92,67 @@ std::vector<Eigen::Vector3d> FarthestPointSubset(const std::vector<Eigen::Vector
   return kept;
 }
 
+// The hull of points that lie in one plane (a panel, a flat gripper pad):
+// the 2-D hull in that plane (Andrew's monotone chain), triangulated as a
+// fan on both faces, so that the flat shape has facets from either side.
+// DEGENERATE_MESH when the points do not span an area either.
+StatusOr<HullFacets> PlanarFacets(const std::vector<Eigen::Vector3d>& points,
+                                  std::string_view what) {
+  const PointSpread spread = SpreadOf(points);
+  const Eigen::Vector3d& mean = spread.mean;
+  const Eigen::Vector3d u = spread.axes.col(2), v = spread.axes.col(1);
+  std::vector<int> order(points.size());
+  std::vector<Eigen::Vector2d> flat(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    order[i] = static_cast<int>(i);
+    flat[i] = {u.dot(points[i] - mean), v.dot(points[i] - mean)};
+  }
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return flat[a].x() < flat[b].x() || (flat[a].x() == flat[b].x() && flat[a].y() < flat[b].y());
+  });
+  const double extent = std::sqrt(std::max(spread.eigenvalues(2), 0.0));
+  auto cross = [&](int o, int a, int b) {
+    const Eigen::Vector2d oa = flat[a] - flat[o], ob = flat[b] - flat[o];
+    return oa.x() * ob.y() - oa.y() * ob.x();
+  };
+  std::vector<int> chain;
+  for (int pass = 0; pass < 2; ++pass) {
+    const size_t base = chain.size();
+    for (int i : order) {
+      while (chain.size() >= base + 2 &&
+             cross(chain[chain.size() - 2], chain.back(), i) <= 1e-12 * extent * extent) {
+        chain.pop_back();
+      }
+      chain.push_back(i);
+    }
+    chain.pop_back();  // the last point starts the other half
+    std::reverse(order.begin(), order.end());
+  }
+  if (chain.size() < 3) {
+    return InvalidArgument(
+        "DEGENERATE_MESH",
+        fmt::format("{}: mesh needs at least 3 points not on one line, has {} points", what,
+                    points.size()));
+  }
+  HullFacets facets;
+  facets.vertices = chain;
+  for (size_t i = 1; i + 1 < chain.size(); ++i) {
+    facets.triangles.push_back({chain[0], chain[i], chain[i + 1]});
+    facets.triangles.push_back({chain[0], chain[i + 1], chain[i]});
+  }
+  return facets;
+}
+
 }  // namespace
 
 StatusOr<ConvexHull> ComputeConvexHull(const std::vector<Eigen::Vector3d>& points, int max_vertices,
                                        std::string_view what) {
   for (const auto& p : points) TRAJOPT_RETURN_IF_ERROR(ValidatePoint(p, what));
-  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, QhullFacets(points, what));
+  if (points.empty()) {
+    return InvalidArgument("DEGENERATE_MESH", fmt::format("{}: mesh has no points", what));
+  }
+  TRAJOPT_ASSIGN_OR_RETURN(HullFacets facets, SpansVolume(points) ? QhullFacets(points, what)
+                                                                  : PlanarFacets(points, what));
   if (max_vertices > 0 && static_cast<int>(facets.vertices.size()) > max_vertices) {
     std::vector<Eigen::Vector3d> extreme;
     extreme.reserve(facets.vertices.size());

@@ -10,20 +10,6 @@ namespace {
 
 bool Positive(double v) { return std::isfinite(v) && v > 0 && v <= kMaxCoordinateM; }
 
-// True when the points span three dimensions (not all on one plane), judged
-// relative to the extent of the set.
-bool SpansVolume(const std::vector<Eigen::Vector3d>& points) {
-  if (points.size() < 4) return false;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points) mean += p;
-  mean /= static_cast<double>(points.size());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-  const Eigen::Vector3d ev = eig.eigenvalues();  // ascending
-  return ev(2) > 0 && ev(0) > 1e-12 * ev(2);
-}
-
 // Every index of `triangles` names one of `num_vertices` vertices;
 // `element` says what a triangle is ("triangle", "convex hull facet").
 Status CheckTriangleIndices(const std::vector<std::array<int, 3>>& triangles, int num_vertices,
@@ -44,9 +30,9 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
     return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no vertices", what));
   }
   for (const auto& v : hull->vertices) TRAJOPT_RETURN_IF_ERROR(ValidatePoint(v, what));
-  if (!SpansVolume(hull->vertices)) {
+  if (!SpansArea(hull->vertices)) {
     return InvalidArgument("DEGENERATE_MESH",
-                           fmt::format("{}: mesh needs at least 4 non-coplanar points", what));
+                           fmt::format("{}: mesh needs at least 3 points not on one line", what));
   }
   if (hull->triangles.empty()) {
     return InvalidArgument("INVALID_MESH", fmt::format("{}: convex hull has no facets", what));
@@ -56,6 +42,30 @@ Status CheckHull(const ConvexHull* hull, std::string_view what) {
 }
 
 }  // namespace
+
+PointSpread SpreadOf(const std::vector<Eigen::Vector3d>& points) {
+  PointSpread spread;
+  for (const auto& p : points) spread.mean += p;
+  if (!points.empty()) spread.mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - spread.mean) * (p - spread.mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  spread.eigenvalues = eig.eigenvalues();
+  spread.axes = eig.eigenvectors();
+  return spread;
+}
+
+bool SpansVolume(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 4) return false;
+  const Eigen::Vector3d ev = SpreadOf(points).eigenvalues;
+  return ev(2) > 0 && ev(0) > 1e-12 * ev(2);
+}
+
+bool SpansArea(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 3) return false;
+  const Eigen::Vector3d ev = SpreadOf(points).eigenvalues;
+  return ev(2) > 0 && ev(1) > 1e-12 * ev(2);
+}
 
 Status ValidateShape(const Shape& shape, std::string_view what) {
   auto bad_size = [&](std::string_view field) {

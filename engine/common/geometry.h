@@ -88,6 +88,20 @@ Status ValidatePoint(const Eigen::Vector3d& p, std::string_view what);
 // in the error message.
 Status ValidateShape(const Shape& shape, std::string_view what);
 
+// How a point set spreads about its mean: the eigen decomposition of its
+// scatter, eigenvalues ascending, axes the matching unit eigenvectors.
+struct PointSpread {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::Vector3d eigenvalues = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+};
+PointSpread SpreadOf(const std::vector<Eigen::Vector3d>& points);
+
+// Whether the points span three dimensions (not all on one plane), or at
+// least two (not all on one line), judged relative to the set's extent.
+bool SpansVolume(const std::vector<Eigen::Vector3d>& points);
+bool SpansArea(const std::vector<Eigen::Vector3d>& points);
+
 // Checks every entry of a pose is finite, its position within
 // kMaxCoordinateM ("COORDINATE_OUT_OF_RANGE") and its rotation orthonormal.
 Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what);

@@ -96,28 +96,6 @@ class MeshMerger {
   std::map<std::array<double, 3>, int> welded_;
 };
 
-// Each edge of a closed or open 2-manifold surface borders at most two
-// triangles; more means fins or duplicated faces.
-Status CheckManifold(const TriangleMesh& mesh, std::string_view uri) {
-  std::map<std::pair<int, int>, int> edge_count;
-  for (const auto& t : mesh.triangles) {
-    for (int e = 0; e < 3; ++e) {
-      const int a = t[e], b = t[(e + 1) % 3];
-      const int count = ++edge_count[{std::min(a, b), std::max(a, b)}];
-      if (count > 2) {
-        const Eigen::Vector3d& pa = mesh.vertices[a];
-        const Eigen::Vector3d& pb = mesh.vertices[b];
-        return InvalidArgument(
-            "NON_MANIFOLD_MESH",
-            fmt::format("{}: mesh is not manifold: the edge ({}, {}, {})-({}, {}, {}) borders "
-                        "more than two triangles",
-                        uri, pa.x(), pa.y(), pa.z(), pb.x(), pb.y(), pb.z()));
-      }
-    }
-  }
-  return absl::OkStatus();
-}
-
 }  // namespace
 
 StatusOr<TriangleMesh> ParseMeshFile(std::string_view bytes, std::string_view uri,
@@ -156,7 +134,6 @@ StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eige
   if (triangles.triangles.empty()) {
     return InvalidArgument("EMPTY_MESH", fmt::format("{}: mesh has no triangles", uri));
   }
-  TRAJOPT_RETURN_IF_ERROR(CheckManifold(triangles, uri));
   // Only vertices used by a triangle count for the hull.
   std::vector<bool> used(triangles.vertices.size(), false);
   for (const auto& t : triangles.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;

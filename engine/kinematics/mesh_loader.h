@@ -39,9 +39,12 @@ using MeshParser = std::function<StatusOr<TriangleMesh>(
 // A collision mesh from a file's bytes: `parse` reads the triangles, then
 // they are checked and their convex hull taken. Errors (reasons):
 // INVALID_SCALE (an entry <= 0 or not finite), those of `parse`, EMPTY_MESH
-// (no triangles), NON_MANIFOLD_MESH (an edge shared by more than two
-// triangles), DEGENERATE_MESH (fewer than 4 non-coplanar points),
+// (no triangles), DEGENERATE_MESH (all points on one line),
 // NON_FINITE_VALUE, COORDINATE_OUT_OF_RANGE. Messages start with `uri`.
+// Meshes as shipped are taken: a flat one (a panel) is the flat convex
+// shape it is, and one that is not manifold (fins, duplicated faces, as in
+// widely used gripper STLs) is fine, since the optimizer needs only its
+// hull and the validator only its triangles.
 // The hull is ComputeConvexHull's (engine/common/convex_hull.h) with
 // `max_hull_vertices` (see LoadOptions::max_hull_vertices).
 StatusOr<Mesh> LoadMesh(std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale,

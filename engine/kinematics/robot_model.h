@@ -168,7 +168,7 @@ class RobotModel {
   // INVALID_MIMIC, NON_FINITE_VALUE, INVALID_SHAPE_SIZE, INVALID_GEOMETRY,
   // INVALID_OPTIONS, and
   // for meshes MESH_NOT_FOUND, MESH_OUTSIDE_ROOT, MESH_PARSE_ERROR,
-  // EMPTY_MESH, NON_MANIFOLD_MESH, DEGENERATE_MESH, INVALID_SCALE.
+  // EMPTY_MESH, DEGENERATE_MESH, INVALID_SCALE.
   // SRDF groups list DOFs only: fixed and mimic joints contribute none; a
   // group_state leaves unlisted group DOFs at default_configuration().
   static StatusOr<std::shared_ptr<const RobotModel>> Load(const RobotSource& source,

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/common/convex_hull.h"
 #include "tests/collision/hulls.h"
 
 namespace trajopt::collision {
@@ -214,12 +215,12 @@ TEST(SignedDistance, BoundedQueriesAreExactBelowTheBoundAndAboveItOtherwise) {
 }
 
 TEST(MakeConvexPieces, RejectsDegenerateShapesWithTheirName) {
-  auto flat = std::make_shared<ConvexHull>();
-  flat->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
-  auto r = MakeConvexPieces(ConvexMesh{flat}, MeshUse::kHull, "obstacle 'plate'");
+  auto line = std::make_shared<ConvexHull>();
+  line->vertices = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}};
+  auto r = MakeConvexPieces(ConvexMesh{line}, MeshUse::kHull, "obstacle 'rod'");
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(ReasonOf(r.status()), "DEGENERATE_MESH");
-  EXPECT_NE(r.status().message().find("obstacle 'plate'"), std::string::npos);
+  EXPECT_NE(r.status().message().find("obstacle 'rod'"), std::string::npos);
 
   auto zero = MakeConvexPieces(Box{Eigen::Vector3d(1, 0, 1)}, MeshUse::kHull, "obstacle 'wall'");
   ASSERT_FALSE(zero.ok());
@@ -333,6 +334,28 @@ TEST(SweptSignedDistance, TwoMovingBodiesMeetInTheirHulls) {
   EXPECT_NEAR(swept.n_W.y(), -1, kTol);
   EXPECT_NEAR(swept.b.p0_W.y(), 0.4, kTol);
   EXPECT_NEAR(swept.b.p1_W.y(), 0.4, kTol);
+}
+
+// A flat mesh (a panel) is the flat convex shape it is: distances to it
+// from either side, and into it, are the plate's.
+TEST(SignedDistance, FlatHullsAreThinPlates) {
+  auto plate = ComputeConvexHull({{-0.5, -0.5, 0}, {0.5, -0.5, 0}, {0.5, 0.5, 0}, {-0.5, 0.5, 0}},
+                                 0, "panel");
+  ASSERT_TRUE(plate.ok()) << plate.status();
+  auto pieces = MakeConvexPieces(ConvexMesh{std::make_shared<ConvexHull>(*plate)}, MeshUse::kHull,
+                                 "obstacle 'panel'");
+  ASSERT_TRUE(pieces.ok()) << pieces.status();
+  auto ball = MakeConvexPieces(Sphere{0.1}, MeshUse::kHull, "ball");
+  ASSERT_TRUE(ball.ok());
+  for (double z : {0.5, -0.3}) {
+    const auto r = SignedDistance(*ball->front(), At(0.1, 0.2, z), *pieces->front(), At(0, 0, 0));
+    EXPECT_NEAR(r.distance, std::abs(z) - 0.1, 1e-6) << z;
+    EXPECT_NEAR(std::abs(r.n_W.z()), 1, 1e-6) << z;
+  }
+  const auto into = SignedDistance(*ball->front(), At(0.1, 0.2, 0.05), *pieces->front(),
+                                   At(0, 0, 0));
+  EXPECT_LT(into.distance, 0);
+  EXPECT_GT(into.distance, -0.15 - 1e-6);
 }
 
 }  // namespace

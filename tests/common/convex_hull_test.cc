@@ -57,15 +57,28 @@ TEST(ComputeConvexHull, HonoursTheVertexBudgetWithTheHullOfTheKeptVertices) {
   ExpectSphereHull(ComputeConvexHull(SphereAndInterior(), 24, "sphere"), 24);
 }
 
-TEST(ComputeConvexHull, RejectsCoplanarAndNonFinitePointsNamingTheElement) {
-  const std::vector<Eigen::Vector3d> plate = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+// A panel is the flat convex shape it is: its outline, with the inner and
+// collinear points dropped, triangulated on both faces.
+TEST(ComputeConvexHull, TakesCoplanarPointsAsTheFlatHullInTheirPlane) {
+  const std::vector<Eigen::Vector3d> plate = {{0, 0, 0.5}, {1, 0, 0.5},   {0, 1, 0.5},
+                                              {1, 1, 0.5}, {0.5, 0.5, 0.5}, {0.5, 0, 0.5}};
   auto flat = ComputeConvexHull(plate, 0, "obstacle 'plate'");
-  ASSERT_FALSE(flat.ok());
-  EXPECT_EQ(ReasonOf(flat.status()), "DEGENERATE_MESH");
-  EXPECT_EQ(
-      flat.status().message().rfind("obstacle 'plate': mesh needs at least 4 non-coplanar", 0), 0u)
-      << flat.status();
-  auto few = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, 0, "triangle");
+  ASSERT_TRUE(flat.ok()) << flat.status();
+  EXPECT_EQ(flat->vertices.size(), 4u);
+  EXPECT_EQ(flat->triangles.size(), 4u);  // two per face
+  for (const auto& v : flat->vertices) EXPECT_DOUBLE_EQ(v.z(), 0.5);
+  auto triangle = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, 0, "triangle");
+  ASSERT_TRUE(triangle.ok()) << triangle.status();
+  EXPECT_EQ(triangle->vertices.size(), 3u);
+}
+
+TEST(ComputeConvexHull, RejectsCollinearAndNonFinitePointsNamingTheElement) {
+  auto line = ComputeConvexHull({{0, 0, 0}, {1, 1, 1}, {2, 2, 2}, {3, 3, 3}}, 0, "obstacle 'rod'");
+  ASSERT_FALSE(line.ok());
+  EXPECT_EQ(ReasonOf(line.status()), "DEGENERATE_MESH");
+  EXPECT_EQ(line.status().message().rfind("obstacle 'rod': mesh needs at least 3 points", 0), 0u)
+      << line.status();
+  auto few = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}}, 0, "segment");
   EXPECT_EQ(ReasonOf(few.status()), "DEGENERATE_MESH");
   auto nan = ComputeConvexHull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, NAN}}, 0, "tet");
   EXPECT_EQ(ReasonOf(nan.status()), "NON_FINITE_VALUE");

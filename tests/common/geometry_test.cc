@@ -40,9 +40,9 @@ TEST(ValidateShape, RejectsSizesAndVerticesBeyondTheLargestCoordinate) {
             "object 'spike': mesh vertex (0, 0, -1e+160) is farther than 1e+06 m from the origin");
 }
 
-TEST(ValidateShape, RejectsCoplanarHulls) {
+TEST(ValidateShape, RejectsCollinearHulls) {
   auto hull = std::make_shared<ConvexHull>();
-  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.5, 0}};
+  hull->vertices = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {0.5, 0, 0}};
   Status s = ValidateShape(ConvexMesh{hull}, "hull");
   EXPECT_EQ(ReasonOf(s), "DEGENERATE_MESH");
 }

@@ -294,18 +294,19 @@ TEST(BadMesh, EmptyMesh) {
               "EMPTY_MESH", {"test.urdf: link 'body' collision 0", "empty.obj"});
 }
 
-TEST(BadMesh, NonManifoldMesh) {
-  // Three triangles share the edge 1-2.
-  ExpectError(SourceFromStrings(MeshLink("fin.obj"), "",
-                                {{"fin.obj", std::string(kTetrahedronObj) + "v 1 1 1\nf 1 2 5\n"}}),
-              "NON_MANIFOLD_MESH", {"link 'body' collision 0", "fin.obj", "not manifold"});
-}
-
-TEST(BadMesh, CoplanarMesh) {
-  ExpectError(
-      SourceFromStrings(MeshLink("flat.obj"), "",
-                        {{"flat.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"}}),
-      "DEGENERATE_MESH", {"link 'body' collision 0", "flat.obj", "4 non-coplanar points"});
+// Meshes as shipped: fins and duplicated faces (an edge of three
+// triangles), and flat panels, load; only a mesh with no area is refused.
+TEST(MeshesAsShipped, NonManifoldAndFlatMeshesLoad) {
+  for (const auto& [name, obj] : std::vector<std::pair<std::string, std::string>>{
+           {"fin.obj", std::string(kTetrahedronObj) + "v 1 1 1\nf 1 2 5\n"},
+           {"flat.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"}}) {
+    auto model = RobotModel::Load(SourceFromStrings(MeshLink(name), "", {{name, obj}}));
+    ASSERT_TRUE(model.ok()) << name << ": " << model.status();
+    EXPECT_EQ((*model)->links()[0].collision.size(), 1u) << name;
+  }
+  ExpectError(SourceFromStrings(MeshLink("line.obj"), "",
+                                {{"line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"}}),
+              "DEGENERATE_MESH", {"link 'body' collision 0", "line.obj", "3 points not on one line"});
 }
 
 TEST(BadMesh, ZeroScale) {
