@@ -8,3 +8,6 @@ trajopt_test(replicas_test SOURCES replicas_test.cc
 # The tests start (and ldd) the binaries; build them with the tests.
 add_dependencies(deploy_files_test trajopt-server trajopt)
 add_dependencies(replicas_test trajopt-server)
+# Every error reason in engine/ and server/ is named in server/README.md.
+add_test(NAME reasons_test
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reasons_test.py ${PROJECT_SOURCE_DIR})
