@@ -126,6 +126,23 @@ StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(
   return request;
 }
 
+v1::Cell CellFromSpec(const io::CellSpec& spec, const std::vector<std::string>& robot_ids) {
+  v1::Cell cell;
+  for (size_t r = 0; r < spec.robots.size(); ++r) {
+    const io::CellRobotSpec& robot = spec.robots[r];
+    v1::CellRobot* wire = cell.add_robots();
+    wire->set_name(robot.name);
+    wire->set_robot_id(robot_ids[r]);
+    ToProto(robot.X_WB, wire->mutable_base_pose());
+    for (const auto& [joint, value] : robot.start) {
+      wire->mutable_start()->add_joint_names(joint);
+      wire->mutable_start()->add_positions(value);
+    }
+  }
+  if (spec.scene) ToProto(*spec.scene, cell.mutable_objects());
+  return cell;
+}
+
 void ToProto(const collision::Scene& scene,
              google::protobuf::RepeatedPtrField<v1::SceneObject>* out) {
   for (const collision::SceneObject& object : scene.objects) {

@@ -41,6 +41,7 @@
 
 #include "engine/collision/scene.h"
 #include "engine/common/status.h"
+#include "engine/io/cell_file.h"
 #include "engine/kinematics/robot_model.h"
 #include "engine/planning/planner.h"
 #include "trajopt/v1/trajopt.grpc.pb.h"
@@ -72,6 +73,10 @@ void ToProto(const collision::Scene& scene,
 // Names every joint, so the server checks them against its model.
 void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel& model,
              v1::PlanRequest* out);
+
+// The wire cell of a cell file (engine/io/cell_file.h) whose robots are
+// registered as `robot_ids`, one per spec robot in order.
+v1::Cell CellFromSpec(const io::CellSpec& spec, const std::vector<std::string>& robot_ids);
 
 // A gRPC status as a trajopt::Status with the ErrorInfo reason attached.
 Status FromGrpc(const grpc::Status& status);

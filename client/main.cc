@@ -1,9 +1,11 @@
 // trajopt: the command-line client.
 //
 //   trajopt --server ADDR robots add URDF [--srdf SRDF] [--joint-limits joint_limits.yaml]
+//           [--package-path DIR ...]
 //   trajopt --server ADDR scenes push SCENE.yaml
 //   trajopt [--server ADDR] plan --robot URDF --srdf SRDF --scene S.yaml --request R.yaml
 //           [--planner trajopt|trajopt-multi] [--joint-limits joint_limits.yaml] [--json]
+//           [--package-path DIR ...]
 //   trajopt [--server ADDR] cell plan CELL.yaml [--json]
 //   trajopt --server ADDR health
 //
@@ -15,9 +17,11 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
@@ -62,6 +66,7 @@ std::string Stem(const std::string& path) { return std::filesystem::path(path).s
 struct PlanFlags {
   std::string robot, srdf, scene, request, planner = "trajopt-multi";
   std::string joint_limits;  // MoveIt joint_limits.yaml; empty: none
+  std::vector<std::string> package_paths;  // where package:// URIs are looked for
   bool json = false;
 };
 
@@ -133,8 +138,8 @@ StatusOr<trajopt::planning::PlanRequest> LoadProblem(const PlanFlags& flags,
 }
 
 StatusOr<std::shared_ptr<const trajopt::kinematics::RobotModel>> LoadRobot(const PlanFlags& flags) {
-  TRAJOPT_ASSIGN_OR_RETURN(auto source,
-                           trajopt::kinematics::RobotSourceFromFiles(flags.robot, flags.srdf));
+  TRAJOPT_ASSIGN_OR_RETURN(auto source, trajopt::kinematics::RobotSourceFromFiles(
+                                            flags.robot, flags.srdf, flags.package_paths));
   return trajopt::kinematics::RobotModel::Load(source);
 }
 
@@ -205,10 +210,71 @@ int CellPlanInProcess(const std::string& path, bool json) {
   return ReportCell(tasks, json);
 }
 
+google::protobuf::Duration ToDuration(double seconds) {
+  google::protobuf::Duration d;
+  const auto ns = static_cast<int64_t>(std::llround(seconds * 1e9));
+  d.set_seconds(ns / 1'000'000'000);
+  d.set_nanos(static_cast<int32_t>(ns % 1'000'000'000));
+  return d;
+}
+
+// The same tasks through the server: its robots registered, the cell
+// created, each task planned and committed in one PlanInCell, the cell
+// deleted at the end (a cell file is a run, not a cell to keep).
+int CellPlanRemote(trajopt::client::Client& client, const std::string& path, bool json) {
+  auto spec = trajopt::io::LoadCellYaml(path);
+  if (!spec.ok()) return Fail(spec.status());
+  for (const std::string& warning : spec->warnings) std::cerr << "trajopt: " << warning << "\n";
+  std::vector<std::string> robot_ids;
+  std::map<std::pair<std::string, std::string>, std::string> registered;  // files -> robot id
+  for (const auto& robot : spec->robots) {
+    std::string& id = registered[{robot.urdf_path, robot.srdf_path}];
+    if (id.empty()) {
+      auto request = trajopt::client::RobotRequestFromFiles(robot.urdf_path, robot.srdf_path);
+      if (!request.ok()) return Fail(request.status());
+      auto added = client.RegisterRobot(*request);
+      if (!added.ok()) return Fail(added.status());
+      id = added->robot_id();
+    }
+    robot_ids.push_back(id);
+  }
+  auto cell = client.CreateCell(trajopt::client::CellFromSpec(*spec, robot_ids));
+  if (!cell.ok()) return Fail(cell.status());
+  nlohmann::json tasks = nlohmann::json::array();
+  for (size_t i = 0; i < spec->tasks.size(); ++i) {
+    const auto& task = spec->tasks[i];
+    v1::PlanInCellRequest request;
+    request.set_cell_id(cell->cell_id());
+    request.set_robot(task.robot);
+    request.set_commit(true);
+    request.mutable_plan()->set_group(task.group);
+    auto* goal = request.mutable_plan()->mutable_goal()->mutable_joint()->mutable_state();
+    for (const auto& [joint, value] : task.goal) {
+      goal->add_joint_names(joint);
+      goal->add_positions(value);
+    }
+    *request.mutable_start_time() = ToDuration(task.start_time_s);
+    for (size_t j = i + 1; j < spec->tasks.size(); ++j) {
+      if (spec->tasks[j].robot != task.robot) continue;
+      *request.mutable_end_by() = ToDuration(spec->tasks[j].start_time_s);
+      break;
+    }
+    auto planned = client.PlanInCell(request);
+    if (!planned.ok()) {
+      (void)client.DeleteCell(cell->cell_id());
+      return Fail(planned.status());
+    }
+    tasks.push_back(CellTaskJson(task.robot, task.group, task.start_time_s, planned->result()));
+  }
+  if (Status deleted = client.DeleteCell(cell->cell_id()); !deleted.ok()) return Fail(deleted);
+  return ReportCell(tasks, json);
+}
+
 int PlanRemote(trajopt::client::Client& client, const PlanFlags& flags) {
   auto model = LoadRobot(flags);  // to map the MoveIt request onto joint names
   if (!model.ok()) return Fail(model.status());
-  auto robot_request = trajopt::client::RobotRequestFromFiles(flags.robot, flags.srdf);
+  auto robot_request =
+      trajopt::client::RobotRequestFromFiles(flags.robot, flags.srdf, flags.package_paths);
   if (!robot_request.ok()) return Fail(robot_request.status());
   auto robot = client.RegisterRobot(*robot_request);
   if (!robot.ok()) return Fail(robot.status());
@@ -252,6 +318,12 @@ int main(int argc, char** argv) {
   std::string urdf, srdf, joint_limits;
   robots_add->add_option("URDF", urdf)->required()->check(CLI::ExistingFile);
   robots_add->add_option("--srdf", srdf)->check(CLI::ExistingFile);
+  std::vector<std::string> package_paths;
+  const char* kPackagePathHelp =
+      "a folder below which package:// URIs find their packages by package.xml name, as "
+      "ROS_PACKAGE_PATH (repeatable; the URDF's folder and its parents are searched first)";
+  robots_add->add_option("--package-path", package_paths, kPackagePathHelp)
+      ->check(CLI::ExistingDirectory);
   robots_add
       ->add_option("--joint-limits", joint_limits,
                    "MoveIt joint_limits.yaml: the acceleration limits that time the robot's plans")
@@ -269,6 +341,8 @@ int main(int argc, char** argv) {
   PlanFlags flags;
   plan->add_option("--robot", flags.robot, "URDF")->required()->check(CLI::ExistingFile);
   plan->add_option("--srdf", flags.srdf, "SRDF")->required()->check(CLI::ExistingFile);
+  plan->add_option("--package-path", flags.package_paths, kPackagePathHelp)
+      ->check(CLI::ExistingDirectory);
   plan->add_option("--joint-limits", flags.joint_limits,
                    "MoveIt joint_limits.yaml: acceleration limits for this plan")
       ->check(CLI::ExistingFile);
@@ -308,7 +382,7 @@ int main(int argc, char** argv) {
   if (!client.ok()) return Fail(client.status());
 
   if (robots_add->parsed()) {
-    auto request = trajopt::client::RobotRequestFromFiles(urdf, srdf);
+    auto request = trajopt::client::RobotRequestFromFiles(urdf, srdf, package_paths);
     if (!request.ok()) return Fail(request.status());
     if (!joint_limits.empty()) {
       auto yaml = trajopt::io::ReadTextFile(joint_limits);
@@ -327,6 +401,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (plan->parsed()) return PlanRemote(**client, flags);
+  if (cell_plan->parsed()) return CellPlanRemote(**client, cell_yaml, cell_json);
   if (health->parsed()) {
     auto serving = (*client)->Health();
     if (!serving.ok()) return Fail(serving.status());

@@ -22,8 +22,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "client/client.h"
 #include "tests/server/server_process.h"
+#include "tests/support/shared_data.h"
 
 namespace trajopt::testing {
 namespace {
@@ -624,6 +627,39 @@ TEST_F(CellServiceTest, BadCellsNameTheirReasonAndField) {
   EXPECT_EQ(create(cell), (Failure{kInvalid, "ID_TOO_LONG", "cell.cell_id"}));
   auto listed = client_->ListCells();
   ASSERT_TRUE(listed.ok());
+  EXPECT_TRUE(listed->empty());
+}
+
+// `trajopt cell plan` over the server and in-process: the same tasks, the
+// same successes and the same timed trajectories.
+TEST_F(CellServiceTest, CliPlansACellFileOverTheServerAndInProcessAlike) {
+  TRAJOPT_REQUIRE_SHARED(cell, "benchmarks/cells_panda/pair/cell0001/cell.yaml");
+  const std::string cli = BinDir() + "/trajopt";
+  std::vector<nlohmann::json> runs;
+  for (const std::string& where : {" --server " + server_->address(), std::string()}) {
+    auto [code, output] = RunCommand(cli + where + " cell plan " + cell + " --json");
+    EXPECT_EQ(code, 0) << output;
+    runs.push_back(nlohmann::json::parse(output, nullptr, false));
+    ASSERT_FALSE(runs.back().is_discarded()) << output;
+  }
+  const auto& remote = runs[0]["tasks"];
+  const auto& local = runs[1]["tasks"];
+  ASSERT_EQ(remote.size(), 6u);
+  ASSERT_EQ(local.size(), remote.size());
+  for (size_t i = 0; i < remote.size(); ++i) {
+    for (const char* key : {"robot", "group", "success", "collision_free", "time_s", "joint_names",
+                            "time_from_start_s", "trajectory", "start_time_s"}) {
+      EXPECT_TRUE(remote[i].contains(key)) << key;
+    }
+    EXPECT_TRUE(remote[i]["success"].get<bool>()) << i;
+    EXPECT_EQ(remote[i]["robot"], local[i]["robot"]);
+    EXPECT_EQ(remote[i]["success"], local[i]["success"]);
+    EXPECT_EQ(remote[i]["trajectory"], local[i]["trajectory"]) << i;
+    EXPECT_EQ(remote[i]["time_from_start_s"].size(), local[i]["time_from_start_s"].size());
+  }
+  // The run's cell is gone from the server afterwards.
+  auto listed = client_->ListCells();
+  ASSERT_TRUE(listed.ok()) << listed.status();
   EXPECT_TRUE(listed->empty());
 }
 
