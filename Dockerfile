@@ -2,7 +2,11 @@
 # trajopt-service in a container.
 #
 #   docker build -t trajopt-service .
-#   docker run --rm -p 50051:50051 -p 9464:9464 trajopt-service
+#   docker run --rm -p 127.0.0.1:50051:50051 -p 127.0.0.1:9464:9464 trajopt-service
+#
+# The default CMD serves plaintext gRPC without tokens: a try-out on this
+# host, hence the ports published on 127.0.0.1 only. The deployments
+# (deploy/compose, deploy/k8s) add TLS and per-tenant tokens from secrets.
 #
 # Build stage: Debian 12 with exactly the packages CI installs (the same
 # deploy/install-deps.sh), Release, only the two binaries.
@@ -64,8 +68,10 @@ ENV PATH=/opt/trajopt/bin:$PATH
 USER 10001:10001
 # gRPC, Prometheus /metrics.
 EXPOSE 50051 9464
-# The standard grpc.health.v1 service, through the CLI. If you change the
-# --listen port, change it here too.
+# The standard grpc.health.v1 service, through the CLI (it needs no token).
+# With TLS on, set TRAJOPT_TLS_CA to the CA file (and TRAJOPT_CLIENT_CERT,
+# TRAJOPT_CLIENT_KEY under --tls-client-ca): the CLI reads them. If you
+# change the --listen port, change it here too.
 HEALTHCHECK --interval=10s --timeout=5s --start-period=15s --retries=3 \
   CMD ["/opt/trajopt/bin/trajopt", "--server", "127.0.0.1:50051", "--timeout-s", "3", "health"]
 # SIGTERM drains (--drain-grace-s) and exits 0; give `docker stop -t` more

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "engine/io/moveit_yaml.h"
+#include "engine/io/text_file.h"
 #include "google/rpc/error_details.pb.h"
 #include "google/rpc/status.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -81,6 +82,26 @@ void SetState(const std::vector<int>& dofs, const Eigen::VectorXd& values,
 std::string NewAffinityKey() {
   thread_local std::mt19937_64 random{std::random_device{}()};
   return fmt::format("{:016x}", random());
+}
+
+// TLS credentials when `options` ask for TLS, else insecure ones.
+StatusOr<std::shared_ptr<grpc::ChannelCredentials>> CredentialsFor(const ClientOptions& options) {
+  if (!options.tls && options.tls_ca_file.empty() && options.tls_cert_file.empty() &&
+      options.tls_key_file.empty() && options.tls_server_name.empty()) {
+    return grpc::InsecureChannelCredentials();
+  }
+  if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
+    return InvalidArgument("INVALID_FLAG",
+                           "a client certificate (--tls-cert) and its key (--tls-key) go together");
+  }
+  grpc::SslCredentialsOptions ssl;
+  for (const auto& [path, pem] : {std::pair{&options.tls_ca_file, &ssl.pem_root_certs},
+                                  std::pair{&options.tls_cert_file, &ssl.pem_cert_chain},
+                                  std::pair{&options.tls_key_file, &ssl.pem_private_key}}) {
+    if (path->empty()) continue;
+    TRAJOPT_ASSIGN_OR_RETURN(*pem, io::ReadTextFile(*path));
+  }
+  return grpc::SslCredentials(ssl);
 }
 
 bool IsUnknownModel(const Status& status) {
@@ -311,12 +332,14 @@ StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) 
   args.SetLoadBalancingPolicyName("round_robin");
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
   args.SetMaxSendMessageSize(options.max_message_bytes);
-  auto channel = grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  if (!options.tls_server_name.empty()) args.SetSslTargetNameOverride(options.tls_server_name);
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ChannelCredentials> credentials,
+                           CredentialsFor(options));
+  auto channel = grpc::CreateCustomChannel(target, credentials, args);
   std::vector<std::shared_ptr<grpc::Channel>> replicas;
   if (options.addresses.size() > 1) {
     for (const std::string& address : options.addresses) {
-      replicas.push_back(
-          grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+      replicas.push_back(grpc::CreateCustomChannel(address, credentials, args));
     }
   }
   return std::unique_ptr<Client>(new Client(options, std::move(channel), replicas));
@@ -326,6 +349,7 @@ std::unique_ptr<grpc::ClientContext> Client::NewContext(const std::string& affin
   auto context = std::make_unique<grpc::ClientContext>();
   context->set_deadline(std::chrono::system_clock::now() + options_.timeout);
   context->AddMetadata(kAffinityMetadataKey, affinity.empty() ? NewAffinityKey() : affinity);
+  if (!options_.token.empty()) context->AddMetadata("authorization", "Bearer " + options_.token);
   return context;
 }
 

@@ -7,6 +7,11 @@
 // Errors come back as trajopt::Status with the gRPC code, the server's
 // message and the ErrorInfo reason attached (trajopt::ReasonOf).
 //
+// Security: ClientOptions turns on TLS (a CA to trust, a client certificate
+// for servers with --tls-client-ca) and a bearer token, sent as
+// `authorization: Bearer <token>` on every call, re-registrations included,
+// so that what a client registers is its tenant's (server/README.md).
+//
 // Scale-out: the client remembers what it registered. When a plan names a
 // robot or scene the server does not know (NOT_FOUND, UNKNOWN_ROBOT /
 // UNKNOWN_SCENE: e.g. a replica started after the registration, or one behind
@@ -55,6 +60,17 @@ struct ClientOptions {
   int max_message_bytes = 64 << 20;
   // Re-register-and-retry rounds one plan may take after NOT_FOUND.
   int max_reregistrations = 3;
+  // TLS, when `tls` is set or any field below is (the files are PEM).
+  bool tls = false;
+  std::string tls_ca_file;    // roots the server's certificate must chain to; empty: the system's
+  std::string tls_cert_file;  // this client's certificate chain, for --tls-client-ca servers
+  std::string tls_key_file;   // its private key
+  // The name the server's certificate must carry, when it is not the host
+  // of the address (an IP the certificate does not list, several addresses).
+  std::string tls_server_name;
+  // Sent as `authorization: Bearer <token>` on every call, for servers with
+  // --tokens. Without TLS it crosses the network in plaintext.
+  std::string token;
 };
 
 // The metadata key that ties a plan to its re-registrations and retries.

@@ -11,6 +11,8 @@
 //
 // Without --server, `plan` runs the engine in-process. --server may be given
 // several times: calls are balanced over the servers (round_robin).
+// --tls-ca (or --tls) talks TLS, --tls-cert/--tls-key add a client
+// certificate, --token (better: TRAJOPT_TOKEN) a bearer token.
 // Exit codes: 0 done (for plan: success), 1 error (the status code and reason
 // are printed), 2 usage, 3 plan ran but did not succeed.
 
@@ -311,6 +313,23 @@ int main(int argc, char** argv) {
   app.add_option("--server", servers, "trajopt-server address host:port (repeatable)")
       ->envname("TRAJOPT_SERVER");
   app.add_option("--timeout-s", timeout_s, "deadline of each call")->capture_default_str();
+  trajopt::client::ClientOptions options;
+  app.add_flag("--tls", options.tls, "talk TLS, trusting the system's CA certificates");
+  app.add_option("--tls-ca", options.tls_ca_file,
+                 "talk TLS, trusting the PEM CA certificates in this file")
+      ->envname("TRAJOPT_TLS_CA");
+  app.add_option("--tls-cert", options.tls_cert_file,
+                 "PEM client certificate, for a server with --tls-client-ca (with --tls-key)")
+      ->envname("TRAJOPT_CLIENT_CERT");
+  app.add_option("--tls-key", options.tls_key_file, "PEM private key of --tls-cert")
+      ->envname("TRAJOPT_CLIENT_KEY");
+  app.add_option("--tls-server-name", options.tls_server_name,
+                 "the name the server's certificate must carry, if not the --server host")
+      ->envname("TRAJOPT_TLS_SERVER_NAME");
+  app.add_option("--token", options.token,
+                 "bearer token, for a server with --tokens (prefer the environment variable: a "
+                 "command line is visible to other users)")
+      ->envname("TRAJOPT_TOKEN");
 
   auto* robots = app.add_subcommand("robots", "manage robots on the server");
   robots->require_subcommand(1);
@@ -375,7 +394,6 @@ int main(int argc, char** argv) {
     std::cerr << "trajopt: this command needs --server ADDR\n";
     return 2;
   }
-  trajopt::client::ClientOptions options;
   options.addresses = servers;
   options.timeout = std::chrono::milliseconds(static_cast<long long>(timeout_s * 1e3));
   auto client = trajopt::client::Client::Connect(options);

@@ -26,7 +26,9 @@
 #                    python3-wheel python3-venv python3-pytest (the Python
 #                    package client/python, installed offline into a venv by its tests)
 #                    prometheus (promtool and a real scraper) nginx-light (gRPC
-#                    load balancer for the multi-replica test)
+#                    load balancer for the multi-replica test) openssl (the
+#                    security test's throwaway CA and certificates;
+#                    deploy/make-secrets.sh)
 set -euo pipefail
 
 packages=(
@@ -38,7 +40,7 @@ packages=(
   etcd-server golang-etcd-server-dev
   libgtest-dev libgmock-dev libbenchmark-dev coinor-libipopt-dev
   python3-grpcio python3-grpc-tools python3-numpy python3-yaml python3-tqdm python3-setuptools
-  python3-wheel python3-venv python3-pytest prometheus nginx-light
+  python3-wheel python3-venv python3-pytest prometheus nginx-light openssl
 )
 
 missing=()

@@ -2,8 +2,8 @@
 # (engine/planning/planner.h), the worker pool, metrics and logs.
 trajopt_library(trajopt_server_lib
   SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc cell_store.cc worker_pool.cc
-          metrics.cc logging.cc services.cc server.cc
-  DEPS trajopt_proto trajopt_planning trajopt_kinematics trajopt_collision trajopt_io
+          metrics.cc logging.cc services.cc server.cc tls.cc tenants.cc
+  DEPS trajopt_proto trajopt_etcd trajopt_planning trajopt_kinematics trajopt_collision trajopt_io
        PkgConfig::SECCOMP
        gRPC::grpc++ gRPC::grpc++_reflection PkgConfig::HTTPLIB OpenSSL::Crypto
        spdlog::spdlog nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)

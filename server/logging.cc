@@ -83,6 +83,7 @@ void LogRequest(const RequestLog& entry) {
                       {"method", entry.method},
                       {"duration_ms", fmt::format("{:.3f}", entry.duration.count() * 1e3)},
                       {"code", entry.code}};
+  if (!entry.tenant.empty()) fields.emplace_back("tenant", entry.tenant);
   if (!entry.robot_id.empty()) fields.emplace_back("robot_id", entry.robot_id);
   if (!entry.reason.empty()) fields.emplace_back("reason", entry.reason);
   if (!entry.termination.empty()) fields.emplace_back("termination", entry.termination);

@@ -25,6 +25,7 @@ void LogWarn(const std::string& event, const LogFields& fields = {});
 struct RequestLog {
   std::string request_id;
   std::string method;
+  std::string tenant;  // empty without --tokens
   std::string robot_id;
   std::chrono::duration<double> duration{0};
   std::string code;         // gRPC code name

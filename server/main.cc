@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> model_dirs;
   double drain_grace_s = 10.0;
   double max_plan_time_s = 300.0;
+  bool reflection = false;
 
   CLI::App app{"trajopt-server: TrajOpt motion planning over gRPC"};
   app.add_option("--listen", options.listen, "gRPC address (host:port; port 0 picks one)")
@@ -88,6 +89,42 @@ int main(int argc, char** argv) {
                  "register every robot found here at start (repeatable; default: the demo "
                  "robot in ../share/trajopt/models beside the binary)")
       ->envname("TRAJOPT_MODEL_DIR");
+  app.add_option("--etcd", options.etcd.endpoints,
+                 "keep cells in etcd, shared by the replicas naming it (comma-separated "
+                 "http://host:port); default: in this process only")
+      ->envname("TRAJOPT_ETCD");
+  app.add_option("--etcd-prefix", options.etcd.prefix, "the etcd key prefix of the cells")
+      ->envname("TRAJOPT_ETCD_PREFIX")
+      ->capture_default_str();
+  app.add_option("--tls-cert", options.tls.cert,
+                 "PEM certificate chain of the gRPC port (with --tls-key); default: plaintext")
+      ->envname("TRAJOPT_TLS_CERT");
+  app.add_option("--tls-key", options.tls.key, "PEM private key of --tls-cert, unencrypted")
+      ->envname("TRAJOPT_TLS_KEY");
+  app.add_option("--tls-client-ca", options.tls.client_ca,
+                 "PEM CA certificates: every client must present a certificate they signed "
+                 "(mutual TLS)")
+      ->envname("TRAJOPT_TLS_CLIENT_CA");
+  app.add_option("--tokens", options.tokens_file,
+                 "tenants and bearer tokens: lines 'TENANT SHA256HEX' (printf %s TOKEN | "
+                 "sha256sum); every call but health needs one. Default: one tenant, no token")
+      ->envname("TRAJOPT_TOKENS");
+  app.add_option("--tenant-max-plans", options.tenant_max_plans,
+                 "plans one tenant may have queued or running; 0: no limit (needs --tokens)")
+      ->envname("TRAJOPT_TENANT_MAX_PLANS")
+      ->capture_default_str();
+  app.add_option("--tenant-max-robot-bytes", options.robot_limits.max_tenant_bytes,
+                 "URDF, SRDF and mesh bytes of one tenant's robots; 0: no limit (needs --tokens)")
+      ->envname("TRAJOPT_TENANT_MAX_ROBOT_BYTES")
+      ->capture_default_str();
+  app.add_option("--tenant-max-scene-bytes", options.scene_limits.max_tenant_bytes,
+                 "memory of one tenant's stored scenes, counted as for --max-scene-bytes; 0: no "
+                 "limit (needs --tokens)")
+      ->envname("TRAJOPT_TENANT_MAX_SCENE_BYTES")
+      ->capture_default_str();
+  app.add_flag("--reflection", reflection,
+               "serve gRPC reflection; default: only when --listen is a loopback address")
+      ->envname("TRAJOPT_REFLECTION");
   CLI11_PARSE(app, argc, argv);
 
   trajopt::Status logging = trajopt::server::ConfigureLogging(
@@ -98,6 +135,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (options.metrics_listen == "off") options.metrics_listen.clear();
+  if (reflection) options.reflection = true;
   options.drain_grace = std::chrono::milliseconds(static_cast<long long>(drain_grace_s * 1e3));
   if (!(max_plan_time_s > 0 && max_plan_time_s <= 86'400)) {
     std::cerr << "trajopt-server: --max-plan-time-s = " << max_plan_time_s

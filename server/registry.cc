@@ -75,15 +75,50 @@ int64_t WorldBytes(const google::protobuf::RepeatedPtrField<v1::SceneObject>& ob
 
 // Storing `adding` more bytes would pass `limit` (the flag that sets it).
 Status StorageFull(std::string_view what, int64_t stored, int64_t adding, int64_t limit,
-                   std::string_view flag) {
+                   std::string_view flag, std::string_view reason = "STORAGE_FULL") {
   return WithReason(absl::ResourceExhaustedError(fmt::format(
                         "{} would take {} bytes; this server holds at most {} ({}): delete "
                         "some first",
                         what, stored + adding, limit, flag)),
-                    "STORAGE_FULL");
+                    reason);
+}
+
+int64_t HeldBy(const std::map<std::string, int64_t, std::less<>>& bytes, std::string_view tenant) {
+  auto it = bytes.find(tenant);
+  return it == bytes.end() ? 0 : it->second;
+}
+
+// The per-tenant budget; the shared scope (robots loaded at start, and a
+// server without tenants) has none.
+Status CheckTenantBudget(std::string_view what, std::string_view tenant, int64_t held,
+                         int64_t adding, int64_t limit, std::string_view flag) {
+  if (tenant.empty() || limit <= 0 || held + adding <= limit) return absl::OkStatus();
+  return StorageFull(what, held, adding, limit, flag, "TENANT_STORAGE_FULL");
+}
+
+Status UnknownRobot(std::string_view robot_id, std::string_view field) {
+  return WithField(
+      NotFound("UNKNOWN_ROBOT", fmt::format("{}: no robot '{}' is registered", field, robot_id)),
+      field);
+}
+
+// Adds `delta` to the tenant's bytes, forgetting tenants that hold none.
+void AddHeld(std::map<std::string, int64_t, std::less<>>* bytes, std::string_view tenant,
+             int64_t delta) {
+  auto it = bytes->try_emplace(std::string(tenant), 0).first;
+  it->second += delta;
+  if (it->second == 0) bytes->erase(it);
 }
 
 }  // namespace
+
+std::string ScopedKey(std::string_view tenant, std::string_view id) {
+  return fmt::format("{}/{}", tenant, id);
+}
+
+bool InScope(std::string_view tenant, std::string_view key) {
+  return key.size() > tenant.size() && key.starts_with(tenant) && key[tenant.size()] == '/';
+}
 
 Status CheckIdLength(std::string_view id, std::string_view field) {
   if (id.size() <= collision::kMaxIdBytes) return absl::OkStatus();
@@ -115,10 +150,10 @@ Status RobotRegistry::CheckLimits(const v1::RegisterRobotRequest& request) const
   return absl::OkStatus();
 }
 
-StatusOr<RobotRegistry::Registration> RobotRegistry::Register(const kinematics::RobotSource& source,
-                                                              v1::BaseJointType base_joint_type,
-                                                              bool allow_no_collision_geometry,
-                                                              const std::string& joint_limits_yaml) {
+StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
+    std::string_view tenant, const kinematics::RobotSource& source,
+    v1::BaseJointType base_joint_type, bool allow_no_collision_geometry,
+    const std::string& joint_limits_yaml) {
   if (!v1::BaseJointType_IsValid(base_joint_type)) {
     return InvalidField("base_joint_type", "UNKNOWN_BASE_JOINT_TYPE",
                         fmt::format("base_joint_type = {} is not a known value",
@@ -172,50 +207,72 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(const kinematics::
   robot->info.set_total_size_bytes(used_bytes);
   Describe(*robot->geometry->model, &robot->info);
 
+  const std::string& robot_id = robot->info.robot_id();
   std::lock_guard lock(mu_);
-  if (auto it = robots_.find(robot->info.robot_id()); it != robots_.end()) {
-    return Registration{it->second, true};
+  for (const std::string_view scope : {tenant, std::string_view()}) {
+    if (auto it = robots_.find(ScopedKey(scope, robot_id)); it != robots_.end()) {
+      return Registration{it->second, true};
+    }
   }
   if (stored_bytes_ + used_bytes > limits_.max_stored_bytes) {
     return StorageFull("the robots held", stored_bytes_, used_bytes, limits_.max_stored_bytes,
                        "--max-robot-bytes");
   }
+  TRAJOPT_RETURN_IF_ERROR(CheckTenantBudget("this tenant's robots", tenant,
+                                            HeldBy(tenant_bytes_, tenant), used_bytes,
+                                            limits_.max_tenant_bytes, "--tenant-max-robot-bytes"));
   stored_bytes_ += used_bytes;
-  auto it = robots_.emplace(robot->info.robot_id(), robot).first;
+  AddHeld(&tenant_bytes_, tenant, used_bytes);
+  auto it = robots_.emplace(ScopedKey(tenant, robot_id), robot).first;
   return Registration{it->second, false};
 }
 
-std::shared_ptr<const RegisteredRobot> RobotRegistry::Find(const std::string& robot_id) const {
+std::shared_ptr<const RegisteredRobot> RobotRegistry::Find(std::string_view tenant,
+                                                           std::string_view robot_id) const {
   std::lock_guard lock(mu_);
-  auto it = robots_.find(robot_id);
-  return it == robots_.end() ? nullptr : it->second;
+  for (const std::string_view scope : {tenant, std::string_view()}) {
+    if (auto it = robots_.find(ScopedKey(scope, robot_id)); it != robots_.end()) return it->second;
+  }
+  return nullptr;
 }
 
-StatusOr<std::shared_ptr<const RegisteredRobot>> RobotRegistry::Get(const std::string& robot_id,
+StatusOr<std::shared_ptr<const RegisteredRobot>> RobotRegistry::Get(std::string_view tenant,
+                                                                    std::string_view robot_id,
                                                                     std::string_view field) const {
-  auto robot = Find(robot_id);
-  if (robot == nullptr) {
-    return WithField(
-        NotFound("UNKNOWN_ROBOT", fmt::format("{}: no robot '{}' is registered", field, robot_id)),
-        field);
-  }
+  auto robot = Find(tenant, robot_id);
+  if (robot == nullptr) return UnknownRobot(robot_id, field);
   return robot;
 }
 
-std::vector<std::shared_ptr<const RegisteredRobot>> RobotRegistry::List() const {
+std::vector<std::shared_ptr<const RegisteredRobot>> RobotRegistry::List(
+    std::string_view tenant) const {
   std::lock_guard lock(mu_);
   std::vector<std::shared_ptr<const RegisteredRobot>> out;
-  for (const auto& [id, robot] : robots_) out.push_back(robot);
+  for (const auto& [key, robot] : robots_) {
+    if (InScope(tenant, key) || InScope("", key)) out.push_back(robot);
+  }
   return out;
 }
 
-bool RobotRegistry::Delete(const std::string& robot_id) {
+Status RobotRegistry::Delete(std::string_view tenant, std::string_view robot_id) {
   std::lock_guard lock(mu_);
-  auto it = robots_.find(robot_id);
-  if (it == robots_.end()) return false;
-  stored_bytes_ -= it->second->info.total_size_bytes();
+  auto it = robots_.find(ScopedKey(tenant, robot_id));
+  if (it == robots_.end()) {
+    if (!tenant.empty() && robots_.contains(ScopedKey("", robot_id))) {
+      return WithField(
+          PermissionDenied("SHARED_ROBOT", fmt::format("robot_id: robot '{}' was loaded at start "
+                                                       "(--model-dir) and is shared by every "
+                                                       "tenant: it cannot be deleted",
+                                                       robot_id)),
+          "robot_id");
+    }
+    return UnknownRobot(robot_id, "robot_id");
+  }
+  const int64_t bytes = it->second->info.total_size_bytes();
+  stored_bytes_ -= bytes;
+  AddHeld(&tenant_bytes_, tenant, -bytes);
   robots_.erase(it);
-  return true;
+  return absl::OkStatus();
 }
 
 int RobotRegistry::size() const {
@@ -229,12 +286,14 @@ int64_t RobotRegistry::stored_bytes() const {
 }
 
 StatusOr<collision::Scene> SceneRegistry::ToWorld(
-    const v1::SceneFrame& frame, const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
+    std::string_view tenant, const v1::SceneFrame& frame,
+    const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
     std::string_view field) const {
   Eigen::Isometry3d X_WF = Eigen::Isometry3d::Identity();
   const std::string frame_field = fmt::format("{}frame", field);
   if (!frame.robot_id().empty()) {
-    TRAJOPT_ASSIGN_OR_RETURN(auto robot, robots_->Get(frame.robot_id(), frame_field + ".robot_id"));
+    TRAJOPT_ASSIGN_OR_RETURN(auto robot,
+                             robots_->Get(tenant, frame.robot_id(), frame_field + ".robot_id"));
     const kinematics::RobotModel& model = *robot->geometry->model;
     std::optional<int> link =
         frame.link().empty() ? std::optional<int>(0) : model.FindLink(frame.link());
@@ -271,44 +330,50 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
   return scene;
 }
 
-StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(v1::Scene scene) {
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(std::string_view tenant,
+                                                                   v1::Scene scene) {
   auto stored = std::make_shared<StoredScene>();
   TRAJOPT_RETURN_IF_ERROR(CheckIdLength(scene.scene_id(), "scene.scene_id"));
   if (scene.scene_id().empty()) scene.set_scene_id(RandomId("scene"));
   scene.set_version(1);
   stored->size_bytes = static_cast<int64_t>(scene.ByteSizeLong()) + WorldBytes(scene.objects());
-  TRAJOPT_RETURN_IF_ERROR(CheckBudget("", stored->size_bytes));  // before converting anything
+  // Before converting anything.
+  TRAJOPT_RETURN_IF_ERROR(CheckBudget(tenant, "", stored->size_bytes));
   TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
-                           ToWorld(scene.frame(), scene.objects(), "scene."));
+                           ToWorld(tenant, scene.frame(), scene.objects(), "scene."));
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   stored->scene = std::move(scene);
+  const std::string key = ScopedKey(tenant, stored->scene.scene_id());
   std::lock_guard lock(mu_);
-  if (scenes_.count(stored->scene.scene_id()) > 0) {
+  if (scenes_.contains(key)) {
     return WithField(
         AlreadyExists("SCENE_EXISTS", fmt::format("scene.scene_id: scene '{}' exists; update it "
                                                   "instead",
                                                   stored->scene.scene_id())),
         "scene.scene_id");
   }
-  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked("", stored->size_bytes));
+  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(tenant, "", stored->size_bytes));
   stored_bytes_ += stored->size_bytes;
-  scenes_.emplace(stored->scene.scene_id(), stored);
+  AddHeld(&tenant_bytes_, tenant, stored->size_bytes);
+  scenes_.emplace(key, stored);
   return stored;
 }
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
-    const v1::UpdateSceneRequest& request) {
+    std::string_view tenant, const v1::UpdateSceneRequest& request) {
   auto stored = std::make_shared<StoredScene>();
   const int64_t world_bytes = WorldBytes(request.objects());
   stored->scene.set_scene_id(request.scene_id());
   *stored->scene.mutable_frame() = request.frame();
   *stored->scene.mutable_objects() = request.objects();
-  TRAJOPT_RETURN_IF_ERROR(CheckBudget(
-      request.scene_id(), static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes));
-  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world, ToWorld(request.frame(), request.objects(), ""));
+  const std::string key = ScopedKey(tenant, request.scene_id());
+  TRAJOPT_RETURN_IF_ERROR(
+      CheckBudget(tenant, key, static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes));
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
+                           ToWorld(tenant, request.frame(), request.objects(), ""));
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   std::lock_guard lock(mu_);
-  auto it = scenes_.find(request.scene_id());
+  auto it = scenes_.find(key);
   if (it == scenes_.end()) {
     return WithField(
         NotFound("UNKNOWN_SCENE", fmt::format("scene_id: no scene '{}'", request.scene_id())),
@@ -323,8 +388,9 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   }
   stored->scene.set_version(current + 1);
   stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes;
-  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(request.scene_id(), stored->size_bytes));
+  TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(tenant, key, stored->size_bytes));
   stored_bytes_ += stored->size_bytes - it->second->size_bytes;
+  AddHeld(&tenant_bytes_, tenant, stored->size_bytes - it->second->size_bytes);
   it->second = stored;
   return stored;
 }
@@ -341,26 +407,35 @@ Status SceneRegistry::CheckInline(const v1::Scene& scene) const {
       "inline_scene");
 }
 
-Status SceneRegistry::CheckBudget(std::string_view replaced, int64_t adding) const {
+Status SceneRegistry::CheckBudget(std::string_view tenant, std::string_view replaced,
+                                  int64_t adding) const {
   std::lock_guard lock(mu_);
-  return CheckBudgetLocked(replaced, adding);
+  return CheckBudgetLocked(tenant, replaced, adding);
 }
 
-Status SceneRegistry::CheckBudgetLocked(std::string_view replaced, int64_t adding) const {
-  int64_t others = stored_bytes_;
-  if (auto it = scenes_.find(replaced); it != scenes_.end()) others -= it->second->size_bytes;
-  if (others + adding <= limits_.max_stored_bytes) return absl::OkStatus();
-  return StorageFull("the stored scenes", others, adding, limits_.max_stored_bytes,
-                     "--max-scene-bytes");
+Status SceneRegistry::CheckBudgetLocked(std::string_view tenant, std::string_view replaced,
+                                        int64_t adding) const {
+  int64_t replaced_bytes = 0;
+  if (auto it = scenes_.find(replaced); it != scenes_.end())
+    replaced_bytes = it->second->size_bytes;
+  const int64_t others = stored_bytes_ - replaced_bytes;
+  if (others + adding > limits_.max_stored_bytes) {
+    return StorageFull("the stored scenes", others, adding, limits_.max_stored_bytes,
+                       "--max-scene-bytes");
+  }
+  return CheckTenantBudget("this tenant's scenes", tenant,
+                           HeldBy(tenant_bytes_, tenant) - replaced_bytes, adding,
+                           limits_.max_tenant_bytes, "--tenant-max-scene-bytes");
 }
 
-StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(const std::string& scene_id,
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(std::string_view tenant,
+                                                                const std::string& scene_id,
                                                                 int64_t version,
                                                                 std::string_view field) const {
   std::shared_ptr<const StoredScene> stored;
   {
     std::lock_guard lock(mu_);
-    auto it = scenes_.find(scene_id);
+    auto it = scenes_.find(ScopedKey(tenant, scene_id));
     if (it != scenes_.end()) stored = it->second;
   }
   if (stored == nullptr) {
@@ -377,18 +452,21 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(const std::strin
   return stored;
 }
 
-std::vector<std::shared_ptr<const StoredScene>> SceneRegistry::List() const {
+std::vector<std::shared_ptr<const StoredScene>> SceneRegistry::List(std::string_view tenant) const {
   std::lock_guard lock(mu_);
   std::vector<std::shared_ptr<const StoredScene>> out;
-  for (const auto& [id, scene] : scenes_) out.push_back(scene);
+  for (const auto& [key, scene] : scenes_) {
+    if (InScope(tenant, key)) out.push_back(scene);
+  }
   return out;
 }
 
-bool SceneRegistry::Delete(const std::string& scene_id) {
+bool SceneRegistry::Delete(std::string_view tenant, std::string_view scene_id) {
   std::lock_guard lock(mu_);
-  auto it = scenes_.find(scene_id);
+  auto it = scenes_.find(ScopedKey(tenant, scene_id));
   if (it == scenes_.end()) return false;
   stored_bytes_ -= it->second->size_bytes;
+  AddHeld(&tenant_bytes_, tenant, -it->second->size_bytes);
   scenes_.erase(it);
   return true;
 }

@@ -4,6 +4,11 @@
 // plan that looked one up keeps a consistent snapshot. The mutex guards the
 // maps only: it is held for lookups and inserts, never while loading a robot,
 // building a scene's collision worlds or planning.
+//
+// Every call names the tenant it is for (server/tenants.h; "" on a server
+// without --tokens). A tenant sees only what it created, plus the robots
+// loaded from --model-dir: another tenant's robot, scene or cell is
+// NOT_FOUND with the reason a missing one has, so ids cannot be probed.
 
 #include <cstdint>
 #include <map>
@@ -29,6 +34,9 @@ struct RobotLimits {
   // URDF + SRDF + meshes of every robot held: past it, RegisterRobot is
   // RESOURCE_EXHAUSTED / STORAGE_FULL until robots are deleted.
   int64_t max_stored_bytes = 1ll << 30;
+  // The same for the robots of one tenant (not the shared ones), past which
+  // it is TENANT_STORAGE_FULL; 0: no such limit.
+  int64_t max_tenant_bytes = 0;
   MeshSandboxLimits mesh_parser;  // each mesh file is parsed in a child process
 };
 
@@ -38,12 +46,25 @@ struct SceneLimits {
   // Past it, CreateScene and UpdateScene are RESOURCE_EXHAUSTED /
   // STORAGE_FULL, before any world is built.
   int64_t max_stored_bytes = 1ll << 30;
+  // The same for the scenes of one tenant (TENANT_STORAGE_FULL); 0: none.
+  int64_t max_tenant_bytes = 0;
   // The same count for one plan's inline scene, whose worlds a worker
   // builds for that plan alone: past it the plan is RESOURCE_EXHAUSTED /
   // INLINE_SCENE_TOO_LARGE. Workers plus queued plans times this bounds
   // what inline scenes hold.
   int64_t max_inline_bytes = 256ll << 20;
 };
+
+// A tenant's robots, scenes and cells (cell_store.h) are held under the key
+// "TENANT/ID", so that ids stay what the client chose (or the content hash)
+// and two tenants may use the same one. The scope "" ("/ID") holds the
+// robots loaded from --model-dir, which every tenant reads and none may
+// delete, and everything on a server without --tokens. Tenant names are not
+// empty and have no '/' (tenants.h): a key's first '/' ends its scope,
+// whatever '/' the id has, so no id a client sends reaches into another
+// scope.
+std::string ScopedKey(std::string_view tenant, std::string_view id);
+bool InScope(std::string_view tenant, std::string_view key);
 
 struct RegisteredRobot {
   // Built at registration, shared by every plan of the robot.
@@ -59,16 +80,17 @@ class RobotRegistry {
   explicit RobotRegistry(RobotLimits limits = {})
       : limits_(limits), parse_mesh_(SandboxedMeshParser(limits.mesh_parser)) {}
 
-  // Loads the robot (outside the lock) and stores it under its content id:
-  // sha256 of the base joint type, URDF, SRDF and the meshes the loader read
-  // (so unreferenced extra meshes do not change the id, and a robot loaded
-  // from disk gets the id its files get over the wire). Returns the robot
-  // and whether that id was already registered.
+  // Loads the robot (outside the lock) and stores it for `tenant` under its
+  // content id: sha256 of the base joint type, URDF, SRDF and the meshes the
+  // loader read (so unreferenced extra meshes do not change the id, and a
+  // robot loaded from disk gets the id its files get over the wire). Returns
+  // the robot and whether the tenant had it already (its own or a shared one:
+  // another tenant's copy does not count, and is not shared).
   struct Registration {
     std::shared_ptr<const RegisteredRobot> robot;
     bool already_registered = false;
   };
-  StatusOr<Registration> Register(const kinematics::RobotSource& source,
+  StatusOr<Registration> Register(std::string_view tenant, const kinematics::RobotSource& source,
                                   v1::BaseJointType base_joint_type,
                                   bool allow_no_collision_geometry = false,
                                   const std::string& joint_limits_yaml = "");
@@ -77,13 +99,19 @@ class RobotRegistry {
   // TOO_MANY_MESHES / ROBOT_TOO_LARGE).
   Status CheckLimits(const v1::RegisterRobotRequest& request) const;
 
-  // nullptr when unknown.
-  std::shared_ptr<const RegisteredRobot> Find(const std::string& robot_id) const;
+  // The tenant's robot, else the shared one of that id; nullptr when neither.
+  std::shared_ptr<const RegisteredRobot> Find(std::string_view tenant,
+                                              std::string_view robot_id) const;
   // NotFound (UNKNOWN_ROBOT) naming `field` when unknown.
-  StatusOr<std::shared_ptr<const RegisteredRobot>> Get(const std::string& robot_id,
+  StatusOr<std::shared_ptr<const RegisteredRobot>> Get(std::string_view tenant,
+                                                       std::string_view robot_id,
                                                        std::string_view field) const;
-  std::vector<std::shared_ptr<const RegisteredRobot>> List() const;
-  bool Delete(const std::string& robot_id);
+  // The tenant's robots and the shared ones.
+  std::vector<std::shared_ptr<const RegisteredRobot>> List(std::string_view tenant) const;
+  // NOT_FOUND UNKNOWN_ROBOT naming "robot_id" when the tenant sees no such
+  // robot; PERMISSION_DENIED SHARED_ROBOT when it is a shared one (loaded
+  // from --model-dir) and the tenant is not "".
+  Status Delete(std::string_view tenant, std::string_view robot_id);
   int size() const;
   int64_t stored_bytes() const;  // held against RobotLimits::max_stored_bytes
 
@@ -93,8 +121,9 @@ class RobotRegistry {
   // sandbox children holds across them.
   kinematics::MeshParser parse_mesh_;
   mutable std::mutex mu_;
-  std::map<std::string, std::shared_ptr<const RegisteredRobot>> robots_;
-  int64_t stored_bytes_ = 0;  // total_size_bytes of robots_
+  std::map<std::string, std::shared_ptr<const RegisteredRobot>, std::less<>> robots_;  // ScopedKey
+  int64_t stored_bytes_ = 0;                                  // total_size_bytes of robots_
+  std::map<std::string, int64_t, std::less<>> tenant_bytes_;  // the same per tenant
 };
 
 // Ids a client may choose (scenes, cells, requests) are echoed in logs and
@@ -118,18 +147,21 @@ class SceneRegistry {
   SceneRegistry(const RobotRegistry* robots, SceneLimits limits = {})
       : robots_(robots), limits_(limits) {}
 
-  // Stores `scene` at version 1; picks a random id when scene_id is empty.
-  // ALREADY_EXISTS (SCENE_EXISTS) when the id is taken.
-  StatusOr<std::shared_ptr<const StoredScene>> Create(v1::Scene scene);
+  // Stores `scene` for `tenant` at version 1; picks a random id when
+  // scene_id is empty. ALREADY_EXISTS (SCENE_EXISTS) when the tenant has a
+  // scene of that id.
+  StatusOr<std::shared_ptr<const StoredScene>> Create(std::string_view tenant, v1::Scene scene);
   // Replaces frame and objects when the scene is at `expected_version`;
   // ABORTED (SCENE_VERSION_STALE) otherwise.
-  StatusOr<std::shared_ptr<const StoredScene>> Update(const v1::UpdateSceneRequest& request);
+  StatusOr<std::shared_ptr<const StoredScene>> Update(std::string_view tenant,
+                                                      const v1::UpdateSceneRequest& request);
   // NotFound (UNKNOWN_SCENE) naming `field` when unknown; ABORTED
   // (SCENE_VERSION_STALE) when `version` is non-zero and not current.
-  StatusOr<std::shared_ptr<const StoredScene>> Get(const std::string& scene_id, int64_t version,
+  StatusOr<std::shared_ptr<const StoredScene>> Get(std::string_view tenant,
+                                                   const std::string& scene_id, int64_t version,
                                                    std::string_view field) const;
-  std::vector<std::shared_ptr<const StoredScene>> List() const;
-  bool Delete(const std::string& scene_id);
+  std::vector<std::shared_ptr<const StoredScene>> List(std::string_view tenant) const;
+  bool Delete(std::string_view tenant, std::string_view scene_id);
   int size() const;
   int64_t stored_bytes() const;  // held against SceneLimits::max_stored_bytes
 
@@ -138,9 +170,10 @@ class SceneRegistry {
   Status CheckInline(const v1::Scene& scene) const;
 
   // Checks and converts a scene's objects into the world frame (used for
-  // stored and inline scenes alike); `field` prefixes error fields.
+  // stored and inline scenes alike), the frame's robot being one `tenant`
+  // sees; `field` prefixes error fields.
   StatusOr<collision::Scene> ToWorld(
-      const v1::SceneFrame& frame,
+      std::string_view tenant, const v1::SceneFrame& frame,
       const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
       std::string_view field) const;
 
@@ -148,13 +181,16 @@ class SceneRegistry {
   const RobotRegistry* robots_;
   SceneLimits limits_;
   mutable std::mutex mu_;
-  // STORAGE_FULL unless the scenes held, less the one named `replaced` (if
-  // any), plus `adding` bytes fit the budget.
-  Status CheckBudget(std::string_view replaced, int64_t adding) const;
-  Status CheckBudgetLocked(std::string_view replaced, int64_t adding) const;  // mu_ held
+  // STORAGE_FULL unless the scenes held, less the one under the key
+  // `replaced` (if any), plus `adding` bytes fit the budget; then
+  // TENANT_STORAGE_FULL unless the same holds for the tenant's.
+  Status CheckBudget(std::string_view tenant, std::string_view replaced, int64_t adding) const;
+  Status CheckBudgetLocked(std::string_view tenant, std::string_view replaced,
+                           int64_t adding) const;  // mu_ held
 
-  std::map<std::string, std::shared_ptr<const StoredScene>, std::less<>> scenes_;
-  int64_t stored_bytes_ = 0;  // size_bytes of scenes_
+  std::map<std::string, std::shared_ptr<const StoredScene>, std::less<>> scenes_;  // ScopedKey
+  int64_t stored_bytes_ = 0;                                  // size_bytes of scenes_
+  std::map<std::string, int64_t, std::less<>> tenant_bytes_;  // the same per tenant
 };
 
 }  // namespace trajopt::server

@@ -1,5 +1,6 @@
 #include "server/server.h"
 
+#include <arpa/inet.h>
 #include <fmt/format.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
@@ -41,7 +42,35 @@ StatusOr<std::pair<std::string, int>> SplitHostPort(const std::string& address) 
   }
 }
 
+// grpc++_reflection registers its plugin with every ServerBuilder from a
+// static initializer of its own, so linking it turns reflection on: off
+// means taking the plugin out again.
+class WithoutReflection final : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments*) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    std::erase_if(*plugins, [](const std::unique_ptr<grpc::ServerBuilderPlugin>& plugin) {
+      return dynamic_cast<grpc::reflection::ProtoServerReflectionPlugin*>(plugin.get()) != nullptr;
+    });
+  }
+};
+
 }  // namespace
+
+bool IsLoopback(const std::string& address) {
+  if (address.starts_with("unix:") || address.starts_with("unix-abstract:")) return true;
+  auto host_port = SplitHostPort(address);
+  if (!host_port.ok()) return false;
+  const std::string& host = host_port->first;
+  if (host == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, host.c_str(), &v6) == 1) {
+    return IN6_IS_ADDR_LOOPBACK(&v6) || (IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127);
+  }
+  return false;
+}
 
 Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
   std::error_code error;
@@ -65,7 +94,9 @@ Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
     TRAJOPT_ASSIGN_OR_RETURN(
         kinematics::RobotSource source,
         kinematics::RobotSourceFromFiles(urdf.string(), fs::exists(srdf) ? srdf.string() : ""));
-    TRAJOPT_ASSIGN_OR_RETURN(auto registered, robots->Register(source, v1::BASE_JOINT_TYPE_FIXED));
+    // In the scope "": every tenant's to read, no tenant's to delete.
+    TRAJOPT_ASSIGN_OR_RETURN(auto registered,
+                             robots->Register("", source, v1::BASE_JOINT_TYPE_FIXED));
     LogInfo("robot_loaded", {{"robot_id", registered.robot->info.robot_id()},
                              {"name", registered.robot->info.name()},
                              {"urdf", urdf.string()}});
@@ -97,20 +128,58 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
     return InvalidArgument("INVALID_FLAG",
                            "--max-plan-time-s must be > 0 and --max-plan-iterations >= 1");
   }
+  if (!options.etcd.endpoints.empty() && options.etcd.prefix.empty()) {
+    return InvalidArgument("INVALID_FLAG",
+                           "--etcd-prefix is empty; the cells need a prefix of their own");
+  }
   for (const auto& [flag, bytes] :
        {std::pair{"--max-robot-bytes", options.robot_limits.max_stored_bytes},
         std::pair{"--max-scene-bytes", options.scene_limits.max_stored_bytes},
-        std::pair{"--max-inline-scene-bytes", options.scene_limits.max_inline_bytes}}) {
+        std::pair{"--max-inline-scene-bytes", options.scene_limits.max_inline_bytes},
+        std::pair{"--tenant-max-robot-bytes", options.robot_limits.max_tenant_bytes},
+        std::pair{"--tenant-max-scene-bytes", options.scene_limits.max_tenant_bytes},
+        std::pair{"--tenant-max-plans", int64_t{options.tenant_max_plans}}}) {
     if (bytes < 0) {
       return InvalidArgument("INVALID_FLAG", fmt::format("{} = {}; must be >= 0", flag, bytes));
     }
   }
+  if (options.tokens_file.empty() &&
+      (options.tenant_max_plans > 0 || options.robot_limits.max_tenant_bytes > 0 ||
+       options.scene_limits.max_tenant_bytes > 0)) {
+    return InvalidArgument("INVALID_FLAG",
+                           "--tenant-max-plans, --tenant-max-robot-bytes and "
+                           "--tenant-max-scene-bytes limit the tenants of --tokens; without "
+                           "--tokens there are none");
+  }
+  if (!options.tokens_file.empty() && !options.tls.enabled() && !IsLoopback(options.listen)) {
+    return InvalidArgument(
+        "TOKENS_NEED_TLS",
+        fmt::format("--tokens with --listen = '{}' and no --tls-cert: the bearer tokens would "
+                    "cross the network in plaintext. Add --tls-cert and --tls-key, or listen "
+                    "on a loopback address",
+                    options.listen));
+  }
+  // The files first: a bad one stops the start before any model loads.
+  TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                           ServerCredentialsFor(options.tls));
   std::unique_ptr<Server> server(new Server(options));
+  if (!options.tokens_file.empty()) {
+    TRAJOPT_ASSIGN_OR_RETURN(TenantTokens tokens, TenantTokens::Load(options.tokens_file));
+    server->tokens_ = std::make_unique<TenantTokens>(std::move(tokens));
+    server->tenant_plans_ = std::make_unique<TenantPlanLimit>(options.tenant_max_plans);
+  }
   server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
   server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get(), options.scene_limits);
-  server->cells_ = std::make_unique<CellStore>(server->robots_.get(), server->scenes_.get());
   for (const std::string& dir : options.model_dirs) {
     TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
+  }
+  // After the models: the cells stored in etcd are built from them.
+  if (options.etcd.endpoints.empty()) {
+    server->cells_ = std::make_unique<CellStore>(server->robots_.get(), server->scenes_.get());
+  } else {
+    TRAJOPT_ASSIGN_OR_RETURN(
+        server->cells_,
+        CellStore::Connect(server->robots_.get(), server->scenes_.get(), options.etcd));
   }
   server->metrics_ = std::make_unique<Metrics>();
   server->pool_ = std::make_unique<WorkerPool>(options.workers, options.queue_depth);
@@ -135,16 +204,20 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
                          pool,
                          server->metrics_.get(),
                          options.max_message_bytes,
-                         options.plan_limits};
+                         options.plan_limits,
+                         server->tokens_.get(),
+                         server->tenant_plans_.get()};
   server->robot_service_ = std::make_unique<RobotServiceImpl>(context);
   server->scene_service_ = std::make_unique<SceneServiceImpl>(context);
   server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
   server->cell_service_ = std::make_unique<CellServiceImpl>(context);
 
   grpc::EnableDefaultHealthCheckService(true);
+  const bool reflection = options.reflection.value_or(IsLoopback(options.listen));
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &server->grpc_port_);
+  if (!reflection) builder.SetOption(std::make_unique<WithoutReflection>());
+  builder.AddListeningPort(options.listen, credentials, &server->grpc_port_);
   // Twice the service's own limit, so that moderately oversized requests
   // reach the handlers and get a reason (MESSAGE_TOO_LARGE).
   const int transport_limit =
@@ -189,11 +262,20 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
     httplib::Server* http = server->http_.get();
     server->http_thread_ = std::thread([http] { http->listen_after_bind(); });
   }
-  LogInfo("listening", {{"grpc_port", std::to_string(server->grpc_port_)},
-                        {"metrics_port", std::to_string(server->metrics_port_)},
-                        {"workers", std::to_string(options.workers)},
-                        {"queue_depth", std::to_string(options.queue_depth)},
-                        {"robots", std::to_string(robots->size())}});
+  LogInfo("listening",
+          {{"grpc_port", std::to_string(server->grpc_port_)},
+           {"metrics_port", std::to_string(server->metrics_port_)},
+           {"workers", std::to_string(options.workers)},
+           {"queue_depth", std::to_string(options.queue_depth)},
+           {"robots", std::to_string(robots->size())},
+           {"tls", !options.tls.enabled()          ? "off"
+                   : options.tls.client_ca.empty() ? "on"
+                                                   : "mutual"},
+           {"tenants",
+            server->tokens_ == nullptr ? "off" : std::to_string(server->tokens_->tenant_count())},
+           {"reflection", reflection ? "on" : "off"},
+           {"cells",
+            options.etcd.endpoints.empty() ? "in process" : "etcd " + options.etcd.endpoints}});
   return server;
 }
 

@@ -1,10 +1,12 @@
 #pragma once
 // The trajopt-server process minus flag parsing: registries, cells, worker
-// pool, gRPC services (with the standard health service and reflection) and the
-// Prometheus /metrics endpoint.
+// pool, gRPC services (with the standard health service and, on loopback or
+// when asked, reflection; TLS and bearer tokens per tenant when configured)
+// and the Prometheus /metrics endpoint.
 
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -12,6 +14,8 @@
 #include "engine/common/status.h"
 #include "server/registry.h"
 #include "server/services.h"
+#include "server/tenants.h"
+#include "server/tls.h"
 
 namespace grpc {
 class Server;
@@ -45,7 +49,29 @@ struct ServerOptions {
   RobotLimits robot_limits;
   SceneLimits scene_limits;
   PlanLimits plan_limits;
+  // Cells in etcd, shared with the replicas that name the same endpoints and
+  // prefix (--etcd, --etcd-prefix); no endpoints: in this process only.
+  EtcdCellOptions etcd;
+  // TLS on the gRPC port, mutual when a client CA is named (--tls-cert,
+  // --tls-key, --tls-client-ca). /metrics stays plain HTTP.
+  TlsFiles tls;
+  // The tenants and their tokens' hashes (--tokens, tenants.h); empty: one
+  // tenant and no token. Refused without TLS unless `listen` is loopback: a
+  // token sent in plaintext is anyone's who can read the network.
+  std::string tokens_file;
+  // Plans one tenant may have queued or running; 0: no limit
+  // (--tenant-max-plans). RobotLimits and SceneLimits hold the per-tenant
+  // byte limits. All three need tokens.
+  int tenant_max_plans = 0;
+  // gRPC server reflection (--reflection); unset: on only when `listen` is
+  // a loopback address, so that a public port does not describe its API to
+  // whoever asks.
+  std::optional<bool> reflection;
 };
+
+// Whether a --listen address is reachable from this host only: 127.0.0.0/8,
+// ::1, localhost, or a unix socket.
+bool IsLoopback(const std::string& address);
 
 // Registers the robots under `dir` (see ServerOptions::model_dirs); the
 // error names the file that failed to load.
@@ -72,6 +98,8 @@ class Server {
   std::unique_ptr<RobotRegistry> robots_;
   std::unique_ptr<SceneRegistry> scenes_;
   std::unique_ptr<CellStore> cells_;
+  std::unique_ptr<TenantTokens> tokens_;           // null without --tokens
+  std::unique_ptr<TenantPlanLimit> tenant_plans_;  // null without --tokens
   std::unique_ptr<Metrics> metrics_;
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<RobotServiceImpl> robot_service_;

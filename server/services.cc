@@ -36,13 +36,24 @@ std::string RequestIdOf(const grpc::ServerContextBase& ctx, const std::string& f
   return NewRequestId();
 }
 
+// The caller's tenant: "" on a server without --tokens, else the one its
+// bearer token names (UNAUTHENTICATED otherwise).
+Status Authenticate(const ServiceContext& context, const grpc::ServerContextBase& ctx,
+                    std::string* tenant) {
+  if (context.tokens == nullptr) return absl::OkStatus();
+  TRAJOPT_ASSIGN_OR_RETURN(*tenant, context.tokens->Authenticate(ctx.client_metadata()));
+  return absl::OkStatus();
+}
+
 // Logs and counts one finished call and converts its status.
 grpc::Status Finish(const ServiceContext& context, const char* method,
-                    const std::string& request_id, Clock::time_point start, const Status& status,
+                    const std::string& request_id, Clock::time_point start,
+                    const std::string& tenant, const Status& status,
                     const std::string& robot_id = "") {
   RequestLog entry;
   entry.request_id = request_id;
   entry.method = method;
+  entry.tenant = tenant;
   entry.robot_id = robot_id;
   entry.duration = Clock::now() - start;
   entry.code = CodeName(status.code());
@@ -71,7 +82,9 @@ grpc::Status RobotServiceImpl::RegisterRobot(grpc::ServerContext* ctx,
                                              v1::RegisterRobotResponse* response) {
   const auto start = Clock::now();
   const std::string id = RequestIdOf(*ctx, "");
-  Status status = CheckSize(context_, *request);
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = CheckSize(context_, *request);
   std::string robot_id;
   if (status.ok()) {
     status = context_.robots->CheckLimits(*request);
@@ -93,9 +106,9 @@ grpc::Status RobotServiceImpl::RegisterRobot(grpc::ServerContext* ctx,
       }
       return it->second;
     };
-    auto registered =
-        context_.robots->Register(source, request->base_joint_type(),
-                                  request->allow_no_collision_geometry(), request->joint_limits_yaml());
+    auto registered = context_.robots->Register(tenant, source, request->base_joint_type(),
+                                                request->allow_no_collision_geometry(),
+                                                request->joint_limits_yaml());
     if (registered.ok()) {
       *response->mutable_robot() = registered->robot->info;
       response->set_already_registered(registered->already_registered);
@@ -110,34 +123,43 @@ grpc::Status RobotServiceImpl::RegisterRobot(grpc::ServerContext* ctx,
         status = WithField(status, "meshes");
     }
   }
-  return Finish(context_, "RegisterRobot", id, start, status, robot_id);
+  return Finish(context_, "RegisterRobot", id, start, tenant, status, robot_id);
 }
 
 grpc::Status RobotServiceImpl::GetRobot(grpc::ServerContext* ctx,
                                         const v1::GetRobotRequest* request, v1::Robot* response) {
   const auto start = Clock::now();
-  auto robot = context_.robots->Get(request->robot_id(), "robot_id");
-  if (robot.ok()) *response = (*robot)->info;
-  return Finish(context_, "GetRobot", RequestIdOf(*ctx, ""), start, robot.status(),
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    auto robot = context_.robots->Get(tenant, request->robot_id(), "robot_id");
+    if (robot.ok()) *response = (*robot)->info;
+    status = robot.status();
+  }
+  return Finish(context_, "GetRobot", RequestIdOf(*ctx, ""), start, tenant, status,
                 request->robot_id());
 }
 
 grpc::Status RobotServiceImpl::ListRobots(grpc::ServerContext* ctx, const v1::ListRobotsRequest*,
                                           v1::ListRobotsResponse* response) {
   const auto start = Clock::now();
-  for (const auto& robot : context_.robots->List()) *response->add_robots() = robot->info;
-  return Finish(context_, "ListRobots", RequestIdOf(*ctx, ""), start, absl::OkStatus());
+  std::string tenant;
+  const Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    for (const auto& robot : context_.robots->List(tenant)) *response->add_robots() = robot->info;
+  }
+  return Finish(context_, "ListRobots", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status RobotServiceImpl::DeleteRobot(grpc::ServerContext* ctx,
                                            const v1::DeleteRobotRequest* request,
                                            v1::DeleteRobotResponse*) {
   const auto start = Clock::now();
-  Status status = absl::OkStatus();
-  if (!context_.robots->Delete(request->robot_id())) {
-    status = context_.robots->Get(request->robot_id(), "robot_id").status();
-  }
-  return Finish(context_, "DeleteRobot", RequestIdOf(*ctx, ""), start, status, request->robot_id());
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = context_.robots->Delete(tenant, request->robot_id());
+  return Finish(context_, "DeleteRobot", RequestIdOf(*ctx, ""), start, tenant, status,
+                request->robot_id());
 }
 
 // ------------------------------------------------------------------ scenes
@@ -146,53 +168,69 @@ grpc::Status SceneServiceImpl::CreateScene(grpc::ServerContext* ctx,
                                            const v1::CreateSceneRequest* request,
                                            v1::Scene* response) {
   const auto start = Clock::now();
-  Status status = CheckSize(context_, *request);
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = CheckSize(context_, *request);
   if (status.ok()) {
-    auto stored = context_.scenes->Create(request->scene());
+    auto stored = context_.scenes->Create(tenant, request->scene());
     if (stored.ok()) *response = (*stored)->scene;
     status = stored.status();
   }
-  return Finish(context_, "CreateScene", RequestIdOf(*ctx, ""), start, status,
+  return Finish(context_, "CreateScene", RequestIdOf(*ctx, ""), start, tenant, status,
                 request->scene().frame().robot_id());
 }
 
 grpc::Status SceneServiceImpl::GetScene(grpc::ServerContext* ctx,
                                         const v1::GetSceneRequest* request, v1::Scene* response) {
   const auto start = Clock::now();
-  auto stored = context_.scenes->Get(request->scene_id(), 0, "");
-  if (stored.ok()) *response = (*stored)->scene;
-  return Finish(context_, "GetScene", RequestIdOf(*ctx, ""), start, stored.status());
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    auto stored = context_.scenes->Get(tenant, request->scene_id(), 0, "");
+    if (stored.ok()) *response = (*stored)->scene;
+    status = stored.status();
+  }
+  return Finish(context_, "GetScene", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status SceneServiceImpl::ListScenes(grpc::ServerContext* ctx, const v1::ListScenesRequest*,
                                           v1::ListScenesResponse* response) {
   const auto start = Clock::now();
-  for (const auto& stored : context_.scenes->List()) *response->add_scenes() = stored->scene;
-  return Finish(context_, "ListScenes", RequestIdOf(*ctx, ""), start, absl::OkStatus());
+  std::string tenant;
+  const Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    for (const auto& stored : context_.scenes->List(tenant)) {
+      *response->add_scenes() = stored->scene;
+    }
+  }
+  return Finish(context_, "ListScenes", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status SceneServiceImpl::UpdateScene(grpc::ServerContext* ctx,
                                            const v1::UpdateSceneRequest* request,
                                            v1::Scene* response) {
   const auto start = Clock::now();
-  Status status = CheckSize(context_, *request);
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = CheckSize(context_, *request);
   if (status.ok()) {
-    auto stored = context_.scenes->Update(*request);
+    auto stored = context_.scenes->Update(tenant, *request);
     if (stored.ok()) *response = (*stored)->scene;
     status = stored.status();
   }
-  return Finish(context_, "UpdateScene", RequestIdOf(*ctx, ""), start, status);
+  return Finish(context_, "UpdateScene", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status SceneServiceImpl::DeleteScene(grpc::ServerContext* ctx,
                                            const v1::DeleteSceneRequest* request,
                                            v1::DeleteSceneResponse*) {
   const auto start = Clock::now();
-  Status status = absl::OkStatus();
-  if (!context_.scenes->Delete(request->scene_id())) {
-    status = context_.scenes->Get(request->scene_id(), 0, "").status();
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok() && !context_.scenes->Delete(tenant, request->scene_id())) {
+    status = context_.scenes->Get(tenant, request->scene_id(), 0, "").status();
   }
-  return Finish(context_, "DeleteScene", RequestIdOf(*ctx, ""), start, status);
+  return Finish(context_, "DeleteScene", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 // ---------------------------------------------------------------- planning
@@ -260,6 +298,9 @@ class PlanCall {
   // On the gRPC thread, before the call is queued: checks and converts the
   // request, and sets robot_id_ for the log.
   virtual Status Prepare() = 0;
+  // On a worker, before the deadline bounds the solve: what would block a
+  // gRPC thread (PlanInCell's read of its cell, from etcd with --etcd).
+  virtual Status Load() { return absl::OkStatus(); }
   // The prepared request, whose SCO time limit the deadline bounds.
   virtual planning::PlanRequest& engine_request() = 0;
   // On a worker: the plan.
@@ -273,9 +314,13 @@ class PlanCall {
 
   // Logs and counts the call and returns its gRPC status.
   grpc::Status Record(const Status& status, const v1::PlanResult* result) {
+    // Given back before the answer leaves, so that a client that sends its
+    // next plan on seeing it finds its place free.
+    tenant_plan_.reset();
     RequestLog entry;
     entry.request_id = request_id_;
     entry.method = method_;
+    entry.tenant = tenant_;
     entry.robot_id = robot_id_;
     entry.duration = Clock::now() - received_;
     entry.code = CodeName(status.code());
@@ -293,6 +338,7 @@ class PlanCall {
 
   const ServiceContext& context_;
   std::string request_id_;
+  std::string tenant_;  // "" without --tokens
   std::string robot_id_;
   std::atomic<bool> cancelled_{false};
 
@@ -302,9 +348,16 @@ class PlanCall {
     received_ = Clock::now();
     request_id_ = RequestIdOf(*ctx, wire_request_id);
     deadline_ = ctx->deadline();
+    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant_));
     TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_request_id, "request_id"));
     TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, wire));
     TRAJOPT_RETURN_IF_ERROR(Prepare());
+    if (context_.tenant_plans != nullptr) {
+      TRAJOPT_ASSIGN_OR_RETURN(
+          TenantPlanLimit::Slot slot,
+          context_.tenant_plans->Acquire(tenant_, context_.metrics->RetryDelay()));
+      tenant_plan_.emplace(std::move(slot));
+    }
     switch (context_.pool->Submit([this](bool run) {
       if (run) return Run();
       Complete(ShuttingDown(), nullptr);
@@ -327,6 +380,7 @@ class PlanCall {
   void Run() {
     const auto dequeued = Clock::now();
     if (cancelled_) return Complete(StoppedStatus(), nullptr);
+    if (Status loaded = Load(); !loaded.ok()) return Complete(loaded, nullptr);
     // The call's deadline bounds the solve: the time left becomes the SCO
     // time limit when it is the smaller one.
     bool deadline_bound = false;
@@ -386,6 +440,8 @@ class PlanCall {
   const char* method_;
   Clock::time_point received_;
   std::chrono::system_clock::time_point deadline_;
+  // Held from admission until Record (--tenant-max-plans).
+  std::optional<TenantPlanLimit::Slot> tenant_plan_;
 };
 
 // Plan and PlanStream: one robot in a stored scene, an inline one, or none.
@@ -396,13 +452,13 @@ class ScenePlan : public PlanCall {
 
  protected:
   Status Prepare() override {
-    TRAJOPT_ASSIGN_OR_RETURN(robot_, context_.robots->Get(wire_->robot_id(), "robot_id"));
+    TRAJOPT_ASSIGN_OR_RETURN(robot_, context_.robots->Get(tenant_, wire_->robot_id(), "robot_id"));
     robot_id_ = robot_->info.robot_id();
     switch (wire_->scene_source_case()) {
       case v1::PlanRequest::kScene: {
-        TRAJOPT_ASSIGN_OR_RETURN(
-            stored_scene_,
-            context_.scenes->Get(wire_->scene().scene_id(), wire_->scene().version(), "scene."));
+        TRAJOPT_ASSIGN_OR_RETURN(stored_scene_,
+                                 context_.scenes->Get(tenant_, wire_->scene().scene_id(),
+                                                      wire_->scene().version(), "scene."));
         break;
       }
       case v1::PlanRequest::kInlineScene: {
@@ -427,7 +483,7 @@ class ScenePlan : public PlanCall {
     collision::Scene scene;
     if (wire_->has_inline_scene()) {
       TRAJOPT_ASSIGN_OR_RETURN(
-          scene, context_.scenes->ToWorld(wire_->inline_scene().frame(),
+          scene, context_.scenes->ToWorld(tenant_, wire_->inline_scene().frame(),
                                           wire_->inline_scene().objects(), "inline_scene."));
     }
     return planner.Plan(scene, request_, progress);
@@ -533,8 +589,8 @@ class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, 
 };
 
 // PlanInCell: one robot's task among the other robots' committed motions, in
-// the revision it read when it arrived, and committed conditioned on that
-// revision when asked.
+// the revision it read when a worker took it up, and committed conditioned
+// on that revision when asked.
 class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
  public:
   CellPlanReactor(const ServiceContext& context, const v1::PlanInCellRequest* request,
@@ -545,9 +601,11 @@ class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
   void OnDone() override { delete this; }
 
  private:
-  Status Prepare() override {
-    TRAJOPT_ASSIGN_OR_RETURN(snapshot_,
-                             context_.cells->Get(wire_->cell_id(), wire_->expected_revision()));
+  // Every check needs the cell.
+  Status Prepare() override { return absl::OkStatus(); }
+  Status Load() override {
+    TRAJOPT_ASSIGN_OR_RETURN(
+        snapshot_, context_.cells->Get(tenant_, wire_->cell_id(), wire_->expected_revision()));
     const planning::Cell& cell = *snapshot_->cell;
     TRAJOPT_ASSIGN_OR_RETURN(robot_, FindCellRobot(cell, wire_->robot(), "robot"));
     robot_id_ = snapshot_->description.robots(robot_).robot_id();
@@ -567,7 +625,7 @@ class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
   Status Accept() override {
     if (!wire_->commit() || !motion_) return absl::OkStatus();
     auto committed =
-        context_.cells->Commit(wire_->cell_id(), snapshot_->revision, robot_, *motion_);
+        context_.cells->Commit(tenant_, wire_->cell_id(), snapshot_->revision, robot_, *motion_);
     if (!committed.ok()) {
       Status status = committed.status();
       // The motion is the server's, not a request field: only a stale or
@@ -624,51 +682,69 @@ grpc::ServerWriteReactor<v1::PlanEvent>* PlannerServiceImpl::PlanStream(
 grpc::Status CellServiceImpl::CreateCell(grpc::ServerContext* ctx,
                                          const v1::CreateCellRequest* request, v1::Cell* response) {
   const auto start = Clock::now();
-  Status status = CheckSize(context_, *request);
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = CheckSize(context_, *request);
   if (status.ok()) {
-    auto created = context_.cells->Create(request->cell());
+    auto created = context_.cells->Create(tenant, request->cell());
     if (created.ok()) *response = (*created)->description;
     status = created.status();
   }
-  return Finish(context_, "CreateCell", RequestIdOf(*ctx, ""), start, status);
+  return Finish(context_, "CreateCell", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status CellServiceImpl::GetCell(grpc::ServerContext* ctx, const v1::GetCellRequest* request,
                                       v1::Cell* response) {
   const auto start = Clock::now();
-  auto state = context_.cells->Get(request->cell_id(), 0);
-  if (state.ok()) *response = (*state)->description;
-  return Finish(context_, "GetCell", RequestIdOf(*ctx, ""), start, state.status());
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    auto state = context_.cells->Get(tenant, request->cell_id(), 0);
+    if (state.ok()) *response = (*state)->description;
+    status = state.status();
+  }
+  return Finish(context_, "GetCell", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status CellServiceImpl::ListCells(grpc::ServerContext* ctx, const v1::ListCellsRequest*,
                                         v1::ListCellsResponse* response) {
   const auto start = Clock::now();
-  for (v1::CellSummary& summary : context_.cells->List()) {
-    *response->add_cells() = std::move(summary);
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) {
+    auto listed = context_.cells->List(tenant);
+    if (listed.ok()) {
+      for (v1::CellSummary& summary : *listed) *response->add_cells() = std::move(summary);
+    }
+    status = listed.status();
   }
-  return Finish(context_, "ListCells", RequestIdOf(*ctx, ""), start, absl::OkStatus());
+  return Finish(context_, "ListCells", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status CellServiceImpl::DeleteCell(grpc::ServerContext* ctx,
                                          const v1::DeleteCellRequest* request,
                                          v1::DeleteCellResponse*) {
   const auto start = Clock::now();
-  return Finish(context_, "DeleteCell", RequestIdOf(*ctx, ""), start,
-                context_.cells->Delete(request->cell_id()));
+  std::string tenant;
+  Status status = Authenticate(context_, *ctx, &tenant);
+  if (status.ok()) status = context_.cells->Delete(tenant, request->cell_id());
+  return Finish(context_, "DeleteCell", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
 grpc::Status CellServiceImpl::CommitMotion(grpc::ServerContext* ctx,
                                            const v1::CommitMotionRequest* request,
                                            v1::CommitMotionResponse* response) {
   const auto start = Clock::now();
+  std::string tenant;
   std::string robot_id;
   const auto commit = [&]() -> Status {
+    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant));
     TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, *request));
     // Joints the motion does not name stay where the robot is in the
     // revision the request names, which Commit then holds it to.
-    TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const CellState> state,
-                             context_.cells->Get(request->cell_id(), request->expected_revision()));
+    TRAJOPT_ASSIGN_OR_RETURN(
+        std::shared_ptr<const CellState> state,
+        context_.cells->Get(tenant, request->cell_id(), request->expected_revision()));
     const planning::Cell& cell = *state->cell;
     TRAJOPT_ASSIGN_OR_RETURN(const int r,
                              FindCellRobot(cell, request->motion().robot(), "motion.robot"));
@@ -676,7 +752,7 @@ grpc::Status CellServiceImpl::CommitMotion(grpc::ServerContext* ctx,
     TRAJOPT_ASSIGN_OR_RETURN(JointTimeline motion, FromProto(request->motion(), cell.robots()[r],
                                                              cell.timeline(r), "motion"));
     auto committed =
-        context_.cells->Commit(request->cell_id(), request->expected_revision(), r, motion);
+        context_.cells->Commit(tenant, request->cell_id(), request->expected_revision(), r, motion);
     if (!committed.ok()) {
       return WithField(committed.status(), CommitWireField(committed.status()));
     }
@@ -684,7 +760,7 @@ grpc::Status CellServiceImpl::CommitMotion(grpc::ServerContext* ctx,
     return absl::OkStatus();
   };
   const Status status = commit();
-  return Finish(context_, "CommitMotion", RequestIdOf(*ctx, ""), start, status, robot_id);
+  return Finish(context_, "CommitMotion", RequestIdOf(*ctx, ""), start, tenant, status, robot_id);
 }
 
 grpc::ServerUnaryReactor* CellServiceImpl::PlanInCell(grpc::CallbackServerContext* ctx,

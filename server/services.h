@@ -15,6 +15,7 @@
 #include "server/cell_store.h"
 #include "server/metrics.h"
 #include "server/registry.h"
+#include "server/tenants.h"
 #include "server/worker_pool.h"
 #include "trajopt/v1/trajopt.grpc.pb.h"
 
@@ -38,6 +39,11 @@ struct ServiceContext {
   // (gRPC itself rejects, without details, those over twice this size).
   int64_t max_message_bytes = 64 << 20;
   PlanLimits plan_limits;
+  // Every call but health needs a bearer token of these (--tokens), which
+  // names its tenant; null: one tenant, "", and no token.
+  const TenantTokens* tokens = nullptr;
+  // Plans in flight per tenant (--tenant-max-plans); null without tokens.
+  TenantPlanLimit* tenant_plans = nullptr;
 };
 
 class RobotServiceImpl final : public v1::RobotService::Service {

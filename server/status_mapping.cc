@@ -91,6 +91,14 @@ Status ResourceExhausted(std::string_view reason, std::string_view message,
                         retry_delay);
 }
 
+Status Unauthenticated(std::string_view reason, std::string_view message) {
+  return WithReason(absl::UnauthenticatedError(ToAbsl(message)), reason);
+}
+
+Status PermissionDenied(std::string_view reason, std::string_view message) {
+  return WithReason(absl::PermissionDeniedError(ToAbsl(message)), reason);
+}
+
 // absl spells codes as gRPC does (absl::StatusCode mirrors google.rpc.Code).
 std::string CodeName(absl::StatusCode code) { return absl::StatusCodeToString(code); }
 

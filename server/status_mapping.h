@@ -35,6 +35,8 @@ Status Aborted(std::string_view reason, std::string_view message);
 Status AlreadyExists(std::string_view reason, std::string_view message);
 Status ResourceExhausted(std::string_view reason, std::string_view message,
                          std::chrono::milliseconds retry_delay);
+Status Unauthenticated(std::string_view reason, std::string_view message);
+Status PermissionDenied(std::string_view reason, std::string_view message);
 
 // The gRPC status for `status` (OK stays OK).
 grpc::Status ToGrpcStatus(const Status& status);

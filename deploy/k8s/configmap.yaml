@@ -13,5 +13,7 @@ data:
   TRAJOPT_MAX_MESSAGE_BYTES: "67108864"
   # Must stay below terminationGracePeriodSeconds minus the preStop sleep.
   TRAJOPT_DRAIN_GRACE_S: "20"
+  # One tenant may hold at most half of the workers plus queue.
+  TRAJOPT_TENANT_MAX_PLANS: "17"
   TRAJOPT_LOG_LEVEL: info
   TRAJOPT_LOG_FORMAT: json

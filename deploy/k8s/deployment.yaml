@@ -1,6 +1,10 @@
 # trajopt-server replicas. Replicas share nothing at run time: each holds the
 # robots from the models volume plus whatever clients registered on it, and
 # clients re-register on NOT_FOUND (deploy/README.md).
+#
+# gRPC is TLS with a bearer token per tenant, both from Secrets that
+# deploy/make-secrets.sh prints the commands for: trajopt-server-tls
+# (tls.crt, tls.key, ca.crt) and trajopt-server-tokens (tokens: the hashes).
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -43,6 +47,9 @@ spec:
             - --metrics-listen=0.0.0.0:9464
             - --model-dir=/opt/trajopt/share/trajopt/models
             - --model-dir=/models
+            - --tls-cert=/etc/trajopt/tls/tls.crt
+            - --tls-key=/etc/trajopt/tls/tls.key
+            - --tokens=/etc/trajopt/tokens/tokens
           envFrom:
             - configMapRef:
                 name: trajopt-server-flags
@@ -53,22 +60,25 @@ spec:
             - name: metrics
               containerPort: 9464
               protocol: TCP
-          # The standard grpc.health.v1 service (gRPC probes: Kubernetes >= 1.24).
-          # Older clusters: exec ["trajopt", "--server", "127.0.0.1:50051",
-          # "--timeout-s", "3", "health"] instead.
+          # The standard grpc.health.v1 service, which needs no token, through
+          # the CLI: the kubelet's own gRPC probes cannot talk TLS.
           startupProbe:
-            grpc:
-              port: 50051
+            exec:
+              command: &health ["/opt/trajopt/bin/trajopt", "--server", "127.0.0.1:50051",
+                                "--tls-ca", "/etc/trajopt/tls/ca.crt", "--timeout-s", "3",
+                                "health"]
             periodSeconds: 2
+            timeoutSeconds: 5
             failureThreshold: 30
           readinessProbe:
-            grpc:
-              port: 50051
+            exec:
+              command: *health
             periodSeconds: 5
+            timeoutSeconds: 5
             failureThreshold: 2
           livenessProbe:
-            grpc:
-              port: 50051
+            exec:
+              command: *health
             periodSeconds: 10
             timeoutSeconds: 5
             failureThreshold: 3
@@ -94,8 +104,23 @@ spec:
             - name: models
               mountPath: /models
               readOnly: true
+            - name: tls
+              mountPath: /etc/trajopt/tls
+              readOnly: true
+            - name: tokens
+              mountPath: /etc/trajopt/tokens
+              readOnly: true
       volumes:
         - name: models
           persistentVolumeClaim:
             claimName: trajopt-models
             readOnly: true
+        # Readable by the server's group (fsGroup 10001) only.
+        - name: tls
+          secret:
+            secretName: trajopt-server-tls
+            defaultMode: 0440
+        - name: tokens
+          secret:
+            secretName: trajopt-server-tokens
+            defaultMode: 0440

@@ -7,6 +7,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -205,6 +206,18 @@ TEST(DeployFiles, ComposeNamesTheServerFlagsPortsAndModelVolume) {
   const auto flags = CheckedFlags(Strings(server["command"]), help, "compose command");
   ASSERT_TRUE(flags.contains("--listen") && flags.contains("--metrics-listen") &&
               flags.contains("--drain-grace-s"));
+  // TLS and tokens from compose secrets, and the HEALTHCHECK's CA with them.
+  std::set<std::string> secrets;
+  for (const std::string& secret : Strings(server["secrets"])) secrets.insert(secret);
+  for (const char* flag : {"--tls-cert", "--tls-key", "--tokens"}) {
+    ASSERT_TRUE(flags.contains(flag)) << flag;
+    const std::string path = flags.find(flag)->second;
+    ASSERT_TRUE(path.starts_with("/run/secrets/")) << flag << "=" << path;
+    EXPECT_TRUE(secrets.contains(path.substr(13))) << flag << "=" << path;
+    EXPECT_TRUE(compose["secrets"][path.substr(13)]["file"].IsDefined()) << path;
+  }
+  const std::string ca = server["environment"]["TRAJOPT_TLS_CA"].as<std::string>();
+  EXPECT_TRUE(secrets.contains(ca.substr(std::string("/run/secrets/").size()))) << ca;
   const int grpc_port = PortOf(flags.find("--listen")->second);
   const int metrics_port = PortOf(flags.find("--metrics-listen")->second);
   EXPECT_EQ(grpc_port, PortOf(help.at("--listen").default_value));
@@ -257,9 +270,34 @@ TEST(DeployFiles, KubernetesManifestsNameTheServerFlagsPortsProbesAndGracePeriod
   }
   EXPECT_EQ(container_ports,
             (std::map<std::string, int>{{"grpc", grpc_port}, {"metrics", metrics_port}}));
-  for (const char* probe : {"startupProbe", "readinessProbe", "livenessProbe"}) {
-    EXPECT_EQ(container[probe]["grpc"]["port"].as<int>(), grpc_port) << probe;
+  // The probes ask health through the CLI over TLS (the kubelet's gRPC
+  // probes cannot), trusting a CA file the pod mounts.
+  std::set<std::string> mounted;
+  for (const YAML::Node& mount : container["volumeMounts"]) {
+    mounted.insert(mount["mountPath"].as<std::string>());
   }
+  const auto is_mounted = [&](const std::string& path) {
+    return mounted.contains(fs::path(path).parent_path().string());
+  };
+  for (const char* probe : {"startupProbe", "readinessProbe", "livenessProbe"}) {
+    const std::vector<std::string> command = Strings(container[probe]["exec"]["command"]);
+    ASSERT_GE(command.size(), 4u) << probe;
+    EXPECT_EQ(command[0], "/opt/trajopt/bin/trajopt") << probe;
+    EXPECT_EQ(command[1], "--server") << probe;
+    EXPECT_EQ(command[2], fmt::format("127.0.0.1:{}", grpc_port)) << probe;
+    EXPECT_EQ(command.back(), "health") << probe;
+    const auto ca = std::find(command.begin(), command.end(), "--tls-ca");
+    ASSERT_NE(ca, command.end()) << probe;
+    EXPECT_TRUE(is_mounted(*std::next(ca))) << probe << ": " << *std::next(ca);
+  }
+  // TLS and tokens, from mounted Secrets.
+  for (const char* flag : {"--tls-cert", "--tls-key", "--tokens"}) {
+    ASSERT_TRUE(flags.contains(flag)) << flag;
+    EXPECT_TRUE(is_mounted(flags.find(flag)->second)) << flag;
+  }
+  int secrets = 0;
+  for (const YAML::Node& volume : pod["volumes"]) secrets += volume["secret"].IsDefined();
+  EXPECT_EQ(secrets, 2);
   EXPECT_TRUE(container["resources"]["requests"]["cpu"].IsDefined());
   EXPECT_TRUE(container["resources"]["limits"]["memory"].IsDefined());
   EXPECT_TRUE(pod["securityContext"]["runAsNonRoot"].as<bool>());

@@ -31,3 +31,14 @@ add_test(NAME python_client_test
 # The etcd client against a real etcd-server it starts itself (skips when
 # /usr/bin/etcd is missing).
 trajopt_test(etcd_client_test SOURCES etcd_client_test.cc DEPS trajopt_etcd)
+# Two trajopt-server replicas sharing cells through a real etcd (skips when
+# /usr/bin/etcd is missing).
+trajopt_test(cell_replicas_test SOURCES cell_replicas_test.cc
+             DEPS trajopt_server_test_support trajopt_etcd fmt::fmt)
+add_dependencies(cell_replicas_test trajopt-server)
+# TLS, mutual TLS, bearer tokens, tenant scoping and quotas over loopback,
+# with certificates the `openssl` command makes at test time; in process, the
+# tokens file and the loopback check.
+trajopt_test(security_test SOURCES security_test.cc
+             DEPS trajopt_server_test_support trajopt_server_lib fmt::fmt)
+add_dependencies(security_test trajopt-server trajopt)

@@ -49,7 +49,9 @@ DemoFiles Demo() {
   return {dir + "demo_arm.urdf", dir + "demo_arm.srdf", dir + "scene.yaml", dir + "request.yaml"};
 }
 
-ServerProcess::ServerProcess(std::vector<std::string> flags) {
+ServerProcess::ServerProcess(std::vector<std::string> flags, client::ClientOptions client,
+                             const std::string& listen_host)
+    : client_(std::move(client)) {
   grpc_port_ = FreePort();
   metrics_port_ = FreePort();
   char log_template[] = "/tmp/trajopt-server-log-XXXXXX";
@@ -57,7 +59,7 @@ ServerProcess::ServerProcess(std::vector<std::string> flags) {
   log_path_ = log_template;
 
   std::vector<std::string> args = {BinDir() + "/trajopt-server",
-                                   "--listen=127.0.0.1:" + std::to_string(grpc_port_),
+                                   "--listen=" + listen_host + ":" + std::to_string(grpc_port_),
                                    "--metrics-listen=127.0.0.1:" + std::to_string(metrics_port_)};
   args.insert(args.end(), flags.begin(), flags.end());
   pid_ = fork();
@@ -123,7 +125,7 @@ int ServerProcess::SignalAndWait(int signal, std::chrono::milliseconds timeout) 
 }
 
 std::unique_ptr<client::Client> ServerProcess::Connect(std::chrono::milliseconds timeout) const {
-  client::ClientOptions options;
+  client::ClientOptions options = client_;
   options.addresses = {address()};
   options.timeout = timeout;
   return *client::Client::Connect(options);

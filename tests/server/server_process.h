@@ -28,8 +28,12 @@ DemoFiles Demo();
 
 class ServerProcess {
  public:
-  // `flags` are added after --listen/--metrics-listen.
-  explicit ServerProcess(std::vector<std::string> flags = {});
+  // `flags` are added after --listen/--metrics-listen. `client` is how
+  // Connect() (and the wait for SERVING) talks to it: TLS, a token; its
+  // addresses are ignored. The gRPC port listens on `listen_host`, and is
+  // reached on 127.0.0.1.
+  explicit ServerProcess(std::vector<std::string> flags = {}, client::ClientOptions client = {},
+                         const std::string& listen_host = "127.0.0.1");
   ~ServerProcess();  // SIGKILL if still running
   ServerProcess(const ServerProcess&) = delete;
   ServerProcess& operator=(const ServerProcess&) = delete;
@@ -55,6 +59,7 @@ class ServerProcess {
   pid_t pid_ = -1;
   bool ready_ = false;
   std::string log_path_;
+  client::ClientOptions client_;
 };
 
 // The robot, scene and plan request of one problem, registered on a server:
