@@ -32,6 +32,23 @@ if(TRAJOPT_SANITIZE)
   add_link_options(-fsanitize=${TRAJOPT_SANITIZE})
 endif()
 
+# The libFuzzer targets of tests/fuzz (deploy/fuzz.sh builds and runs them in
+# build-fuzz/). Every library of that build carries libFuzzer's coverage
+# instrumentation and ASan + UBSan; only the fuzzers link libFuzzer itself.
+# UBSan's findings abort, so that libFuzzer keeps the input that caused them.
+option(TRAJOPT_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+if(TRAJOPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TRAJOPT_FUZZ needs clang: -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  if(TRAJOPT_SANITIZE)
+    message(FATAL_ERROR "TRAJOPT_FUZZ sets its own sanitizers; leave TRAJOPT_SANITIZE empty")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 option(TRAJOPT_BUILD_TESTS "Build the test suite" ON)
 option(TRAJOPT_BUILD_BENCH "Build the benchmarks" ON)
 
@@ -113,4 +130,7 @@ endif()
 if(TRAJOPT_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)
   add_subdirectory(bench)
+endif()
+if(TRAJOPT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

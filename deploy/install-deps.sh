@@ -5,6 +5,10 @@
 #
 # Why each group is here:
 #   toolchain        build-essential cmake pkg-config ccache
+#                    clang-14 libclang-rt-14-dev (libFuzzer and clang's
+#                    sanitizer runtimes, for deploy/fuzz.sh: GCC has no
+#                    libFuzzer, and clang-14 only recommends the runtimes,
+#                    which --no-install-recommends would leave out)
 #   engine           libeigen3-dev libbullet-dev (GJK/EPA signed distance)
 #                    liburdfdom-dev libtinyxml2-dev (URDF/SRDF) libassimp-dev
 #                    (OBJ/STL/DAE meshes) libqhull-dev (convex hulls)
@@ -32,7 +36,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config ccache
+  build-essential cmake pkg-config ccache clang-14 libclang-rt-14-dev
   libeigen3-dev libbullet-dev liburdfdom-dev libtinyxml2-dev libassimp-dev
   libqhull-dev libfcl-dev libompl-dev libyaml-cpp-dev nlohmann-json3-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
