@@ -30,11 +30,15 @@ add_test(NAME python_client_test
 
 # The etcd client against a real etcd-server it starts itself (skips when
 # /usr/bin/etcd is missing).
-trajopt_test(etcd_client_test SOURCES etcd_client_test.cc DEPS trajopt_etcd)
+# A real etcd on loopback for the etcd tests.
+add_library(trajopt_etcd_test_support STATIC etcd_process.cc)
+target_link_libraries(trajopt_etcd_test_support PUBLIC trajopt_etcd trajopt_test_support
+                      PRIVATE trajopt_warnings)
+trajopt_test(etcd_client_test SOURCES etcd_client_test.cc DEPS trajopt_etcd_test_support)
 # Two trajopt-server replicas sharing cells through a real etcd (skips when
 # /usr/bin/etcd is missing).
 trajopt_test(cell_replicas_test SOURCES cell_replicas_test.cc
-             DEPS trajopt_server_test_support trajopt_etcd fmt::fmt)
+             DEPS trajopt_server_test_support trajopt_etcd_test_support fmt::fmt)
 add_dependencies(cell_replicas_test trajopt-server)
 # TLS, mutual TLS, bearer tokens, tenant scoping and quotas over loopback,
 # with certificates the `openssl` command makes at test time; in process, the

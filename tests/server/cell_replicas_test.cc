@@ -37,6 +37,7 @@
 
 #include "client/client.h"
 #include "server/etcd_client.h"
+#include "tests/server/etcd_process.h"
 #include "tests/server/server_process.h"
 
 namespace trajopt::testing {
@@ -45,8 +46,6 @@ namespace {
 namespace v1 = ::trajopt::v1;
 using namespace std::chrono_literals;
 using Steady = std::chrono::steady_clock;
-
-constexpr char kEtcdBinary[] = "/usr/bin/etcd";
 
 double Seconds(const google::protobuf::Duration& d) { return d.seconds() + d.nanos() * 1e-9; }
 
@@ -68,82 +67,6 @@ double Quantile(std::vector<double> values, double q) {
   const auto rank = static_cast<size_t>(std::ceil(q * static_cast<double>(values.size())));
   return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
 }
-
-// A single-member etcd. Restarts reuse the ports and the data directory.
-class EtcdProcess {
- public:
-  EtcdProcess() : client_port_(FreePort()), peer_port_(FreePort()) {
-    while (peer_port_ == client_port_) peer_port_ = FreePort();
-    char dir_template[] = "/tmp/cell-replicas-test-XXXXXX";
-    dir_ = mkdtemp(dir_template);
-  }
-  ~EtcdProcess() {
-    Kill();
-    std::filesystem::remove_all(dir_);
-  }
-  EtcdProcess(const EtcdProcess&) = delete;
-  EtcdProcess& operator=(const EtcdProcess&) = delete;
-
-  // Starts etcd and waits (bounded) until it has a leader and answers.
-  bool Start() {
-    const std::string peer = "http://127.0.0.1:" + std::to_string(peer_port_);
-    std::vector<std::string> args = {kEtcdBinary,
-                                     "--name=test",
-                                     "--data-dir=" + dir_ + "/data",
-                                     "--listen-client-urls=" + endpoint(),
-                                     "--advertise-client-urls=" + endpoint(),
-                                     "--listen-peer-urls=" + peer,
-                                     "--initial-advertise-peer-urls=" + peer,
-                                     "--initial-cluster=test=" + peer,
-                                     "--heartbeat-interval=10",
-                                     "--election-timeout=100",
-                                     "--logger=zap",
-                                     "--log-level=warn"};
-    const int log_fd = open(log_path().c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    pid_ = fork();
-    if (pid_ == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGKILL);  // no etcd left behind by a crashed test
-      dup2(log_fd, STDOUT_FILENO);
-      dup2(log_fd, STDERR_FILENO);
-      std::vector<char*> argv;
-      for (std::string& arg : args) argv.push_back(arg.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    close(log_fd);
-    const auto give_up = Steady::now() + 20s;
-    while (Steady::now() < give_up) {
-      auto client = etcd::Client::Connect(endpoint(), 200ms);
-      if (client.ok() && (*client)->Get("ready-probe").ok()) return true;
-      std::this_thread::sleep_for(50ms);
-    }
-    return false;
-  }
-
-  void Kill() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-
-  std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(client_port_); }
-  std::string logs() const {
-    std::ifstream file(log_path());
-    std::stringstream text;
-    text << file.rdbuf();
-    return text.str();
-  }
-
- private:
-  std::string log_path() const { return dir_ + "/etcd.log"; }
-
-  int client_port_;
-  int peer_port_;
-  std::string dir_;
-  pid_t pid_ = -1;
-};
 
 // Joint values by name.
 v1::JointState State(const std::map<std::string, double>& values) {

@@ -28,15 +28,18 @@
 
 #include "etcd/etcdserver/etcdserverpb/rpc.grpc.pb.h"
 #include "server/etcd_client.h"
+#include "tests/server/etcd_process.h"
+#include "tests/support/free_port.h"
 
 namespace trajopt::etcd {
 namespace {
 
 using ::testing::HasSubstr;
+using ::trajopt::testing::EtcdProcess;
+using ::trajopt::testing::FreePort;
+using ::trajopt::testing::kEtcdBinary;
 using namespace std::chrono_literals;
 using Steady = std::chrono::steady_clock;
-
-constexpr char kEtcdBinary[] = "/usr/bin/etcd";
 
 // The (code, reason) a failed call carries.
 std::pair<absl::StatusCode, std::string> CodeAndReason(const Status& status) {
@@ -44,20 +47,6 @@ std::pair<absl::StatusCode, std::string> CodeAndReason(const Status& status) {
 }
 const std::pair<absl::StatusCode, std::string> kUnavailable = {absl::StatusCode::kUnavailable,
                                                                kUnavailableReason};
-
-// A TCP port on 127.0.0.1 that was free a moment ago. (tests/server/
-// server_process.h has one too, but linking it brings in the whole service.)
-int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
-  socklen_t length = sizeof(address);
-  getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
-  close(fd);
-  return ntohs(address.sin_port);
-}
 
 bool Eventually(const std::function<bool()>& condition, std::chrono::milliseconds timeout) {
   const auto give_up = Steady::now() + timeout;
@@ -67,85 +56,6 @@ bool Eventually(const std::function<bool()>& condition, std::chrono::millisecond
   }
   return condition();
 }
-
-// A single-member etcd cluster. Restarts reuse the ports and the data
-// directory. Election timeout 100 ms: it becomes leader quickly and its
-// minimum lease TTL is 1 s (1.5 election timeouts, rounded up).
-class EtcdProcess {
- public:
-  EtcdProcess() : client_port_(FreePort()), peer_port_(FreePort()) {
-    while (peer_port_ == client_port_) peer_port_ = FreePort();
-    char dir_template[] = "/tmp/etcd-client-test-XXXXXX";
-    dir_ = mkdtemp(dir_template);
-  }
-  ~EtcdProcess() {
-    Kill();
-    std::filesystem::remove_all(dir_);
-  }
-  EtcdProcess(const EtcdProcess&) = delete;
-  EtcdProcess& operator=(const EtcdProcess&) = delete;
-
-  // Starts etcd and waits (bounded) until it answers a read.
-  bool Start() {
-    const std::string peer = "http://127.0.0.1:" + std::to_string(peer_port_);
-    std::vector<std::string> args = {kEtcdBinary,
-                                     "--name=test",
-                                     "--data-dir=" + dir_ + "/data",
-                                     "--listen-client-urls=" + endpoint(),
-                                     "--advertise-client-urls=" + endpoint(),
-                                     "--listen-peer-urls=" + peer,
-                                     "--initial-advertise-peer-urls=" + peer,
-                                     "--initial-cluster=test=" + peer,
-                                     "--heartbeat-interval=10",
-                                     "--election-timeout=100",
-                                     "--logger=zap",
-                                     "--log-level=warn"};
-    const int log_fd = open(log_path().c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    pid_ = fork();
-    if (pid_ == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGKILL);  // no etcd left behind by a crashed test
-      dup2(log_fd, STDOUT_FILENO);
-      dup2(log_fd, STDERR_FILENO);
-      std::vector<char*> argv;
-      for (std::string& arg : args) argv.push_back(arg.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    close(log_fd);
-    return Eventually(
-        [&] {
-          auto client = Client::Connect(endpoint(), 200ms);
-          return client.ok() && (*client)->Get("ready-probe").ok();
-        },
-        10s);
-  }
-
-  void Kill() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-  void Signal(int signal) { kill(pid_, signal); }
-
-  std::string address() const { return "127.0.0.1:" + std::to_string(client_port_); }
-  std::string endpoint() const { return "http://" + address(); }
-  std::string logs() const {
-    std::ifstream file(log_path());
-    std::stringstream text;
-    text << file.rdbuf();
-    return text.str();
-  }
-
- private:
-  std::string log_path() const { return dir_ + "/etcd.log"; }
-
-  int client_port_;
-  int peer_port_;
-  std::string dir_;
-  pid_t pid_ = -1;
-};
 
 // What a watch delivered, for the test thread to wait on.
 class Events {

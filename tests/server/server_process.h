@@ -11,11 +11,9 @@
 #include <vector>
 
 #include "client/client.h"
+#include "tests/support/free_port.h"
 
 namespace trajopt::testing {
-
-// A TCP port on 127.0.0.1 that was free a moment ago.
-int FreePort();
 
 // $TRAJOPT_BIN_DIR (set by tests/CMakeLists.txt for every test).
 std::string BinDir();
