@@ -12,8 +12,9 @@
 #   TRAJOPT_FUZZ_RUNS  stop each fuzzer after this many executions instead
 #                      (still within the time budget)
 # Exit status 1 when any fuzzer found something: a crash, a sanitizer
-# report, a broken invariant (tests/fuzz/fuzz_support.h), a leak, or (except
-# for mesh_fuzzer, see below) an input that ran out of memory or time.
+# report, a broken invariant (tests/fuzz/fuzz_support.h), a leak, an input
+# that ran out of memory or time; but not when assimp alone is at fault (see
+# the summary below), which is reported. 2 when the build fails.
 # Seeds are the files in tests/fuzz/corpus/, models/demo_arm, and those of
 # ../shared (or $TRAJOPT_SHARED_DIR) when it is there; none are copied into
 # the tree.

@@ -5,7 +5,7 @@
 # The server sources that the wire conversions, RegisterRobot and CreateScene
 # run, rather than all of trajopt_server_lib: that one also holds the gRPC
 # services, TLS, metrics and the etcd client with its generated stubs, which
-# no fuzzer calls and whose clang build would add minutes to every CI run.
+# no fuzzer calls and which would lengthen the clang build of every CI run.
 add_library(trajopt_fuzz_server STATIC
   ${PROJECT_SOURCE_DIR}/server/convert.cc
   ${PROJECT_SOURCE_DIR}/server/registry.cc

@@ -4,9 +4,9 @@
 // which is assimp's format hint (empty: none, assimp guesses from the
 // bytes), and the hull's vertex budget (0 or absent: all); the rest is the
 // file. The service runs the same parser in its sandbox child
-// (server/mesh_sandbox.h), whose memory and CPU limits are what contain an
-// input that makes assimp allocate or loop without end: deploy/fuzz.sh
-// reports those (out-of-memory, timeout) apart from crashes.
+// (server/mesh_sandbox.h), whose memory and CPU limits and exit are what
+// contain an input that makes assimp allocate, loop or abort: deploy/fuzz.sh
+// reports those without failing, and fails on what reaches our own code.
 
 #include <algorithm>
 #include <charconv>

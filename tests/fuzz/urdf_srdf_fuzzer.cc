@@ -1,8 +1,10 @@
 // RobotModel::Load on a URDF, an SRDF and the meshes the URDF names, as
 // RegisterRobot passes them (tests/fuzz/README.md has the input layout).
 // Meshes are parsed in this process by ParseMeshFile, as the CLI does, but
-// only as OBJ or STL: assimp's other formats are mesh_fuzzer's, whose
-// known out-of-memory inputs would otherwise stop this fuzzer too.
+// only as OBJ or STL: assimp's other formats are mesh_fuzzer's, and their
+// hangs and aborts inside assimp would end this fuzzer's runs too. The
+// first byte ('0' + n) picks the base joint (n % 3: none, planar, floating)
+// and the hull budget (n / 3 % 4 * 8 vertices, 0: all).
 
 #include <cstddef>
 #include <cstdint>
