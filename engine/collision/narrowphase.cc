@@ -71,17 +71,14 @@ StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshU
     if (mesh_use == MeshUse::kHull) {
       pieces.push_back(MakeHull(*mesh->hull));
     } else {
+      // ValidateShape has refused meshes of zero-area triangles only; a
+      // triangle of zero area adds nothing a closed mesh does not cover.
       const auto& v = mesh->triangles->vertices;
       for (const auto& t : mesh->triangles->triangles) {
-        // A triangle of zero area adds nothing a closed mesh does not already cover.
-        if ((v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).norm() <= 1e-14) continue;
+        if (HasZeroArea(*mesh->triangles, t)) continue;
         auto s = std::make_shared<btTriangleShape>(ToBt(v[t[0]]), ToBt(v[t[1]]), ToBt(v[t[2]]));
         s->setMargin(0);
         pieces.push_back(std::move(s));
-      }
-      if (pieces.empty()) {
-        return InvalidArgument("DEGENERATE_MESH",
-                               fmt::format("{}: every triangle has zero area", what));
       }
     }
   } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {

@@ -1,5 +1,6 @@
 #include "engine/common/geometry.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -67,6 +68,11 @@ bool SpansArea(const std::vector<Eigen::Vector3d>& points) {
   return ev(2) > 0 && ev(1) > 1e-12 * ev(2);
 }
 
+bool HasZeroArea(const TriangleMesh& mesh, const std::array<int, 3>& t) {
+  const auto& v = mesh.vertices;
+  return (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).norm() <= 1e-14;
+}
+
 Status ValidateShape(const Shape& shape, std::string_view what) {
   auto bad_size = [&](std::string_view field) {
     return InvalidArgument("INVALID_SHAPE_SIZE",
@@ -92,6 +98,12 @@ Status ValidateShape(const Shape& shape, std::string_view what) {
     TRAJOPT_RETURN_IF_ERROR(CheckTriangleIndices(mesh->triangles->triangles,
                                                  static_cast<int>(mesh->triangles->vertices.size()),
                                                  "triangle", what));
+    const auto& triangles = mesh->triangles->triangles;
+    if (std::all_of(triangles.begin(), triangles.end(),
+                    [&](const auto& t) { return HasZeroArea(*mesh->triangles, t); })) {
+      return InvalidArgument("DEGENERATE_MESH",
+                             fmt::format("{}: every triangle has zero area", what));
+    }
     return CheckHull(mesh->hull.get(), what);
   } else if (const auto* convex = std::get_if<ConvexMesh>(&shape)) {
     return CheckHull(convex->hull.get(), what);

@@ -102,6 +102,10 @@ PointSpread SpreadOf(const std::vector<Eigen::Vector3d>& points);
 bool SpansVolume(const std::vector<Eigen::Vector3d>& points);
 bool SpansArea(const std::vector<Eigen::Vector3d>& points);
 
+// Whether triangle `t` of `mesh` has zero area (up to 1e-14 m^2 twice over):
+// the exact triangles collision checks keep only the others.
+bool HasZeroArea(const TriangleMesh& mesh, const std::array<int, 3>& t);
+
 // Checks every entry of a pose is finite, its position within
 // kMaxCoordinateM ("COORDINATE_OUT_OF_RANGE") and its rotation orthonormal.
 Status ValidatePose(const Eigen::Isometry3d& X, std::string_view what);

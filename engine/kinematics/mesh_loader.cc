@@ -15,7 +15,9 @@
 #include <fmt/format.h>
 #include <assimp/IOStream.hpp>
 #include <assimp/IOSystem.hpp>
+#include <assimp/BaseImporter.h>
 #include <assimp/Importer.hpp>
+#include <assimp/importerdesc.h>
 
 #include "engine/common/convex_hull.h"
 
@@ -58,8 +60,15 @@ class MeshMerger {
  public:
   MeshMerger(const aiScene& scene, const Eigen::Vector3d& scale) : scene_(scene), scale_(scale) {}
 
-  void Add(const aiNode& node, const aiMatrix4x4& X_WN) {
+  // Fails on indices past what the file holds: assimp passes a face's
+  // indices and a node's mesh numbers through as the file states them.
+  Status Add(const aiNode& node, const aiMatrix4x4& X_WN, std::string_view uri) {
     for (unsigned m = 0; m < node.mNumMeshes; ++m) {
+      if (node.mMeshes[m] >= scene_.mNumMeshes) {
+        return InvalidArgument("MESH_PARSE_ERROR",
+                               fmt::format("{}: a node names mesh {} of {}", uri,
+                                           node.mMeshes[m], scene_.mNumMeshes));
+      }
       const aiMesh& mesh = *scene_.mMeshes[node.mMeshes[m]];
       std::vector<int> index(mesh.mNumVertices);
       for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
@@ -69,15 +78,25 @@ class MeshMerger {
       for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
         const aiFace& face = mesh.mFaces[f];
         if (face.mNumIndices != 3) continue;  // points and lines carry no surface
-        const std::array<int, 3> t = {index[face.mIndices[0]], index[face.mIndices[1]],
-                                      index[face.mIndices[2]]};
+        std::array<int, 3> t;
+        for (int k = 0; k < 3; ++k) {
+          if (face.mIndices[k] >= mesh.mNumVertices) {
+            return InvalidArgument(
+                "MESH_PARSE_ERROR",
+                fmt::format("{}: face {} names vertex {} of {}", uri, f, face.mIndices[k],
+                            mesh.mNumVertices));
+          }
+          t[k] = index[face.mIndices[k]];
+        }
         if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;  // zero-area sliver
         mesh_.triangles.push_back(t);
       }
     }
     for (unsigned c = 0; c < node.mNumChildren; ++c) {
-      Add(*node.mChildren[c], X_WN * node.mChildren[c]->mTransformation);
+      TRAJOPT_RETURN_IF_ERROR(
+          Add(*node.mChildren[c], X_WN * node.mChildren[c]->mTransformation, uri));
     }
+    return absl::OkStatus();
   }
 
   TriangleMesh& mesh() { return mesh_; }
@@ -96,12 +115,49 @@ class MeshMerger {
   std::map<std::array<double, 3>, int> welded_;
 };
 
+// The formats robots ship meshes in. assimp's other importers are removed
+// from each Importer: several choose a file by its first bytes whatever its
+// name (a ".stl" that starts with "ply" would reach the PLY reader), and in
+// assimp 5.2.5 the PLY reader loops forever and the OFF reader aborts on
+// hostile input (found by fuzzing).
+constexpr std::array<std::string_view, 5> kMeshFormats = {"stl", "obj", "dae", "gltf", "glb"};
+
+bool ReadsAMeshFormat(const aiImporterDesc& desc) {
+  std::string_view extensions = desc.mFileExtensions;  // "stl stla"
+  while (!extensions.empty()) {
+    const size_t space = extensions.find(' ');
+    const std::string_view ext = extensions.substr(0, space);
+    if (std::find(kMeshFormats.begin(), kMeshFormats.end(), ext) != kMeshFormats.end()) {
+      return true;
+    }
+    extensions = space == std::string_view::npos ? "" : extensions.substr(space + 1);
+  }
+  return false;
+}
+
+void KeepOnlyMeshFormats(Assimp::Importer& importer) {
+  std::vector<Assimp::BaseImporter*> others;
+  for (size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    if (!ReadsAMeshFormat(*importer.GetImporterInfo(i))) others.push_back(importer.GetImporter(i));
+  }
+  for (Assimp::BaseImporter* other : others) {
+    importer.UnregisterLoader(other);
+    delete other;  // UnregisterLoader hands ownership back
+  }
+}
+
 }  // namespace
 
 StatusOr<TriangleMesh> ParseMeshFile(std::string_view bytes, std::string_view uri,
                                      const Eigen::Vector3d& scale) {
   const std::string hint = ExtensionOf(uri);
+  if (std::find(kMeshFormats.begin(), kMeshFormats.end(), hint) == kMeshFormats.end()) {
+    return InvalidArgument(
+        "UNSUPPORTED_MESH_FORMAT",
+        fmt::format("{}: mesh files must be STL, OBJ, COLLADA (.dae) or glTF (.gltf, .glb)", uri));
+  }
   Assimp::Importer importer;
+  KeepOnlyMeshFormats(importer);
   importer.SetIOHandler(new NoFilesIOSystem());  // the importer owns it
   const aiScene* scene = nullptr;
   try {
@@ -116,7 +172,7 @@ StatusOr<TriangleMesh> ParseMeshFile(std::string_view bytes, std::string_view ur
                                                            importer.GetErrorString()));
   }
   MeshMerger merger(*scene, scale);
-  merger.Add(*scene->mRootNode, aiMatrix4x4());
+  TRAJOPT_RETURN_IF_ERROR(merger.Add(*scene->mRootNode, aiMatrix4x4(), uri));
   return std::move(merger.mesh());
 }
 

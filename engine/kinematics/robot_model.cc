@@ -98,6 +98,7 @@ class RobotModelBuilder {
   StatusOr<std::shared_ptr<const RobotModel>> Build() {
     TRAJOPT_ASSIGN_OR_RETURN(tree_, urdf_structure::Check(source_.urdf_xml, file_));
     TRAJOPT_ASSIGN_OR_RETURN(urdf_, ParseWithUrdfdom(source_.urdf_xml, file_));
+    TRAJOPT_RETURN_IF_ERROR(CheckParsersAgree());
     model_->name_ = tree_.robot_name;
     model_->base_ = options_.base;
     TRAJOPT_RETURN_IF_ERROR(AddTree());
@@ -212,6 +213,31 @@ class RobotModelBuilder {
         added.emplace_back(it->second->child, child);
       }
       stack.insert(stack.end(), added.rbegin(), added.rend());
+    }
+    return absl::OkStatus();
+  }
+
+  // urdf_structure (tinyxml2) and urdfdom (tinyxml) read the same bytes; a
+  // name they read differently (an XML entity, say) would leave a link's
+  // geometry or a joint unmatched, so it is refused.
+  Status CheckParsersAgree() const {
+    for (const std::string& link : tree_.links) {
+      if (urdf_->getLink(link) == nullptr) {
+        return InvalidArgument(
+            "URDF_PARSE_ERROR",
+            fmt::format("{}: link '{}': its name is read differently by urdfdom (XML entities "
+                        "or special characters in names are not supported)",
+                        file_, link));
+      }
+    }
+    for (const urdf_structure::JointEdge& joint : tree_.joints) {
+      if (urdf_->getJoint(joint.name) == nullptr) {
+        return InvalidArgument(
+            "URDF_PARSE_ERROR",
+            fmt::format("{}: joint '{}': its name is read differently by urdfdom (XML entities "
+                        "or special characters in names are not supported)",
+                        file_, joint.name));
+      }
     }
     return absl::OkStatus();
   }

@@ -233,7 +233,9 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     }
   }
   if (request.threads < 1) return BadField("threads", "INVALID_THREADS", "must be >= 1");
-  TRAJOPT_RETURN_IF_ERROR(sco::Validate(request.sco));
+  if (const Status sco = sco::Validate(request.sco); !sco.ok()) {
+    return BadField(FieldOf(sco), ReasonOf(sco), std::string(sco.message()));
+  }
   return r;
 }
 

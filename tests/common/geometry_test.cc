@@ -47,6 +47,24 @@ TEST(ValidateShape, RejectsCollinearHulls) {
   EXPECT_EQ(ReasonOf(s), "DEGENERATE_MESH");
 }
 
+// Found by the MoveIt YAML fuzzer: a scene mesh whose vertices span a volume
+// but whose every triangle has zero area passed validation and was refused
+// only when its collision worlds were built.
+TEST(ValidateShape, RejectsMeshesWhoseEveryTriangleHasZeroArea) {
+  auto triangles = std::make_shared<TriangleMesh>();
+  triangles->vertices = {{1, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  triangles->triangles = {{0, 1, 2}, {0, 1, 3}};
+  auto hull = std::make_shared<ConvexHull>();
+  hull->vertices = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
+  hull->triangles = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
+  Mesh mesh{triangles, hull, "wedge"};
+  Status s = ValidateShape(mesh, "object 'wedge'");
+  EXPECT_EQ(ReasonOf(s), "DEGENERATE_MESH");
+  EXPECT_EQ(s.message(), "object 'wedge': every triangle has zero area");
+  triangles->triangles.push_back({1, 2, 3});
+  EXPECT_TRUE(ValidateShape(mesh, "object 'wedge'").ok());
+}
+
 TEST(ValidateShape, RejectsHullsWhoseFacetsAreMissingOrIndexNoVertex) {
   auto hull = std::make_shared<ConvexHull>();
   hull->vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};

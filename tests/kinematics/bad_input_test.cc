@@ -99,6 +99,19 @@ TEST(BadUrdf, ExpandedFloatingJointNameClashingWithAUrdfJoint) {
               "DUPLICATE_NAME", {"joint 'f_x' is defined twice"});
 }
 
+// Found by the URDF fuzzer: the engine's XML reader and urdfdom's read an
+// unterminated entity differently, and the joint urdfdom did not know by that
+// name was dereferenced as null.
+TEST(BadUrdf, NamesTheTwoXmlReadersReadDifferentlyAreRefused) {
+  ExpectError(SourceFromStrings(Urdf(R"(<link name="a"/><link name="b"/>
+      <joint name="j&x" type="fixed"><parent link="a"/><child link="b"/></joint>)")),
+              "URDF_PARSE_ERROR", {"test.urdf", "joint 'j&x'", "read differently by urdfdom"});
+  ExpectError(SourceFromStrings(Urdf(R"(<link name="a"/>
+      <link name="b&y"><collision><geometry><box size="1 1 1"/></geometry></collision></link>
+      <joint name="j" type="fixed"><parent link="a"/><child link="b&y"/></joint>)")),
+              "URDF_PARSE_ERROR", {"test.urdf", "link 'b&y'", "read differently by urdfdom"});
+}
+
 TEST(BadUrdf, JointNamingAnUnknownLink) {
   ExpectError(SourceFromStrings(Urdf(R"(<link name="a"/>
       <joint name="j" type="fixed"><parent link="a"/><child link="ghost"/></joint>)")),

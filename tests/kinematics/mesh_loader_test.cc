@@ -104,5 +104,28 @@ TEST(ParseMeshFile, OpensNoFileTheMeshNames) {
   }
 }
 
+// assimp 5.2.5's PLY reader loops forever and its OFF reader aborts on
+// hostile bytes (found by fuzzing); only the formats robots ship meshes in are
+// read, and a file is read by the reader of its name, never by its first bytes.
+TEST(ParseMeshFile, ReadsOnlyStlObjColladaAndGltfEachByItsName) {
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  for (const char* uri : {"tet.ply", "tet.off", "tet.3ds", "tet"}) {
+    SCOPED_TRACE(uri);
+    auto refused = ParseMeshFile(ply, uri, Eigen::Vector3d::Ones());
+    ASSERT_FALSE(refused.ok());
+    EXPECT_EQ(ReasonOf(refused.status()), "UNSUPPORTED_MESH_FORMAT");
+    EXPECT_THAT(refused.status().message(), HasSubstr(uri));
+  }
+  // Under a name it does not have, a PLY file is a broken STL.
+  auto as_stl = ParseMeshFile(ply, "tet.stl", Eigen::Vector3d::Ones());
+  ASSERT_FALSE(as_stl.ok());
+  EXPECT_EQ(ReasonOf(as_stl.status()), "MESH_PARSE_ERROR");
+  auto upper = ParseMeshFile(CubeStl(), "package://robot/cube.STL", Eigen::Vector3d::Ones());
+  EXPECT_TRUE(upper.ok()) << upper.status();
+}
+
 }  // namespace
 }  // namespace trajopt::kinematics

@@ -308,6 +308,21 @@ TEST(Planner, WeightsAreBoundedAndNamed) {
   EXPECT_TRUE(result->success) << result->message;
 }
 
+// Found by the wire fuzzer: SCO option errors carried their field but not
+// the "PlanRequest.<field>:" prefix every other request error has.
+TEST(Planner, ScoOptionErrorsNameTheirRequestField) {
+  const auto model = LoadDemoArm();
+  ASSERT_NE(model, nullptr);
+  const Planner planner = PlannerFor(model);
+  PlanRequest r = SweepRequest(*model, 10);
+  r.sco.max_iterations = -1;
+  const Status s = planner.Plan(collision::Scene{}, r).status();
+  EXPECT_EQ(ReasonOf(s), "INVALID_SCO_OPTIONS");
+  EXPECT_EQ(FieldOf(s), "sco.max_iterations");
+  EXPECT_EQ(s.message(),
+            "PlanRequest.sco.max_iterations: ScoOptions.max_iterations = -1; must be >= 0");
+}
+
 // Problem `id` of a MotionBenchMaker scene folder, for the Panda of
 // `panda_dir`: the robot, the scene and the request.
 struct MbmCase {
