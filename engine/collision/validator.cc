@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <exception>
+#include <limits>
 #include <string_view>
 #include <unordered_map>
 
 #include <fcl/fcl.h>
 #include <fmt/format.h>
 
+#include "engine/collision/motion_bound.h"
 #include "engine/kinematics/kinematics_state.h"
 
 namespace trajopt::collision {
@@ -19,22 +21,34 @@ namespace {
 
 using GeometryPtr = std::shared_ptr<fcl::CollisionGeometryd>;
 
-// OBB, not OBBRSS: FCL fits a primitive's bounding volume anew on every
-// mesh-primitive query, and only for OBB does it have closed forms (boxes,
-// spheres, cylinders, capsules, cones); for OBBRSS it runs a PCA fit of the
-// primitive's vertices, which took a third of the validator's time. Collision
-// queries (no distances are asked) use only the OBB part of an OBBRSS anyway.
+// For collision queries OBB, not OBBRSS: FCL fits a primitive's bounding
+// volume anew on every mesh-primitive query, and only for OBB does it have
+// closed forms (boxes, spheres, cylinders, capsules, cones); for OBBRSS it runs
+// a PCA fit of the primitive's vertices, which took a third of the
+// validator's time. FCL measures distances only with RSS-like volumes (its
+// OBB has no distance): the distance BVHs are RSS.
+template <typename BV>
 GeometryPtr MakeBvh(const std::vector<Eigen::Vector3d>& vertices,
                     const std::vector<std::array<int, 3>>& triangles) {
   std::vector<fcl::Vector3d> points(vertices.begin(), vertices.end());
   std::vector<fcl::Triangle> faces;
   faces.reserve(triangles.size());
   for (const auto& t : triangles) faces.emplace_back(t[0], t[1], t[2]);
-  auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBd>>();
+  auto bvh = std::make_shared<fcl::BVHModel<BV>>();
   bvh->beginModel(static_cast<int>(faces.size()), static_cast<int>(points.size()));
   bvh->addSubModel(points, faces);
   bvh->endModel();
   return bvh;
+}
+
+// A convex hull as FCL's solid convex, which GJK measures distances to.
+GeometryPtr MakeConvex(const ConvexHull& hull) {
+  auto vertices = std::make_shared<std::vector<fcl::Vector3d>>(hull.vertices.begin(),
+                                                               hull.vertices.end());
+  auto faces = std::make_shared<std::vector<int>>();
+  faces->reserve(4 * hull.triangles.size());
+  for (const auto& t : hull.triangles) faces->insert(faces->end(), {3, t[0], t[1], t[2]});
+  return std::make_shared<fcl::Convexd>(vertices, static_cast<int>(hull.triangles.size()), faces);
 }
 
 // FCL geometry on the original shape: primitives as FCL primitives, meshes as
@@ -55,13 +69,36 @@ StatusOr<GeometryPtr> MakeFclGeometry(const Shape& shape, std::string_view what)
     return GeometryPtr(std::make_shared<fcl::Capsuled>(cap->radius_m, cap->length_m));
   }
   if (const auto* mesh = std::get_if<Mesh>(&shape)) {
-    return MakeBvh(mesh->triangles->vertices, mesh->triangles->triangles);
+    return MakeBvh<fcl::OBBd>(mesh->triangles->vertices, mesh->triangles->triangles);
   }
   const auto& hull = *std::get<ConvexMesh>(shape).hull;
-  return MakeBvh(hull.vertices, hull.triangles);
+  return MakeBvh<fcl::OBBd>(hull.vertices, hull.triangles);
 }
 
-double DeepestPenetration(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b) {
+// The geometry distances are measured to, for a shape whose collision
+// geometry (MakeFclGeometry) is `collision`: a mesh's triangles in an RSS BVH
+// (hollow, as FCL's collision queries see them), a convex mesh's solid hull,
+// a primitive itself.
+GeometryPtr MakeExactDistanceGeometry(const Shape& shape, const GeometryPtr& collision) {
+  if (const auto* mesh = std::get_if<Mesh>(&shape)) {
+    return MakeBvh<fcl::RSSd>(mesh->triangles->vertices, mesh->triangles->triangles);
+  }
+  if (const auto* convex = std::get_if<ConvexMesh>(&shape)) return MakeConvex(*convex->hull);
+  return collision;
+}
+
+// FCL's distance between two posed objects; a failed (non-finite) answer
+// counts as touching. FCL's own GJK: the validator spent 40% less time with
+// it than with libccd's, whose distance projects onto triangles at length.
+double FclDistance(const fcl::CollisionObjectd* a, const fcl::CollisionObjectd* b) {
+  fcl::DistanceRequestd request;
+  request.gjk_solver_type = fcl::GST_INDEP;
+  fcl::DistanceResultd result;
+  const double d = fcl::distance(a, b, request, result);
+  return std::isfinite(d) ? d : 0.0;
+}
+
+double DeepestPenetration(const fcl::CollisionObjectd* a, const fcl::CollisionObjectd* b) {
   fcl::CollisionRequestd request(/*num_max_contacts=*/64, /*enable_contact=*/true);
   fcl::CollisionResultd result;
   fcl::collide(a, b, request, result);
@@ -72,26 +109,11 @@ double DeepestPenetration(fcl::CollisionObjectd* a, fcl::CollisionObjectd* b) {
   return depth;
 }
 
-struct WorldHit {
-  fcl::CollisionObjectd* robot = nullptr;
-  fcl::CollisionObjectd* obstacle = nullptr;
-};
-
-// Broadphase callback: stops (returns true) at the first touching pair.
-bool FirstWorldHit(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* data) {
-  auto* hit = static_cast<WorldHit*>(data);
-  fcl::CollisionRequestd request;
-  fcl::CollisionResultd result;
-  if (fcl::collide(o1, o2, request, result) == 0) return false;
-  hit->obstacle = o1 == hit->robot ? o2 : o1;
-  return true;
-}
-
-Status CheckMaxStep(const ValidationOptions& options) {
-  if (!(std::isfinite(options.max_step) && options.max_step > 0)) {
-    return InvalidArgument(
-        "INVALID_OPTION",
-        fmt::format("ValidationOptions.max_step = {}; must be positive", options.max_step));
+Status CheckOptions(const ValidationOptions& options) {
+  if (!(std::isfinite(options.contact_distance_m) && options.contact_distance_m > 0)) {
+    return InvalidArgument("INVALID_OPTION",
+                           fmt::format("ValidationOptions.contact_distance_m = {}; must be positive",
+                                       options.contact_distance_m));
   }
   return absl::OkStatus();
 }
@@ -99,7 +121,7 @@ Status CheckMaxStep(const ValidationOptions& options) {
 Status CheckWaypoints(const kinematics::RobotModel& model,
                       const std::vector<Eigen::VectorXd>& waypoints,
                       const ValidationOptions& options) {
-  TRAJOPT_RETURN_IF_ERROR(CheckMaxStep(options));
+  TRAJOPT_RETURN_IF_ERROR(CheckOptions(options));
   if (waypoints.empty()) {
     return InvalidArgument("EMPTY_TRAJECTORY", "trajectory: no waypoints");
   }
@@ -120,12 +142,7 @@ Status CheckWaypoints(const kinematics::RobotModel& model,
 
 Status CheckInTime(const std::vector<PlacedRobot>& robots, int moving, double begin_s, double end_s,
                    const ValidationOptions& options) {
-  TRAJOPT_RETURN_IF_ERROR(CheckMaxStep(options));
-  if (!(options.max_time_step_s > 0)) {
-    return InvalidArgument("INVALID_OPTION",
-                           fmt::format("ValidationOptions.max_time_step_s = {}; must be positive",
-                                       options.max_time_step_s));
-  }
+  TRAJOPT_RETURN_IF_ERROR(CheckOptions(options));
   if (moving < 0 || moving >= static_cast<int>(robots.size())) {
     return InvalidArgument("INVALID_ROBOT_INDEX",
                            fmt::format("moving = {}; robots has {}", moving, robots.size()));
@@ -200,13 +217,17 @@ struct ValidatorRobot::Impl {
     int link = -1;
     // Built here, once: FCL's CollisionObject constructor writes its
     // geometry's local AABB, so validations running at once on different
-    // threads copy this object rather than construct one on the shared
-    // geometry.
-    std::unique_ptr<const fcl::CollisionObjectd> prototype;
+    // threads copy these objects rather than construct them on the shared
+    // geometry. `prototype` is the collision geometry; distances are
+    // measured to `hull` (a mesh's convex hull, a lower bound on the
+    // distance to its triangles; else the shape itself) and, when the hull
+    // touches, to `exact` (a mesh's triangles; null for the others).
+    std::unique_ptr<const fcl::CollisionObjectd> prototype, hull, exact;
     Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
   };
   std::vector<Geometry> geometries;
   std::vector<std::pair<int, int>> self_pairs;  // geometry indices, links not disabled
+  MotionBound motion;                           // per geometry
 };
 
 ValidatorRobot::~ValidatorRobot() = default;
@@ -214,21 +235,30 @@ ValidatorRobot::~ValidatorRobot() = default;
 StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
     std::shared_ptr<const kinematics::RobotModel> model) {
   auto impl = std::make_unique<Impl>();
+  std::vector<PartPlacement> placements;
   try {
     const auto& links = model->links();
     for (int l = 0; l < static_cast<int>(links.size()); ++l) {
       for (size_t i = 0; i < links[l].collision.size(); ++i) {
+        const kinematics::CollisionGeometry& part = links[l].collision[i];
         const std::string what = fmt::format("link '{}' collision #{}", links[l].name, i);
-        TRAJOPT_RETURN_IF_ERROR(ValidatePose(links[l].collision[i].X_LG, what));
-        TRAJOPT_ASSIGN_OR_RETURN(GeometryPtr geometry,
-                                 MakeFclGeometry(links[l].collision[i].shape, what));
-        impl->geometries.push_back({l, std::make_unique<const fcl::CollisionObjectd>(geometry),
-                                    links[l].collision[i].X_LG});
+        TRAJOPT_RETURN_IF_ERROR(ValidatePose(part.X_LG, what));
+        TRAJOPT_ASSIGN_OR_RETURN(GeometryPtr geometry, MakeFclGeometry(part.shape, what));
+        const auto* mesh = std::get_if<Mesh>(&part.shape);
+        GeometryPtr exact = MakeExactDistanceGeometry(part.shape, geometry);
+        GeometryPtr hull = mesh != nullptr ? MakeConvex(*mesh->hull) : exact;
+        impl->geometries.push_back(
+            {l, std::make_unique<const fcl::CollisionObjectd>(geometry),
+             std::make_unique<const fcl::CollisionObjectd>(hull),
+             mesh != nullptr ? std::make_unique<const fcl::CollisionObjectd>(exact) : nullptr,
+             part.X_LG});
+        placements.push_back({l, part.X_LG, &part.shape});
       }
     }
   } catch (const std::exception& e) {
     return absl::InternalError(fmt::format("robot '{}': FCL: {}", model->name(), e.what()));
   }
+  impl->motion = MotionBound(*model, placements);
   const int n = static_cast<int>(impl->geometries.size());
   for (int a = 0; a < n; ++a) {
     for (int b = a + 1; b < n; ++b) {
@@ -244,8 +274,15 @@ StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
 
 struct ValidatorScene::Impl {
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> obstacles;  // user data: the index
-  std::vector<std::string> ids;                                   // per obstacle
+  // Per obstacle, what distances are measured to (MakeExactDistanceGeometry):
+  // null when it is the obstacle itself.
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> distance_objects;
+  std::vector<std::string> ids;  // per obstacle
   fcl::DynamicAABBTreeCollisionManagerd manager;
+
+  const fcl::CollisionObjectd* DistanceObject(size_t i) const {
+    return distance_objects[i] ? distance_objects[i].get() : obstacles[i].get();
+  }
 };
 
 ValidatorScene::~ValidatorScene() = default;
@@ -259,8 +296,11 @@ StatusOr<std::shared_ptr<const ValidatorScene>> ValidatorScene::Build(const Scen
       TRAJOPT_ASSIGN_OR_RETURN(
           GeometryPtr geometry,
           MakeFclGeometry(object.shape, fmt::format("scene object '{}'", object.id)));
+      GeometryPtr exact = MakeExactDistanceGeometry(object.shape, geometry);
       impl->obstacles.push_back(std::make_unique<fcl::CollisionObjectd>(geometry, object.X_WO));
       impl->obstacles.back()->setUserData(reinterpret_cast<void*>(impl->ids.size()));
+      impl->distance_objects.push_back(
+          exact == geometry ? nullptr : std::make_unique<fcl::CollisionObjectd>(exact, object.X_WO));
       impl->ids.push_back(object.id);
       obstacle_ptrs.push_back(impl->obstacles.back().get());
     }
@@ -283,98 +323,308 @@ class PosedRobot {
   explicit PosedRobot(const ValidatorRobot& robot) : robot_(&robot), state_(robot.model()) {
     for (const auto& g : robot.impl().geometries) {
       parts_.push_back(std::make_unique<fcl::CollisionObjectd>(*g.prototype));
+      hulls_.push_back(std::make_unique<fcl::CollisionObjectd>(*g.hull));
+      exacts_.push_back(g.exact ? std::make_unique<fcl::CollisionObjectd>(*g.exact) : nullptr);
     }
   }
 
   // Poses the parts at configuration q with the root at *X_WB. nullptr poses
   // them in the robot's own frame with no product by an identity, which could
-  // flip the sign of a zero and so change ValidateTrajectory's answers. Does
-  // nothing and returns false when the robot is already posed at q.
-  bool Pose(const Eigen::VectorXd& q, const Eigen::Isometry3d* X_WB) {
-    if (posed_ && q == state_.q()) return false;
+  // flip the sign of a zero. Does nothing when the robot is already posed at q.
+  void Pose(const Eigen::VectorXd& q, const Eigen::Isometry3d* X_WB) {
+    if (posed_ && q == state_.q()) return;
     posed_ = true;
     kinematics::ForwardKinematics(robot_->model(), q, &state_);
     const auto& geometries = robot_->impl().geometries;
-    bound_ = fcl::AABBd();
     for (size_t g = 0; g < parts_.size(); ++g) {
       Eigen::Isometry3d X_WG = state_.X_WL(geometries[g].link) * geometries[g].X_LG;
       if (X_WB != nullptr) X_WG = *X_WB * X_WG;
       parts_[g]->setTransform(X_WG);
-      parts_[g]->computeAABB();
-      bound_ += parts_[g]->getAABB();
+      hulls_[g]->setTransform(X_WG);
+      hulls_[g]->computeAABB();
+      if (exacts_[g]) exacts_[g]->setTransform(X_WG);
     }
-    return true;
   }
 
   const ValidatorRobot& robot() const { return *robot_; }
   fcl::CollisionObjectd* part(int g) const { return parts_[g].get(); }
-  int num_parts() const { return static_cast<int>(parts_.size()); }
-  const fcl::AABBd& bound() const { return bound_; }  // of every part
+  fcl::CollisionObjectd* hull(int g) const { return hulls_[g].get(); }
+  // The mesh's triangles, or the hull when the part is no mesh.
+  fcl::CollisionObjectd* exact(int g) const {
+    return exacts_[g] ? exacts_[g].get() : hulls_[g].get();
+  }
+  bool has_exact(int g) const { return exacts_[g] != nullptr; }
   const std::string& link_name(int g) const {
     return robot_->model().links()[robot_->impl().geometries[g].link].name;
   }
 
  private:
   const ValidatorRobot* robot_;
-  std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts_;
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts_, hulls_, exacts_;
   kinematics::KinematicsState state_;
-  fcl::AABBd bound_;
   bool posed_ = false;
 };
 
-// The first contact of `robot` as posed with the scene, then (when
-// check_self) with itself; `prefix` goes before its link names.
-std::optional<TrajectoryContact> SceneOrSelfContact(const PosedRobot& robot,
-                                                    const ValidatorScene& scene, bool check_self,
-                                                    const std::string& prefix, double time) {
-  const fcl::DynamicAABBTreeCollisionManagerd& manager = scene.impl().manager;
-  for (int g = 0; g < robot.num_parts(); ++g) {
-    WorldHit hit{robot.part(g), nullptr};
-    manager.collide(robot.part(g), &hit, FirstWorldHit);
-    if (hit.obstacle != nullptr) {
-      return TrajectoryContact{
-          .time = time,
-          .link = prefix + robot.link_name(g),
-          .other = scene.impl().ids[reinterpret_cast<size_t>(hit.obstacle->getUserData())],
-          .depth_m = DeepestPenetration(robot.part(g), hit.obstacle)};
-    }
-  }
-  if (!check_self) return std::nullopt;
-  for (auto [a, b] : robot.robot().impl().self_pairs) {
-    if (!robot.part(a)->getAABB().overlap(robot.part(b)->getAABB())) continue;
-    fcl::CollisionRequestd request;
-    fcl::CollisionResultd contact;
-    if (fcl::collide(robot.part(a), robot.part(b), request, contact) == 0) continue;
-    return TrajectoryContact{.time = time,
-                             .link = prefix + robot.link_name(a),
-                             .other = prefix + robot.link_name(b),
-                             .self = true,
-                             .depth_m = DeepestPenetration(robot.part(a), robot.part(b))};
-  }
-  return std::nullopt;
+// A lower bound on the distance between part g of `robot` and `other`
+// (posed distance geometry, exact): the hull's distance, or, when the hull
+// is closer than `contact`, the triangles'.
+double PartDistance(const PosedRobot& robot, int g, const fcl::CollisionObjectd* other,
+                    double contact) {
+  const double d = FclDistance(robot.hull(g), other);
+  if (d >= contact || !robot.has_exact(g)) return d;
+  return FclDistance(robot.exact(g), other);
 }
 
-// The first contact between any link of `robot` and any link of `other`.
-std::optional<TrajectoryContact> RobotContact(const PosedRobot& robot, const std::string& name,
-                                              const PosedRobot& other,
-                                              const std::string& other_name, double time) {
-  if (!robot.bound().overlap(other.bound())) return std::nullopt;
-  for (int a = 0; a < robot.num_parts(); ++a) {
-    const fcl::AABBd& box = robot.part(a)->getAABB();
-    if (!box.overlap(other.bound())) continue;
-    for (int b = 0; b < other.num_parts(); ++b) {
-      if (!box.overlap(other.part(b)->getAABB())) continue;
-      fcl::CollisionRequestd request;
-      fcl::CollisionResultd contact;
-      if (fcl::collide(robot.part(a), other.part(b), request, contact) == 0) continue;
-      return TrajectoryContact{.time = time,
-                               .link = name + "/" + robot.link_name(a),
-                               .other = other_name + "/" + other.link_name(b),
-                               .other_robot = other_name,
-                               .depth_m = DeepestPenetration(robot.part(a), other.part(b))};
+// The same between part a of `robot` and part b of `other`.
+double PairDistance(const PosedRobot& robot, int a, const PosedRobot& other, int b,
+                    double contact) {
+  const double d = FclDistance(robot.hull(a), other.hull(b));
+  if (d >= contact || !(robot.has_exact(a) || other.has_exact(b))) return d;
+  return FclDistance(robot.exact(a), other.exact(b));
+}
+
+// A part's distance to the scene through the broadphase: obstacles whose
+// AABB is farther than the closest distance found so far (at first `cap`,
+// beyond which distances do not matter) are passed over.
+struct SceneDistance {
+  const PosedRobot* robot = nullptr;
+  int part = -1;
+  const ValidatorScene::Impl* scene = nullptr;
+  double contact = 0;
+  double closest = 0;  // in: the cap; out: a lower bound, at most the cap
+  const fcl::CollisionObjectd* touching = nullptr;  // out: an obstacle closer than `contact`
+};
+
+bool NearestObstacle(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* data,
+                     double& dist) {
+  auto* query = static_cast<SceneDistance*>(data);
+  const fcl::CollisionObjectd* obstacle = o1 == query->robot->hull(query->part) ? o2 : o1;
+  if (obstacle->getAABB().distance(query->robot->hull(query->part)->getAABB()) < query->closest) {
+    const size_t i = reinterpret_cast<size_t>(obstacle->getUserData());
+    const double d =
+        PartDistance(*query->robot, query->part, query->scene->DistanceObject(i), query->contact);
+    if (d < query->contact) {
+      query->touching = obstacle;
+      query->closest = d;
+      return true;
+    }
+    query->closest = std::min(query->closest, d);
+  }
+  dist = query->closest;
+  return false;
+}
+
+// What the advancement checks: a part of the validated robot against the
+// scene, a pair of its parts, or one of its parts against a part of another
+// robot.
+struct Item {
+  enum class Kind { kScene, kSelf, kRobot } kind;
+  int a = -1;      // part of the validated robot
+  int b = -1;      // kSelf: its other part; kRobot: the other robot's part
+  int robot = -1;  // kRobot: the other robot
+};
+
+// A straight-line joint-space motion of every robot between consecutive
+// knots u[k] (waypoint index, or time in seconds), validated by conservative
+// advancement.
+//
+// Each item holds a certificate: at the last state it was checked, its bodies
+// were d apart, and the bound on how far they can close over the motion since
+// then (MotionBound, summed over the intervals, both robots' for kRobot) is
+// below d - contact/2. It is checked again where that bound reaches it; the
+// next state checked is the earliest such place. A distance below `contact`
+// is a contact.
+class Advancement {
+ public:
+  Advancement(std::vector<double> knots, std::vector<std::vector<Eigen::VectorXd>> q,
+              std::vector<const Eigen::Isometry3d*> X_WB, std::vector<PosedRobot>* posed,
+              const ValidatorScene& scene, const ValidationOptions& options)
+      : knots_(std::move(knots)),
+        q_(std::move(q)),
+        X_WB_(std::move(X_WB)),
+        posed_(*posed),
+        scene_(scene.impl()),
+        contact_(options.contact_distance_m) {
+    const PosedRobot& me = posed_[0];
+    for (int g = 0; g < static_cast<int>(me.robot().impl().geometries.size()); ++g) {
+      items_.push_back({Item::Kind::kScene, g});
+    }
+    if (options.check_self_collision) {
+      for (auto [a, b] : me.robot().impl().self_pairs) items_.push_back({Item::Kind::kSelf, a, b});
+    }
+    for (int r = 1; r < static_cast<int>(posed_.size()); ++r) {
+      const int others = static_cast<int>(posed_[r].robot().impl().geometries.size());
+      for (int a = 0; a < static_cast<int>(me.robot().impl().geometries.size()); ++a) {
+        for (int b = 0; b < others; ++b) items_.push_back({Item::Kind::kRobot, a, b, r});
+      }
+    }
+    // closing_[i][k]: how much item i's bodies can close over interval k;
+    // after_[i][k]: the same summed over intervals k and after.
+    const size_t intervals = knots_.size() - 1;
+    closing_.assign(items_.size(), std::vector<double>(intervals));
+    after_.assign(items_.size(), std::vector<double>(intervals + 1, 0.0));
+    std::vector<kinematics::KinematicsState> at;  // per robot, at the interval's start
+    for (const PosedRobot& r : posed_) at.emplace_back(r.robot().model());
+    for (size_t k = 0; k < intervals; ++k) {
+      for (size_t r = 0; r < posed_.size(); ++r) {
+        kinematics::ForwardKinematics(posed_[r].robot().model(), q_[r][k], &at[r]);
+      }
+      const MotionBound& mine = me.robot().impl().motion;
+      const Eigen::VectorXd& qb = q_[0][k + 1];
+      for (size_t i = 0; i < items_.size(); ++i) {
+        const Item& item = items_[i];
+        switch (item.kind) {
+          case Item::Kind::kScene:
+            closing_[i][k] = mine.Part(item.a, at[0], qb);
+            break;
+          case Item::Kind::kSelf:
+            closing_[i][k] = mine.Pair(item.a, item.b, at[0], qb);
+            break;
+          case Item::Kind::kRobot:
+            closing_[i][k] = mine.Part(item.a, at[0], qb) +
+                             posed_[item.robot].robot().impl().motion.Part(
+                                 item.b, at[item.robot], q_[item.robot][k + 1]);
+            break;
+        }
+      }
+    }
+    for (size_t i = 0; i < items_.size(); ++i) {
+      for (size_t k = intervals; k-- > 0;) after_[i][k] = after_[i][k + 1] + closing_[i][k];
     }
   }
-  return std::nullopt;
+
+  // Runs the advancement; returns the first contact (at time `u`, the
+  // robots' names prefixed by the caller) or nothing, and counts the states.
+  struct Touch {
+    double u = 0;
+    const Item* item = nullptr;
+    const fcl::CollisionObjectd* obstacle = nullptr;  // kScene
+  };
+  std::optional<Touch> Run(int* states_checked) {
+    if (items_.empty()) return std::nullopt;  // nothing with geometry to check
+    std::vector<double> due(items_.size(), knots_.front());
+    double u = knots_.front();
+    while (true) {
+      ++*states_checked;
+      PoseAt(u);
+      for (size_t i = 0; i < items_.size(); ++i) {
+        if (due[i] > u) continue;
+        const double needed = Remaining(i, u) + contact_ / 2;
+        const fcl::CollisionObjectd* obstacle = nullptr;
+        const double d = Distance(items_[i], std::max(needed, contact_), &obstacle);
+        if (!(d >= contact_)) return Touch{u, &items_[i], obstacle};
+        due[i] = d >= needed ? kNever : Expiry(i, u, d - contact_ / 2);
+      }
+      u = *std::min_element(due.begin(), due.end());
+      if (u == kNever) return std::nullopt;
+    }
+  }
+
+ private:
+  static constexpr double kNever = std::numeric_limits<double>::infinity();
+
+  // The interval u lies in (the last one at the end).
+  size_t Interval(double u) const {
+    const auto it = std::upper_bound(knots_.begin(), knots_.end(), u);
+    return std::min<size_t>(std::max<std::ptrdiff_t>(it - knots_.begin(), 1) - 1,
+                            knots_.size() - 2);
+  }
+
+  void PoseAt(double u) {
+    for (size_t r = 0; r < posed_.size(); ++r) {
+      if (knots_.size() == 1) {
+        posed_[r].Pose(q_[r][0], X_WB_[r]);
+        continue;
+      }
+      const size_t k = Interval(u);
+      const double f = (u - knots_[k]) / (knots_[k + 1] - knots_[k]);
+      if (f == 0) {
+        posed_[r].Pose(q_[r][k], X_WB_[r]);
+      } else {
+        posed_[r].Pose(q_[r][k] + f * (q_[r][k + 1] - q_[r][k]), X_WB_[r]);
+      }
+    }
+  }
+
+  // How much item i's bodies can close from u to the end.
+  double Remaining(size_t i, double u) const {
+    if (knots_.size() == 1) return 0;
+    const size_t k = Interval(u);
+    return closing_[i][k] * (knots_[k + 1] - u) / (knots_[k + 1] - knots_[k]) + after_[i][k + 1];
+  }
+
+  // Where, after u, item i's bodies may have closed by `budget` (less than
+  // Remaining(i, u)).
+  double Expiry(size_t i, double u, double budget) const {
+    size_t k = Interval(u);
+    double from = u;
+    while (true) {
+      const double length = knots_[k + 1] - knots_[k];
+      const double rest = closing_[i][k] * (knots_[k + 1] - from) / length;
+      if (budget < rest) {
+        // The earliest place the budget may run out; never u itself.
+        return std::max(from + budget / closing_[i][k] * length, std::nextafter(u, kNever));
+      }
+      // Rounding may leave a budget past the last knot: check there.
+      if (k + 2 == knots_.size()) return std::max(knots_.back(), std::nextafter(u, kNever));
+      budget -= rest;
+      from = knots_[++k];
+    }
+  }
+
+  // A lower bound on item's distance, at most `cap`: below `contact_`, they
+  // touch (and *obstacle is the obstacle for kScene).
+  double Distance(const Item& item, double cap, const fcl::CollisionObjectd** obstacle) const {
+    const PosedRobot& me = posed_[0];
+    if (item.kind == Item::Kind::kScene) {
+      SceneDistance query{&me, item.a, &scene_, contact_, cap};
+      scene_.manager.distance(me.hull(item.a), &query, NearestObstacle);
+      *obstacle = query.touching;
+      return query.closest;
+    }
+    const PosedRobot& other = item.kind == Item::Kind::kSelf ? me : posed_[item.robot];
+    // AABBs are farther apart than the bodies in them.
+    const double boxes = me.hull(item.a)->getAABB().distance(other.hull(item.b)->getAABB());
+    if (boxes >= cap) return cap;
+    return std::min(cap, PairDistance(me, item.a, other, item.b, contact_));
+  }
+
+  const std::vector<double> knots_;
+  const std::vector<std::vector<Eigen::VectorXd>> q_;  // [robot][knot], robot 0 validated
+  const std::vector<const Eigen::Isometry3d*> X_WB_;
+  std::vector<PosedRobot>& posed_;
+  const ValidatorScene::Impl& scene_;
+  const double contact_;
+  std::vector<Item> items_;
+  std::vector<std::vector<double>> closing_, after_;
+};
+
+// The contact of `touch`, with FCL's penetration depth at that state.
+TrajectoryContact ContactOf(const Advancement::Touch& touch, const std::vector<PosedRobot>& posed,
+                            const ValidatorScene& scene, const std::vector<std::string>& names) {
+  const PosedRobot& me = posed[0];
+  const Item& item = *touch.item;
+  const std::string prefix = names.empty() ? "" : names[0] + "/";
+  TrajectoryContact contact{.time = touch.u, .link = prefix + me.link_name(item.a), .other = ""};
+  const fcl::CollisionObjectd* other = nullptr;
+  switch (item.kind) {
+    case Item::Kind::kScene:
+      contact.other = scene.impl().ids[reinterpret_cast<size_t>(touch.obstacle->getUserData())];
+      other = touch.obstacle;
+      break;
+    case Item::Kind::kSelf:
+      contact.other = prefix + me.link_name(item.b);
+      contact.self = true;
+      other = me.part(item.b);
+      break;
+    case Item::Kind::kRobot:
+      contact.other = names[item.robot] + "/" + posed[item.robot].link_name(item.b);
+      contact.other_robot = names[item.robot];
+      other = posed[item.robot].part(item.b);
+      break;
+  }
+  contact.depth_m = DeepestPenetration(me.part(item.a), other);
+  return contact;
 }
 
 // The index of the timeline point whose configuration `motion` has at t, or
@@ -405,32 +655,14 @@ StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
   result.within_limits = !result.first_limit_violation;
 
   try {
-    PosedRobot posed(robot);
-    // Checks configuration q; records the first contact at `time`.
-    auto collides = [&](const Eigen::VectorXd& q, double time) {
-      ++result.states_checked;
-      posed.Pose(q, nullptr);
-      result.first_contact =
-          SceneOrSelfContact(posed, scene, options.check_self_collision, "", time);
-      return result.first_contact.has_value();
-    };
-
-    Eigen::VectorXd q(model.num_dofs());
-    for (size_t t = 0; t + 1 < waypoints.size(); ++t) {
-      const Eigen::VectorXd delta = waypoints[t + 1] - waypoints[t];
-      const int steps =
-          std::max(1, static_cast<int>(std::ceil(delta.cwiseAbs().maxCoeff() / options.max_step)));
-      for (int k = 0; k < steps; ++k) {
-        const double f = static_cast<double>(k) / steps;
-        q = waypoints[t] + f * delta;
-        if (collides(q, static_cast<double>(t) + f)) {
-          result.collision_free = false;
-          return result;
-        }
-      }
-    }
-    if (collides(waypoints.back(), static_cast<double>(waypoints.size() - 1))) {
+    std::vector<PosedRobot> posed;
+    posed.emplace_back(robot);
+    std::vector<double> knots(waypoints.size());
+    for (size_t t = 0; t < knots.size(); ++t) knots[t] = static_cast<double>(t);
+    Advancement advancement(std::move(knots), {waypoints}, {nullptr}, &posed, scene, options);
+    if (auto touch = advancement.Run(&result.states_checked)) {
       result.collision_free = false;
+      result.first_contact = ContactOf(*touch, posed, scene, {});
     }
   } catch (const std::exception& e) {
     return absl::InternalError(fmt::format("trajectory validation: FCL: {}", e.what()));
@@ -488,59 +720,30 @@ StatusOr<ValidationResult> ValidateInTime(const std::vector<PlacedRobot>& robots
   std::sort(breakpoints.begin(), breakpoints.end());
   breakpoints.erase(std::unique(breakpoints.begin(), breakpoints.end()), breakpoints.end());
 
-  const size_t n = robots.size();
+  // The validated robot first.
+  std::vector<int> order = {moving};
+  for (int r = 0; r < static_cast<int>(robots.size()); ++r) {
+    if (r != moving) order.push_back(r);
+  }
   try {
     std::vector<PosedRobot> posed;
-    posed.reserve(n);
-    for (const PlacedRobot& r : robots) posed.emplace_back(*r.robot);
-    const std::string prefix = me.name + "/";
-    std::vector<Eigen::VectorXd> q(n);
-
-    // Checks the robots at configurations q; records the first contact at t.
-    // A robot still where the last state had it is not posed again, and
-    // robots[moving] not checked against the scene and itself again: that
-    // state was clear of them.
-    auto collides = [&](double t) {
-      ++result.states_checked;
-      if (posed[moving].Pose(q[moving], &me.X_WB)) {
-        result.first_contact =
-            SceneOrSelfContact(posed[moving], scene, options.check_self_collision, prefix, t);
-        if (result.first_contact) return true;
-      }
-      for (size_t r = 0; r < n; ++r) {
-        if (static_cast<int>(r) == moving) continue;
-        posed[r].Pose(q[r], &robots[r].X_WB);
-        result.first_contact = RobotContact(posed[moving], me.name, posed[r], robots[r].name, t);
-        if (result.first_contact) return true;
-      }
-      return false;
-    };
-
-    std::vector<Eigen::VectorXd> from(n), delta(n);
-    for (size_t k = 0; k + 1 < breakpoints.size(); ++k) {
-      const double t0 = breakpoints[k], dt = breakpoints[k + 1] - t0;
-      double largest = 0;
-      for (size_t r = 0; r < n; ++r) {
-        from[r] = robots[r].motion->At(t0);
-        delta[r] = robots[r].motion->At(breakpoints[k + 1]) - from[r];
-        if (delta[r].size() > 0) largest = std::max(largest, delta[r].cwiseAbs().maxCoeff());
-      }
-      const int64_t steps =
-          largest == 0
-              ? 1
-              : std::max<int64_t>({1, static_cast<int64_t>(std::ceil(largest / options.max_step)),
-                                   static_cast<int64_t>(std::ceil(dt / options.max_time_step_s))});
-      for (int64_t i = 0; i < steps; ++i) {
-        const double f = static_cast<double>(i) / static_cast<double>(steps);
-        for (size_t r = 0; r < n; ++r) q[r] = from[r] + f * delta[r];
-        if (collides(t0 + f * dt)) {
-          result.collision_free = false;
-          return result;
-        }
-      }
+    std::vector<std::vector<Eigen::VectorXd>> q;
+    std::vector<const Eigen::Isometry3d*> X_WB;
+    std::vector<std::string> names;
+    posed.reserve(order.size());
+    for (int r : order) {
+      posed.emplace_back(*robots[r].robot);
+      auto& path = q.emplace_back();
+      for (double t : breakpoints) path.push_back(robots[r].motion->At(t));
+      X_WB.push_back(&robots[r].X_WB);
+      names.push_back(robots[r].name);
     }
-    for (size_t r = 0; r < n; ++r) q[r] = robots[r].motion->At(end_s);
-    if (collides(end_s)) result.collision_free = false;
+    Advancement advancement(std::move(breakpoints), std::move(q), std::move(X_WB), &posed, scene,
+                            options);
+    if (auto touch = advancement.Run(&result.states_checked)) {
+      result.collision_free = false;
+      result.first_contact = ContactOf(*touch, posed, scene, names);
+    }
   } catch (const std::exception& e) {
     return absl::InternalError(fmt::format("validation in time: FCL: {}", e.what()));
   }

@@ -5,19 +5,31 @@
 // optimizer's Bullet checker. The benchmark and the service report its
 // answer as `collision_free`.
 //
-// Each segment is interpolated linearly in joint space so that no DOF moves
-// more than max_step between checked states; each state is checked for
-// robot-world contact (every link, moving or not) and robot-self contact
-// (pairs the SRDF disables, and adjacent links, skipped). Joint limits are
-// checked at the waypoints (the interpolated states lie between them).
+// Between waypoints the robot moves along the straight joint-space segment,
+// and the whole of it is checked, not samples of it, by conservative
+// advancement: at a checked state the validator takes a lower bound d on the
+// distance between each link and the scene (and between each pair of links
+// checked for self contact: the pairs the SRDF disables, and adjacent links,
+// are skipped), bounds how far the two can close along the path from there
+// (MotionBound, motion_bound.h: for a straight segment, the sum over the
+// chain's joints of |dq_j| times the link's largest distance from joint j's
+// axis), and checks that pair again only where that bound reaches
+// d - contact_distance_m / 2. Bodies closer than contact_distance_m count as
+// touching. So a trajectory it accepts keeps every checked pair at least
+// contact_distance_m / 2 apart everywhere along it, as far as FCL's distances
+// are exact. d is the distance of the link's convex hull (GJK), or of its
+// triangles when the hull touches. Joint limits are checked at the waypoints
+// (the states between lie between them).
 //
 // In a cell (ValidateInTime), several robots move along timed motions; one
-// of them is checked the same way at sampled times, and also against every
-// link of the others where their motions have them at each time.
+// of them is checked the same way over time, and also against every link of
+// the others where their motions have them, each pair advanced by the sum of
+// both robots' motion bounds.
 //
-// Limitation: FCL detects mesh-mesh contact through triangle intersection,
-// so a link mesh entirely inside a mesh obstacle is not found; primitive
-// obstacles (every MotionBenchMaker scene) are solid.
+// Limitation: FCL measures a mesh by its triangles, so a body entirely
+// inside a mesh obstacle (or a link mesh) it never crossed into, at the
+// first state, is not found; primitive obstacles (every MotionBenchMaker
+// scene) and convex meshes are solid.
 
 #include <memory>
 #include <optional>
@@ -35,12 +47,11 @@
 namespace trajopt::collision {
 
 struct ValidationOptions {
-  // Largest change of any DOF (rad or m) between consecutive checked states.
-  double max_step = 0.005;
-  // ValidateInTime only: longest time (s) between consecutive checked states
-  // while any robot moves, as the cells' checker samples (cells_panda
-  // FORMAT.md, section 4); infinity bounds the joint step alone.
-  double max_time_step_s = 0.002;
+  // Bodies closer than this (m) count as touching. The advancement certifies
+  // a pair until the bound on their closing reaches their distance less half
+  // of this, so that half covers FCL's distance error (GJK converges to 1e-6)
+  // and every step is at least that long.
+  double contact_distance_m = 1e-5;
   // A waypoint within this of a joint limit counts as inside it.
   double joint_limit_tolerance = 1e-6;
   bool check_self_collision = true;
@@ -77,7 +88,7 @@ struct ValidationResult {
   bool within_limits = true;
   std::optional<TrajectoryContact> first_contact;
   std::optional<JointLimitViolation> first_limit_violation;
-  int states_checked = 0;  // configurations checked for contact
+  int states_checked = 0;  // configurations at which distances were measured
 };
 
 // The robot's FCL geometry (BVHs of the link meshes), built once per robot
@@ -119,7 +130,7 @@ class ValidatorScene {
 
 // Validates a trajectory of full configurations (each model.num_dofs() long)
 // in `scene`. Bad input (wrong sizes, non-finite values, a non-positive
-// max_step) is an error status; a colliding or out-of-limits trajectory is
+// contact_distance_m) is an error status; a colliding or out-of-limits trajectory is
 // an OK result saying so. Stops at the first contact.
 StatusOr<ValidationResult> ValidateTrajectory(const ValidatorRobot& robot,
                                               const ValidatorScene& scene,
@@ -151,11 +162,9 @@ struct PlacedRobot {
 // every other robot, each placed where its motion has it at the same time.
 // The other robots are not checked against the scene or each other.
 //
-// Samples begin_s, end_s and every point of any robot's timeline between
-// them; each interval between two of those is cut into equal pieces so that
-// no DOF of any robot moves more than max_step and no piece is longer than
-// max_time_step_s; an interval in which no robot moves is checked once.
-// Joint limits of robots[moving] are checked at its timeline points inside
+// Between begin_s, end_s and every point of any robot's timeline between
+// them, every robot moves linearly in joint space; the advancement checks
+// all of [begin_s, end_s] (one state when nobody moves). Joint limits of robots[moving] are checked at its timeline points inside
 // the interval and at begin_s and end_s.
 //
 // Errors (INVALID_ARGUMENT, naming the field): INVALID_OPTION,

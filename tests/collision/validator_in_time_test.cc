@@ -101,11 +101,12 @@ TEST(ValidateInTime, FindsTwoRobotsWhoseMotionsCrossAtTheSameTime) {
   EXPECT_FALSE(contact.self);
   EXPECT_GE(contact.depth_m, 0.0);
 
-  // b, checked against a, meets it at the same sampled time.
+  // b, checked against a, meets it at the same time (the two are mirror
+  // images).
   auto from_b = ValidateInTime(robots, 1, *cell.empty, 0, 2);
   ASSERT_TRUE(from_b.ok()) << from_b.status();
   ASSERT_TRUE(from_b->first_contact.has_value());
-  EXPECT_EQ(from_b->first_contact->time, contact.time);
+  EXPECT_NEAR(from_b->first_contact->time, contact.time, 1e-9);
   EXPECT_TRUE(cell.IsLinkOf("b", from_b->first_contact->link));
   EXPECT_EQ(from_b->first_contact->other_robot, "a");
 }
@@ -123,7 +124,8 @@ TEST(ValidateInTime, PassesTheSamePathsOffsetInTime) {
     EXPECT_TRUE(verdict->collision_free)
         << "robot " << moving << " touches " << verdict->first_contact->other << " at "
         << verdict->first_contact->time << " s";
-    EXPECT_GT(verdict->states_checked, 400);
+    // Fewer than half the 2,001 states of the former 2 ms time step.
+    EXPECT_LT(verdict->states_checked, 1000);
   }
 }
 
@@ -156,56 +158,54 @@ TEST(ValidateInTime, FindsARobotPassingWhereAnotherRestsAfterItsMotion) {
   EXPECT_EQ(from_b->first_contact->other_robot, "a");
 }
 
-// With samples only at breakpoints and ends, the one state where b reaches a
-// is b's turning point: not a breakpoint of a, nor an end of the interval.
-TEST(ValidateInTime, ChecksEveryBreakpointOfEveryRobot) {
+// The one state where b reaches a is b's turning point: not a breakpoint of
+// a, nor an end of the interval. At either end they are apart.
+TEST(ValidateInTime, FindsTheContactAtAnotherRobotsTurningPoint) {
   DemoCell cell;
   const Eigen::VectorXd up = cell.Lean(0), lean = cell.Lean(1.2);
   const JointTimeline rests = JointTimeline::Resting(lean);
   const JointTimeline swings = Timeline({0, 1.3, 2.6}, {up, lean, up});
   const std::vector<PlacedRobot> robots = {{"a", cell.robot.get(), At(0, 0), &rests},
                                            {"b", cell.robot.get(), cell.facing_a, &swings}};
-  const ValidationOptions coarse{.max_step = 10, .max_time_step_s = kInf};
 
   for (double end : {0.0, 2.6}) {
-    auto at_end = ValidateInTime(robots, 0, *cell.empty, end, end, coarse);
+    auto at_end = ValidateInTime(robots, 0, *cell.empty, end, end);
     ASSERT_TRUE(at_end.ok()) << at_end.status();
     EXPECT_TRUE(at_end->collision_free) << end << " s";
     EXPECT_EQ(at_end->states_checked, 1);
   }
-  auto verdict = ValidateInTime(robots, 0, *cell.empty, 0, 2.6, coarse);
+  auto verdict = ValidateInTime(robots, 0, *cell.empty, 0, 2.6);
   ASSERT_TRUE(verdict.ok()) << verdict.status();
   EXPECT_FALSE(verdict->collision_free);
   ASSERT_TRUE(verdict->first_contact.has_value());
-  EXPECT_EQ(verdict->first_contact->time, 1.3);
-  EXPECT_EQ(verdict->states_checked, 2);
+  EXPECT_GT(verdict->first_contact->time, 0.0);
+  EXPECT_LE(verdict->first_contact->time, 1.3);
+  EXPECT_EQ(verdict->first_contact->other_robot, "b");
 }
 
-// An interval between breakpoints is cut by the largest joint step of any
-// robot (here b's, far away) and by the time step; one where nobody moves is
-// checked once. The interval's end is checked too.
-TEST(ValidateInTime, SamplesByTheJointStepOfAnyRobotAndByTheTimeStep) {
+// A robot far away (b, 5 m off) is certified for its whole motion in few
+// states, and an interval in which nobody moves in one.
+TEST(ValidateInTime, ChecksFarOrRestingRobotsInFewStates) {
   DemoCell cell;
   const Eigen::VectorXd up = cell.Lean(0);
   Eigen::VectorXd turned = up;
-  turned(*cell.model->FindDof("joint_1")) = 0.999;  // 199.8 steps of 0.005 rad
+  turned(*cell.model->FindDof("joint_1")) = 0.999;
   const JointTimeline rests = JointTimeline::Resting(up);
   const JointTimeline turns = Timeline({0, 0.999, 3}, {up, turned, turned});
   const std::vector<PlacedRobot> robots = {{"a", cell.robot.get(), At(0, 0), &rests},
                                            {"b", cell.robot.get(), At(5, 0), &turns}};
 
-  auto count = [&](double begin, double end, const ValidationOptions& options) {
-    auto verdict = ValidateInTime(robots, 0, *cell.empty, begin, end, options);
+  auto count = [&](double begin, double end) {
+    auto verdict = ValidateInTime(robots, 0, *cell.empty, begin, end);
     EXPECT_TRUE(verdict.ok()) << verdict.status();
     EXPECT_TRUE(verdict->collision_free);
     return verdict->states_checked;
   };
-  EXPECT_EQ(count(0, 0.999, {.max_time_step_s = kInf}), 200 + 1);
-  EXPECT_EQ(count(0, 0.999, {}), 500 + 1);  // 0.999 s in pieces of at most 2 ms
-  EXPECT_EQ(count(0, 3, {.max_time_step_s = kInf}), 200 + 1 + 1);  // b holds from 0.999 s
-  EXPECT_EQ(count(1, 3, {}), 1 + 1);
-  EXPECT_EQ(count(-5, 0, {}), 1 + 1);
-  EXPECT_EQ(count(0.5, 0.5, {}), 1);
+  EXPECT_EQ(count(0, 0.999), 1);
+  EXPECT_EQ(count(0, 3), 1);
+  EXPECT_EQ(count(1, 3), 1);
+  EXPECT_EQ(count(-5, 0), 1);
+  EXPECT_EQ(count(0.5, 0.5), 1);
 }
 
 TEST(ValidateInTime, PlacesTheRobotAtItsBasePoseInTheScene) {
@@ -268,7 +268,7 @@ TEST(ValidateInTime, TakesRobotsWithoutJoints) {
   auto post_alone = ValidateInTime({robots[1]}, 0, *cell.empty, 0, 1);
   ASSERT_TRUE(post_alone.ok()) << post_alone.status();
   EXPECT_TRUE(post_alone->collision_free);
-  EXPECT_EQ(post_alone->states_checked, 2);
+  EXPECT_EQ(post_alone->states_checked, 1);
 }
 
 TEST(ValidateInTime, ChecksJointLimitsAtTimelinePointsAndTheIntervalEnds) {
@@ -323,12 +323,11 @@ std::vector<Eigen::VectorXd> SwingThroughWall(const RobotModel& model) {
   return {a, b};
 }
 
-// Waypoint t at t seconds, alone, sampled by joint step only: the states
-// ValidateTrajectory checks, so the same answer with time in seconds.
+// Waypoint t at t seconds, alone: the states ValidateTrajectory checks, so
+// the same answer with time in seconds.
 void ExpectSameAsValidateTrajectory(const ValidatorRobot& robot, const ValidatorScene& scene,
                                     const std::vector<Eigen::VectorXd>& waypoints,
-                                    ValidationOptions options) {
-  options.max_time_step_s = kInf;
+                                    const ValidationOptions& options) {
   std::vector<double> times(waypoints.size());
   for (size_t t = 0; t < times.size(); ++t) times[t] = static_cast<double>(t);
   const JointTimeline motion = Timeline(times, waypoints);
@@ -365,7 +364,7 @@ TEST(ValidateInTime, AgreesWithValidateTrajectoryForOneRobotOnTheDemoArm) {
   ASSERT_TRUE(wall.ok()) << wall.status();
   const auto swing = SwingThroughWall(*cell.model);
   ExpectSameAsValidateTrajectory(*cell.robot, **wall, swing, {});
-  ExpectSameAsValidateTrajectory(*cell.robot, **wall, swing, {.max_step = 10.0});
+  ExpectSameAsValidateTrajectory(*cell.robot, **wall, swing, {.check_self_collision = false});
   ExpectSameAsValidateTrajectory(*cell.robot, **wall, {swing[0], swing[0], swing[0]}, {});
 }
 
@@ -403,9 +402,9 @@ MbmTrajectory LoadMbmTrajectory(const std::string& shared, const RobotModel& mod
   return out;
 }
 
-// Answers of ValidateTrajectory before ValidateInTime shared its per-state
-// check: a contact with the scene, self contacts, a free trajectory and one
-// outside the limits.
+// Answers of the fixed-step ValidateTrajectory (every 0.005 rad): a contact
+// with the scene, self contacts, a free trajectory and one outside the
+// limits. The advancement gives the same verdicts and contacts, earlier.
 TEST(ValidateTrajectory, KeepsItsAnswersOnMotionBenchMakerProblems) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   auto model = testing::LoadPanda(*testing::SharedDir());
@@ -463,20 +462,25 @@ TEST(ValidateTrajectory, KeepsItsAnswersOnMotionBenchMakerProblems) {
       {{"table_pick", 6, 1.0}, true, false, 1121, 0, "", "", false, 0},
   };
   for (const Golden& g : goldens) {
-    SCOPED_TRACE(fmt::format("{} {} amplitude {}", g.c.scene, g.c.problem, g.c.amplitude));
+    SCOPED_TRACE(fmt::format("{} {} amplitude {} ({} fixed-step states)", g.c.scene, g.c.problem,
+                             g.c.amplitude, g.states_checked));
     const MbmTrajectory t = LoadMbmTrajectory(*testing::SharedDir(), **model, g.c);
     auto verdict = ValidateTrajectory(**robot, *t.scene, t.waypoints);
     ASSERT_TRUE(verdict.ok()) << verdict.status();
     EXPECT_EQ(verdict->collision_free, g.collision_free);
     EXPECT_EQ(verdict->within_limits, g.within_limits);
-    EXPECT_EQ(verdict->states_checked, g.states_checked);
     ASSERT_EQ(verdict->first_contact.has_value(), !g.collision_free);
     if (verdict->first_contact) {
-      EXPECT_NEAR(verdict->first_contact->time, g.time, 1e-12);
+      // The fixed-step check found the first sampled state in contact, g.depth_m
+      // deep; the contact begins before it, after the sample before (here less
+      // than 0.01 of a segment), where the advancement stops, barely touching.
+      EXPECT_LE(verdict->first_contact->time, g.time + 1e-12);
+      EXPECT_GT(verdict->first_contact->time, g.time - 0.01);
       EXPECT_EQ(verdict->first_contact->link, g.link);
       EXPECT_EQ(verdict->first_contact->other, g.other);
       EXPECT_EQ(verdict->first_contact->self, g.self);
-      EXPECT_NEAR(verdict->first_contact->depth_m, g.depth_m, 1e-9);
+      EXPECT_GE(verdict->first_contact->depth_m, 0.0);
+      EXPECT_LT(verdict->first_contact->depth_m, g.depth_m);
       EXPECT_EQ(verdict->first_contact->other_robot, "");
     }
     if (!g.within_limits) {
@@ -566,10 +570,9 @@ TEST(ValidateInTime, RejectsMalformedInputWithReasons) {
   expect_error(good, 0, 1, 0.5, {}, "INVALID_TIME_INTERVAL", "end_s");
   expect_error(good, 0, std::nan(""), 1, {}, "NON_FINITE_VALUE", "begin_s");
   expect_error(good, 0, 0, kInf, {}, "NON_FINITE_VALUE", "end_s");
-  expect_error(good, 0, 0, 1, {.max_step = 0}, "INVALID_OPTION", "max_step");
-  expect_error(good, 0, 0, 1, {.max_time_step_s = 0}, "INVALID_OPTION", "max_time_step_s");
-  expect_error(good, 0, 0, 1, {.max_time_step_s = std::nan("")}, "INVALID_OPTION",
-               "max_time_step_s");
+  expect_error(good, 0, 0, 1, {.contact_distance_m = 0}, "INVALID_OPTION", "contact_distance_m");
+  expect_error(good, 0, 0, 1, {.contact_distance_m = std::nan("")}, "INVALID_OPTION",
+               "contact_distance_m");
 
   auto with = [&](int r, auto change) {
     std::vector<PlacedRobot> robots = good;
