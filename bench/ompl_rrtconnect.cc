@@ -1,11 +1,13 @@
 #include "bench/ompl_rrtconnect.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
 
 #include <fmt/format.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/spaces/SO2StateSpace.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
@@ -67,19 +69,55 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
                                        q.size(), model.num_dofs()));
   }
 
-  auto space = std::make_shared<ob::RealVectorStateSpace>(K);
-  ob::RealVectorBounds bounds(K);
+  // The bounded joints as one box (its L2 metric, as for an arm), then a
+  // circle (SO(2), angles in [-pi, pi)) per continuous joint.
+  std::vector<bool> continuous(K);
+  std::vector<int> bounded;  // group indices of the box's coordinates
   for (int k = 0; k < K; ++k) {
     const int dof = group->dofs[k];
+    continuous[k] = model.joints()[model.dof_joint(dof)].type == kinematics::JointType::kContinuous;
+    if (continuous[k]) continue;
     if (!std::isfinite(model.lower_limits()[dof]) || !std::isfinite(model.upper_limits()[dof])) {
       return InvalidArgument(
           "UNBOUNDED_JOINT",
           fmt::format("joint '{}' has no limits to sample within", model.dof_name(dof)));
     }
-    bounds.setLow(k, model.lower_limits()[dof]);
-    bounds.setHigh(k, model.upper_limits()[dof]);
+    bounded.push_back(k);
   }
-  space->setBounds(bounds);
+  auto space = std::make_shared<ob::CompoundStateSpace>();
+  std::vector<std::pair<int, int>> where(K);  // group index -> (subspace, coordinate)
+  if (!bounded.empty()) {
+    auto box = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(bounded.size()));
+    ob::RealVectorBounds bounds(static_cast<unsigned>(bounded.size()));
+    for (size_t i = 0; i < bounded.size(); ++i) {
+      const int dof = group->dofs[bounded[i]];
+      bounds.setLow(static_cast<unsigned>(i), model.lower_limits()[dof]);
+      bounds.setHigh(static_cast<unsigned>(i), model.upper_limits()[dof]);
+      where[bounded[i]] = {0, static_cast<int>(i)};
+    }
+    box->setBounds(bounds);
+    space->addSubspace(box, 1.0);
+  }
+  for (int k = 0; k < K; ++k) {
+    if (!continuous[k]) continue;
+    where[k] = {static_cast<int>(space->getSubspaceCount()), 0};
+    space->addSubspace(std::make_shared<ob::SO2StateSpace>(), 1.0);
+  }
+  auto value = [&](const ob::State* s, int k) {
+    const auto* c = s->as<ob::CompoundStateSpace::StateType>();
+    const auto [sub, i] = where[k];
+    return continuous[k] ? c->as<ob::SO2StateSpace::StateType>(sub)->value
+                         : c->as<ob::RealVectorStateSpace::StateType>(sub)->values[i];
+  };
+  auto set_value = [&](ob::State* s, int k, double v) {
+    auto* c = s->as<ob::CompoundStateSpace::StateType>();
+    const auto [sub, i] = where[k];
+    if (continuous[k]) {
+      c->as<ob::SO2StateSpace::StateType>(sub)->value = std::remainder(v, 2 * M_PI);
+    } else {
+      c->as<ob::RealVectorStateSpace::StateType>(sub)->values[i] = v;
+    }
+  };
 
   TRAJOPT_ASSIGN_OR_RETURN(collision::CollisionWorld world,
                            collision::CollisionWorld::FromScene(scene));
@@ -96,8 +134,7 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   og::SimpleSetup setup(space);
   setup.setStateValidityChecker([&](const ob::State* s) {
     ++states_checked;
-    const auto* values = s->as<ob::RealVectorStateSpace::StateType>()->values;
-    for (int k = 0; k < K; ++k) q[group->dofs[k]] = values[k];
+    for (int k = 0; k < K; ++k) q[group->dofs[k]] = value(s, k);
     kinematics::ForwardKinematics(model, q, &state);
     return !checker.InCollision(state, query);
   });
@@ -105,8 +142,8 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   si->setStateValidityCheckingResolution(options.motion_resolution_rad / space->getMaximumExtent());
   ob::ScopedState<> start(space), goal(space);
   for (int k = 0; k < K; ++k) {
-    start[k] = request.start[k];
-    goal[k] = joint_goal->positions[k];
+    set_value(start.get(), k, request.start[k]);
+    set_value(goal.get(), k, joint_goal->positions[k]);
   }
   setup.setStartAndGoalStates(start, goal);
   setup.setPlanner(std::make_shared<og::RRTConnect>(si));
@@ -127,8 +164,19 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
     out.simplify_time = Clock::now() - simplify_start;
     plan.trajectory.resize(static_cast<int>(path.getStateCount()), K);
     for (int t = 0; t < plan.trajectory.rows(); ++t) {
-      const auto* values = path.getState(t)->as<ob::RealVectorStateSpace::StateType>()->values;
-      for (int k = 0; k < K; ++k) plan.trajectory(t, k) = values[k];
+      for (int k = 0; k < K; ++k) plan.trajectory(t, k) = value(path.getState(t), k);
+    }
+    // Angles unwrapped from the start: each step the shorter turn, as the
+    // circle's interpolation moves, so that straight lines between the
+    // waypoints are the motions that were checked.
+    for (int k = 0; k < K; ++k) {
+      if (!continuous[k]) continue;
+      plan.trajectory(0, k) = request.start[k];
+      for (int t = 1; t < plan.trajectory.rows(); ++t) {
+        const double turn =
+            std::remainder(plan.trajectory(t, k) - plan.trajectory(t - 1, k), 2 * M_PI);
+        plan.trajectory(t, k) = plan.trajectory(t - 1, k) + turn;
+      }
     }
   } else {
     plan.trajectory = request.start.transpose();
@@ -150,8 +198,12 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
     plan.first_contact = planning::Contact{v.first_contact->time, v.first_contact->link,
                                            v.first_contact->other, v.first_contact->depth_m};
   }
-  plan.goal_error =
-      (plan.trajectory.bottomRows(1).transpose() - joint_goal->positions).lpNorm<Eigen::Infinity>();
+  plan.goal_error = 0;
+  for (int k = 0; k < K; ++k) {
+    const double error = plan.trajectory(plan.trajectory.rows() - 1, k) - joint_goal->positions[k];
+    plan.goal_error = std::max(plan.goal_error,
+                               std::abs(continuous[k] ? std::remainder(error, 2 * M_PI) : error));
+  }
   const bool start_exact = plan.trajectory.row(0).transpose() == request.start;
   plan.success =
       exact && plan.collision_free && plan.within_limits && start_exact && plan.goal_error <= 1e-3;

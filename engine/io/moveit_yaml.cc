@@ -132,11 +132,14 @@ StatusOr<YAML::Node> ParseDocument(std::string_view yaml, std::string_view sourc
   }
 }
 
-// geometry_msgs/Pose: position [x, y, z], orientation [x, y, z, w].
-StatusOr<Eigen::Isometry3d> ParsePose(const Field& field) {
-  TRAJOPT_RETURN_IF_ERROR(field.CheckKeys({"position", "orientation"}));
-  TRAJOPT_ASSIGN_OR_RETURN(Field position_field, field.Required("position"));
-  TRAJOPT_ASSIGN_OR_RETURN(Field orientation_field, field.Required("orientation"));
+// A translation [x, y, z] and a unit quaternion [x, y, z, w]: a
+// geometry_msgs/Pose (position, orientation) or Transform (translation,
+// rotation).
+StatusOr<Eigen::Isometry3d> ParsePose(const Field& field, const char* position = "position",
+                                      const char* orientation = "orientation") {
+  TRAJOPT_RETURN_IF_ERROR(field.CheckKeys({position, orientation}));
+  TRAJOPT_ASSIGN_OR_RETURN(Field position_field, field.Required(position));
+  TRAJOPT_ASSIGN_OR_RETURN(Field orientation_field, field.Required(orientation));
   TRAJOPT_ASSIGN_OR_RETURN(std::vector<double> p, position_field.Numbers(3));
   TRAJOPT_ASSIGN_OR_RETURN(std::vector<double> q, orientation_field.Numbers(4));
   Eigen::Quaterniond rotation(q[3], q[0], q[1], q[2]);
@@ -407,6 +410,26 @@ StatusOr<MotionPlanRequest> ParseMotionPlanRequestYaml(std::string_view yaml,
       }
       request.start.emplace_back(names[i], positions[i]);
     }
+    if (Field multi = start_state.Child("multi_dof_joint_state"); !multi.EmptyOrAbsent()) {
+      TRAJOPT_RETURN_IF_ERROR(
+          multi.CheckKeys({"joint_names", "transforms", "twist", "wrench", "header"}));
+      TRAJOPT_ASSIGN_OR_RETURN(Field names_field, multi.Required("joint_names"));
+      TRAJOPT_ASSIGN_OR_RETURN(std::vector<std::string> joints, names_field.Strings());
+      TRAJOPT_ASSIGN_OR_RETURN(Field transforms, multi.Required("transforms"));
+      TRAJOPT_ASSIGN_OR_RETURN(size_t transform_count, transforms.SequenceSize());
+      if (transform_count != joints.size()) {
+        return transforms.Error(
+            fmt::format("{} transforms for {} joint names", transform_count, joints.size()));
+      }
+      for (size_t i = 0; i < joints.size(); ++i) {
+        if (!seen.insert(joints[i]).second) {
+          return names_field.Error(fmt::format("joint '{}' listed twice", joints[i]));
+        }
+        TRAJOPT_ASSIGN_OR_RETURN(Eigen::Isometry3d X,
+                                 ParsePose(transforms.Element(i), "translation", "rotation"));
+        request.start_multi_dof.emplace_back(joints[i], X);
+      }
+    }
 
     TRAJOPT_ASSIGN_OR_RETURN(Field goals, root.Required("goal_constraints"));
     TRAJOPT_ASSIGN_OR_RETURN(size_t goal_count, goals.SequenceSize());
@@ -458,6 +481,55 @@ StatusOr<MotionPlanRequest> LoadMotionPlanRequestYaml(const std::string& path) {
   return LoadFile<MotionPlanRequest>(path, &ParseMotionPlanRequestYaml);
 }
 
+namespace {
+
+// The base variables of virtual joint `joint` at pose X (kinematics::BaseJoint
+// names them); none, for a virtual joint the robot has no base for, at the
+// identity.
+StatusOr<std::vector<std::pair<std::string, double>>> BaseValues(
+    const kinematics::RobotModel& model, const std::string& joint, const Eigen::Isometry3d& X,
+    std::string_view source) {
+  const auto& virtual_joints = model.srdf_virtual_joints();
+  if (std::none_of(virtual_joints.begin(), virtual_joints.end(),
+                   [&](const auto& vj) { return vj.name == joint; })) {
+    return InvalidArgument(
+        kInvalidField,
+        fmt::format("{}: start_state.multi_dof_joint_state: '{}' is not a virtual joint of "
+                    "robot '{}'",
+                    source, joint, model.name()));
+  }
+  const Eigen::Matrix3d& R = X.linear();
+  const Eigen::Vector3d& p = X.translation();
+  auto error = [&](std::string_view why) {
+    return InvalidArgument(
+        kInvalidField,
+        fmt::format("{}: start_state.multi_dof_joint_state: '{}' at ({}, {}, {}): {}", source,
+                    joint, p.x(), p.y(), p.z(), why));
+  };
+  if (model.FindDof(joint + "/theta")) {  // planar
+    if (std::abs(p.z()) > 1e-9 || std::abs(R(2, 2) - 1) > 1e-9) {
+      return error("a planar base moves in the xy plane and turns about z only");
+    }
+    return std::vector<std::pair<std::string, double>>{
+        {joint + "/x", p.x()}, {joint + "/y", p.y()}, {joint + "/theta", std::atan2(R(1, 0), R(0, 0))}};
+  }
+  if (model.FindDof(joint + "/yaw")) {  // floating: R = Rz(yaw) Ry(pitch) Rx(roll)
+    return std::vector<std::pair<std::string, double>>{
+        {joint + "/trans_x", p.x()},
+        {joint + "/trans_y", p.y()},
+        {joint + "/trans_z", p.z()},
+        {joint + "/yaw", std::atan2(R(1, 0), R(0, 0))},
+        {joint + "/pitch", std::asin(std::clamp(-R(2, 0), -1.0, 1.0))},
+        {joint + "/roll", std::atan2(R(2, 1), R(2, 2))}};
+  }
+  if (p.norm() > 1e-9 || (R - Eigen::Matrix3d::Identity()).norm() > 1e-9) {
+    return error("the robot has no base joint and stands at the world origin");
+  }
+  return std::vector<std::pair<std::string, double>>{};
+}
+
+}  // namespace
+
 StatusOr<planning::PlanRequest> ToPlanRequest(const MotionPlanRequest& request,
                                               const kinematics::RobotModel& model,
                                               std::string_view source) {
@@ -467,8 +539,13 @@ StatusOr<planning::PlanRequest> ToPlanRequest(const MotionPlanRequest& request,
                            fmt::format("{}: group_name: robot '{}' has no group '{}'", source,
                                        model.name(), request.group_name));
   }
+  std::vector<std::pair<std::string, double>> start = request.start;
+  for (const auto& [joint, X] : request.start_multi_dof) {
+    TRAJOPT_ASSIGN_OR_RETURN(auto values, BaseValues(model, joint, X, source));
+    start.insert(start.end(), values.begin(), values.end());
+  }
   Eigen::VectorXd q = model.default_configuration();
-  for (const auto& [name, position] : request.start) {
+  for (const auto& [name, position] : start) {
     if (std::optional<int> dof = model.FindDof(name)) q[*dof] = position;
   }
 
@@ -479,7 +556,7 @@ StatusOr<planning::PlanRequest> ToPlanRequest(const MotionPlanRequest& request,
   Eigen::VectorXd goal(k);
   for (int i = 0; i < k; ++i) {
     const std::string& name = model.dof_name(group->dofs[i]);
-    const bool in_start = std::any_of(request.start.begin(), request.start.end(),
+    const bool in_start = std::any_of(start.begin(), start.end(),
                                       [&name](const auto& entry) { return entry.first == name; });
     if (!in_start) {
       return InvalidArgument(

@@ -42,6 +42,10 @@ struct MotionPlanRequest {
   std::string group_name;
   // start_state.joint_state name[] / position[], in file order.
   std::vector<std::pair<std::string, double>> start;
+  // start_state.multi_dof_joint_state joint_names[] / transforms[]
+  // ({translation: [x, y, z], rotation: [x, y, z, w]}): the pose of each
+  // virtual joint's child in its parent frame.
+  std::vector<std::pair<std::string, Eigen::Isometry3d>> start_multi_dof = {};
   // goal_constraints[0].joint_constraints[] joint_name -> position.
   std::map<std::string, double> goal;
   // max_velocity_scaling_factor, max_acceleration_scaling_factor; 0 or
@@ -70,7 +74,11 @@ StatusOr<MotionPlanRequest> ParseMotionPlanRequestYaml(std::string_view yaml,
 StatusOr<MotionPlanRequest> LoadMotionPlanRequestYaml(const std::string& path);
 
 // Maps `request` onto `model`: start and goal in the group's DOF order (every
-// group joint must appear in both); start values of model DOFs outside the
+// group joint must appear in both; a base's variables may come from the
+// start's multi_dof_joint_state, see kinematics::BaseJoint for their names);
+// a multi-DOF joint that is not an SRDF virtual joint of the model, a pose a
+// planar base cannot take, or a pose other than the identity for a virtual
+// joint without a base (the robot stands at the world origin) is rejected; start values of model DOFs outside the
 // group become `fixed_positions` (others at the model default); joints the
 // model does not move (the Panda's fixed fingers) are ignored. A goal for a
 // DOF outside the group is rejected unless it equals the held value. The

@@ -100,7 +100,10 @@ class RobotModelBuilder {
     TRAJOPT_ASSIGN_OR_RETURN(urdf_, ParseWithUrdfdom(source_.urdf_xml, file_));
     TRAJOPT_RETURN_IF_ERROR(CheckParsersAgree());
     model_->name_ = tree_.robot_name;
-    model_->base_ = options_.base;
+    if (!source_.srdf_xml.empty()) {
+      TRAJOPT_ASSIGN_OR_RETURN(srdf_, srdf::Parse(source_.srdf_xml, srdf_file_));
+    }
+    TRAJOPT_RETURN_IF_ERROR(ChooseBase());
     TRAJOPT_RETURN_IF_ERROR(AddTree());
     TRAJOPT_RETURN_IF_ERROR(AssignDofs());
     TRAJOPT_RETURN_IF_ERROR(AddCollisionGeometry());
@@ -114,26 +117,27 @@ class RobotModelBuilder {
   // Virtual joints of a planar or floating joint, in chain order.
   struct AxisJoint {
     const char* suffix;
+    const char* moveit_name;  // MoveIt's variable name for an SRDF virtual joint
     JointType type;
     Eigen::Vector3d axis;
   };
 
   static std::vector<AxisJoint> Expansion(bool floating, const Eigen::Vector3d& plane_normal) {
     if (floating) {
-      return {{"x", JointType::kPrismatic, Eigen::Vector3d::UnitX()},
-              {"y", JointType::kPrismatic, Eigen::Vector3d::UnitY()},
-              {"z", JointType::kPrismatic, Eigen::Vector3d::UnitZ()},
-              {"yaw", JointType::kContinuous, Eigen::Vector3d::UnitZ()},
-              {"pitch", JointType::kContinuous, Eigen::Vector3d::UnitY()},
-              {"roll", JointType::kContinuous, Eigen::Vector3d::UnitX()}};
+      return {{"x", "trans_x", JointType::kPrismatic, Eigen::Vector3d::UnitX()},
+              {"y", "trans_y", JointType::kPrismatic, Eigen::Vector3d::UnitY()},
+              {"z", "trans_z", JointType::kPrismatic, Eigen::Vector3d::UnitZ()},
+              {"yaw", "yaw", JointType::kContinuous, Eigen::Vector3d::UnitZ()},
+              {"pitch", "pitch", JointType::kContinuous, Eigen::Vector3d::UnitY()},
+              {"roll", "roll", JointType::kContinuous, Eigen::Vector3d::UnitX()}};
     }
     // The plane's in-plane directions: world x, y for the usual normal z.
     const Eigen::Vector3d n = plane_normal.normalized();
     const Eigen::Vector3d u =
         n.isApprox(Eigen::Vector3d::UnitZ()) ? Eigen::Vector3d::UnitX() : n.unitOrthogonal();
-    return {{"x", JointType::kPrismatic, u},
-            {"y", JointType::kPrismatic, n.cross(u)},
-            {"yaw", JointType::kContinuous, n}};
+    return {{"x", "x", JointType::kPrismatic, u},
+            {"y", "y", JointType::kPrismatic, n.cross(u)},
+            {"yaw", "theta", JointType::kContinuous, n}};
   }
 
   StatusOr<int> AddLink(const std::string& name, int parent_joint) {
@@ -163,41 +167,89 @@ class RobotModelBuilder {
     return AddLink(child, index);
   }
 
-  // A planar or floating joint as a chain of 1-DOF joints named
-  // "<prefix>_x", ...; the last one's child is `child`.
-  StatusOr<int> AddExpanded(const std::string& prefix, bool floating,
-                            const Eigen::Vector3d& plane_normal, int parent,
+  // A planar or floating joint as a chain of 1-DOF joints, recorded under
+  // `key`, named "<prefix>_x", ... or, with `moveit_names`, "<prefix>/x",
+  // ...; the last one's child is `child`.
+  StatusOr<int> AddExpanded(const std::string& key, const std::string& prefix, bool moveit_names,
+                            bool floating, const Eigen::Vector3d& plane_normal, int parent,
                             const Eigen::Isometry3d& X_PJ, const std::string& child,
                             bool is_virtual) {
     const auto axes = Expansion(floating, plane_normal);
-    std::vector<int> dofs_of_prefix;
     int link = parent;
     for (size_t i = 0; i < axes.size(); ++i) {
       Joint j;
-      j.name = prefix + "_" + axes[i].suffix;
+      j.name = moveit_names ? prefix + "/" + axes[i].moveit_name : prefix + "_" + axes[i].suffix;
       j.type = axes[i].type;
       j.parent_link = link;
       j.X_PJ = i == 0 ? X_PJ : Eigen::Isometry3d::Identity();
       j.axis = axes[i].axis;
       j.is_virtual = is_virtual;
       const bool last = i + 1 == axes.size();
-      expanded_members_[prefix].push_back(static_cast<int>(model_->joints_.size()));
-      TRAJOPT_ASSIGN_OR_RETURN(link, AddJointAndChild(j, last ? child : child + "_" + j.name));
+      std::string between = child + "_" + j.name;
+      std::replace(between.begin(), between.end(), '/', '_');
+      expanded_members_[key].push_back(static_cast<int>(model_->joints_.size()));
+      TRAJOPT_ASSIGN_OR_RETURN(link, AddJointAndChild(j, last ? child : between));
     }
     return link;
+  }
+
+  // The base: options_.base, where kFromSrdf reads the SRDF's virtual
+  // joints. MoveIt names the base DOFs after a virtual joint of the base's
+  // type on the root; one on another link would leave the root where it is.
+  Status ChooseBase() {
+    const SrdfVirtualJoint* moving = nullptr;  // the first planar or floating one
+    for (const SrdfVirtualJoint& vj : srdf_.virtual_joints) {
+      const bool known = std::find(tree_.links.begin(), tree_.links.end(), vj.child_link) !=
+                         tree_.links.end();
+      if (vj.type == "fixed" || !known) continue;  // an unknown link is AddSrdf's UNKNOWN_LINK
+      if (vj.child_link != tree_.root) {
+        return SrdfError("INVALID_VIRTUAL_JOINT", vj.line,
+                         fmt::format("virtual_joint '{}' ({}): child link '{}' is not the URDF "
+                                     "root '{}'",
+                                     vj.name, vj.type, vj.child_link, tree_.root));
+      }
+      if (moving == nullptr) {
+        moving = &vj;
+      } else if (vj.name == moving->name && vj.type == moving->type) {
+        model_->warnings_.push_back(fmt::format(
+            "{}: line {}: virtual_joint '{}' is defined again (first at line {}); the first is "
+            "used",
+            srdf_file_, vj.line, vj.name, moving->line));
+      } else {
+        return SrdfError("INVALID_VIRTUAL_JOINT", vj.line,
+                         fmt::format("virtual_joint '{}' ({}): the root already has virtual_joint "
+                                     "'{}' ({}, line {})",
+                                     vj.name, vj.type, moving->name, moving->type, moving->line));
+      }
+    }
+    BaseJoint base = options_.base;
+    if (base == BaseJoint::kFromSrdf) {
+      base = moving != nullptr && moving->type == "planar" ? BaseJoint::kPlanar : BaseJoint::kNone;
+      if (moving != nullptr && moving->type == "floating") {
+        model_->warnings_.push_back(fmt::format(
+            "{}: line {}: virtual_joint '{}' is floating: the robot stands at the world origin "
+            "(register it with a floating base to plan that)",
+            srdf_file_, moving->line, moving->name));
+      }
+    }
+    model_->base_ = base;
+    const char* type = base == BaseJoint::kPlanar ? "planar" : "floating";
+    if (moving != nullptr && moving->type == type) base_name_ = moving->name;
+    return absl::OkStatus();
   }
 
   Status AddTree() {
     const std::string& root = tree_.root;
     int root_index = -1;
-    if (options_.base == BaseJoint::kNone) {
+    if (model_->base_ == BaseJoint::kNone) {
       TRAJOPT_ASSIGN_OR_RETURN(root_index, AddLink(root, -1));
     } else {
       TRAJOPT_ASSIGN_OR_RETURN(const int world, AddLink(root + "_base", -1));
       TRAJOPT_ASSIGN_OR_RETURN(
           root_index,
-          AddExpanded("base", options_.base == BaseJoint::kFloating, Eigen::Vector3d::UnitZ(),
-                      world, Eigen::Isometry3d::Identity(), root, /*is_virtual=*/true));
+          AddExpanded(kBaseKey, base_name_.empty() ? "base" : base_name_, !base_name_.empty(),
+                      model_->base_ == BaseJoint::kFloating, Eigen::Vector3d::UnitZ(), world,
+                      Eigen::Isometry3d::Identity(), root, /*is_virtual=*/true));
     }
     std::multimap<std::string, const urdf_structure::JointEdge*> children;
     for (const auto& j : tree_.joints) children.emplace(j.parent, &j);
@@ -253,8 +305,9 @@ class RobotModelBuilder {
         return InvalidArgument(
             "INVALID_AXIS", fmt::format("{}: {}: the plane normal (axis) is zero", file_, element));
       }
-      return AddExpanded(edge.name, u->type == urdf::Joint::FLOATING, axis, parent, X_PJ,
-                         edge.child, /*is_virtual=*/false);
+      return AddExpanded(edge.name, edge.name, /*moveit_names=*/false,
+                         u->type == urdf::Joint::FLOATING, axis, parent, X_PJ, edge.child,
+                         /*is_virtual=*/false);
     }
     Joint j;
     j.name = edge.name;
@@ -354,7 +407,7 @@ class RobotModelBuilder {
       named_dofs_[j.name] = j.dof >= 0 ? std::vector<int>{j.dof} : std::vector<int>{};
     }
     for (const auto& [prefix, members] : expanded_members_) {
-      if (prefix == "base") continue;
+      if (prefix == kBaseKey) continue;
       std::vector<int>& dofs = named_dofs_[prefix];
       for (int joint : members) dofs.push_back(m.joints_[joint].dof);
     }
@@ -505,10 +558,30 @@ class RobotModelBuilder {
     }
   }
 
+  // Links a joint connects are adjacent, and, as MoveIt's setup assistant
+  // counts them, a link without geometry joins its neighbours: a sensor
+  // mount hung from a frame link touches the link the frame hangs from (the
+  // PR2's head_mount_link and head_tilt_link through head_plate_frame).
   void DisableAdjacentPairs() {
     const size_t n = model_->links_.size();
     model_->self_collision_disabled_.assign(n, std::vector<bool>(n, false));
-    for (const Joint& j : model_->joints_) DisablePair(j.parent_link, j.child_link);
+    std::vector<std::set<int>> neighbours(n);
+    for (const Joint& j : model_->joints_) {
+      neighbours[j.parent_link].insert(j.child_link);
+      neighbours[j.child_link].insert(j.parent_link);
+    }
+    for (size_t l = 0; l < n; ++l) {
+      if (!model_->links_[l].collision.empty()) continue;
+      const std::vector<int> joined(neighbours[l].begin(), neighbours[l].end());
+      for (int a : joined) {
+        for (int b : joined) {
+          if (a != b) neighbours[a].insert(b);
+        }
+      }
+    }
+    for (size_t a = 0; a < n; ++a) {
+      for (int b : neighbours[a]) DisablePair(static_cast<int>(a), b);
+    }
   }
 
   void DisablePair(int a, int b) {
@@ -522,7 +595,6 @@ class RobotModelBuilder {
 
   Status AddSrdf() {
     if (source_.srdf_xml.empty()) return absl::OkStatus();
-    TRAJOPT_ASSIGN_OR_RETURN(srdf_, srdf::Parse(source_.srdf_xml, srdf_file_));
     RobotModel& m = *model_;
     for (const auto& vj : srdf_.virtual_joints) {
       if (!m.FindLink(vj.child_link)) {
@@ -532,7 +604,7 @@ class RobotModelBuilder {
       }
       if (!named_dofs_.contains(vj.name)) {
         std::vector<int>& dofs = named_dofs_[vj.name];
-        for (int joint : expanded_members_["base"]) dofs.push_back(m.joints_[joint].dof);
+        for (int joint : expanded_members_[kBaseKey]) dofs.push_back(m.joints_[joint].dof);
       }
     }
     m.srdf_virtual_joints_ = srdf_.virtual_joints;
@@ -706,7 +778,11 @@ class RobotModelBuilder {
   std::map<std::string, int> link_index_, joint_index_;
   std::map<std::string, Limits> limits_;
   std::vector<PendingMimic> mimics_;
-  std::map<std::string, std::vector<int>> expanded_members_;  // prefix -> its joints
+  // The joints of each expanded URDF joint by its name, and of the base
+  // under kBaseKey (no URDF joint has an empty name).
+  static constexpr const char* kBaseKey = "";
+  std::map<std::string, std::vector<int>> expanded_members_;
+  std::string base_name_;  // the SRDF virtual joint the base DOFs are named after
   std::map<std::string, std::vector<int>> named_dofs_;        // joint name -> its DOFs
   std::map<std::pair<std::string, std::array<double, 3>>, Mesh> mesh_cache_;
   std::map<std::string, const srdf::Group*> srdf_groups_;

@@ -80,27 +80,33 @@ enum class BaseJoint {
   kNone,      // the URDF root is fixed to the world
   kPlanar,    // x, y, yaw in front of the root (mobile base)
   kFloating,  // x, y, z, yaw, pitch, roll in front of the root (humanoid)
+  kFromSrdf,  // as the SRDF says: planar for a planar virtual joint, else none
 };
 
-// Virtual base DOFs, in this order, in front of the URDF root (stable names):
-//   kPlanar:   base_x, base_y (prismatic along world x, y), base_yaw (about z)
-//   kFloating: base_x, base_y, base_z, base_yaw, base_pitch, base_roll
+// Virtual base DOFs, in this order, in front of the URDF root:
+//   kPlanar:   x, y (prismatic along world x, y), yaw (about z)
+//   kFloating: x, y, z, yaw, pitch, roll
 //              (X_W,root = T(x, y, z) Rz(yaw) Ry(pitch) Rx(roll))
+// named as MoveIt names the variables of the SRDF's virtual joint V of that
+// type on the root ("V/x", "V/y", "V/theta"; "V/trans_x", "V/trans_y",
+// "V/trans_z", "V/yaw", "V/pitch", "V/roll"), or, without one, "base_x",
+// "base_y", ("base_z"), "base_yaw", ("base_pitch", "base_roll").
 // The new root link is "<root>_base" (fixed to the world) and the links
-// between the virtual joints are "<root>_base_x", "<root>_base_y", ...
+// between the virtual joints are "<root>_<joint>" ('/' read as '_').
 // A URDF floating or planar joint J (parent P, child C) expands the same way:
 // joints J_x, J_y, (J_z), J_yaw, (J_pitch, J_roll), links "<C>_J_x", ...
 //
-// The SRDF's virtual_joint is recorded (srdf_virtual_joints()) but does not
-// add DOFs: LoadOptions::base decides. A group naming the SRDF virtual joint
-// gets all base DOFs (none when base is kNone).
+// kFromSrdf gives a planar base for a planar virtual joint, and none for a
+// floating one: that is how MoveIt configurations place a fixed arm (the
+// Panda's), and a floating base is asked for with kFloating. A group naming
+// the SRDF virtual joint gets all base DOFs (none without a base).
 // The most links a URDF may have (the PR2 has 95, Atlas 29). Collision pairs grow as
 // the square of the links: a 20,000-link chain took 9.4 s and 5 GB to
 // register, and at 1,000 links it takes 0.1 s and 51 MB.
 inline constexpr int kMaxLinks = 1000;
 
 struct LoadOptions {
-  BaseJoint base = BaseJoint::kNone;
+  BaseJoint base = BaseJoint::kFromSrdf;
   // Upper bound on the vertices of each link's convex hull; 0 keeps all hull
   // vertices. Fewer vertices make GJK cheaper at a small loss of accuracy.
   // Decimation keeps a farthest-point subset of the hull vertices (the first
@@ -114,6 +120,7 @@ struct LoadOptions {
 
 // An SRDF <virtual_joint>, as written (type: "fixed", "planar", "floating").
 struct SrdfVirtualJoint {
+  int line = 0;
   std::string name;
   std::string type;
   std::string parent_frame;

@@ -119,6 +119,7 @@ StatusOr<Document> Parse(std::string_view xml, std::string_view file) {
       out.group_states.push_back(std::move(state));
     } else if (tag == "virtual_joint") {
       SrdfVirtualJoint vj;
+      vj.line = e->GetLineNum();
       TRAJOPT_ASSIGN_OR_RETURN(vj.name, Attribute(file, *e, "name"));
       TRAJOPT_ASSIGN_OR_RETURN(vj.type, Attribute(file, *e, "type"));
       TRAJOPT_ASSIGN_OR_RETURN(vj.parent_frame, Attribute(file, *e, "parent_frame"));

@@ -105,6 +105,14 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     TRAJOPT_RETURN_IF_ERROR(CheckVector(joint->positions, K, "goal.positions"));
     TRAJOPT_RETURN_IF_ERROR(CheckWithinLimits(joint->positions, r, model, "goal.positions"));
     r.goal = joint->positions;
+    // As MoveIt compares continuous joints, modulo 2 pi: the goal is the turn
+    // of the given angle nearest the start.
+    for (int k = 0; k < K; ++k) {
+      const int joint_index = model.dof_joint(r.group->dofs[k]);
+      if (model.joints()[joint_index].type == kinematics::JointType::kContinuous) {
+        (*r.goal)(k) = request.start(k) + std::remainder((*r.goal)(k) - request.start(k), 2 * M_PI);
+      }
+    }
   } else {
     const auto& pose = std::get<PoseGoal>(request.goal);
     TRAJOPT_ASSIGN_OR_RETURN(r.pose_link, FindLink(model, pose.link, "goal.link"));

@@ -60,7 +60,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return it->second;
   };
   kinematics::LoadOptions options;
-  options.base = static_cast<kinematics::BaseJoint>(flags % 3);
+  options.base = static_cast<kinematics::BaseJoint>(flags % 4);
   options.max_hull_vertices = (flags / 3) % 4 * 8;  // 0 (all), 8, 16, 24
   options.parse_mesh = ParseObjOrStl;
 

@@ -156,7 +156,11 @@ start_state:
   joint_state:
     name: [r_j0, r_j1, r_j2, r_j3, r_j4, r_j5, r_j6, torso, r_finger]
     position: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.2, 0.065]
-  multi_dof_joint_state: {joint_names: [virtual_joint], transforms: [], twist: [], wrench: []}
+  multi_dof_joint_state:
+    joint_names: [virtual_joint]
+    transforms: [{translation: [0, 0, 0], rotation: [0, 0, 0, 1]}]
+    twist: []
+    wrench: []
 goal_constraints:
   - joint_constraints:
       - {joint_name: r_j6, position: -0.6}
@@ -273,6 +277,74 @@ TEST(MotionPlanRequestYaml, RejectsAGoalThatLeavesAGroupJointOut) {
   request.group_name = "arm";
   EXPECT_THAT(std::string(ToPlanRequest(request, *model, "r.yaml").status().message()),
               HasSubstr("r.yaml: group_name: robot 'io_test_robot' has no group 'arm'"));
+}
+
+// A mobile base's start is the multi_dof_joint_state of its planar virtual
+// joint, its goal joint constraints on MoveIt's variable names.
+TEST(MotionPlanRequestYaml, ReadsAPlanarBaseFromTheMultiDofJointState) {
+  kinematics::RobotSource source;
+  source.name = "cart.urdf";
+  source.urdf_xml = R"(<robot name="cart"><link name="body"/><link name="arm"/>
+      <joint name="j" type="revolute"><parent link="body"/><child link="arm"/><axis xyz="0 0 1"/>
+        <limit lower="-2" upper="2" effort="1" velocity="1"/></joint></robot>)";
+  source.srdf_xml = R"(<robot name="cart">
+      <virtual_joint name="world_joint" type="planar" parent_frame="odom" child_link="body"/>
+      <group name="all"><joint name="world_joint"/><joint name="j"/></group></robot>)";
+  auto model = kinematics::RobotModel::Load(source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  auto request_with = [](const std::string& transform) {
+    return ParseMotionPlanRequestYaml(fmt::format(R"(
+group_name: all
+start_state:
+  joint_state: {{name: [j], position: [0.5]}}
+  multi_dof_joint_state: {{joint_names: [world_joint], transforms: [{}]}}
+goal_constraints:
+  - joint_constraints:
+      - {{joint_name: world_joint/x, position: 3}}
+      - {{joint_name: world_joint/y, position: -1}}
+      - {{joint_name: world_joint/theta, position: 1.5}}
+      - {{joint_name: j, position: -0.5}}
+)", transform), "r.yaml");
+  };
+  // A yaw of 0.6 rad about z.
+  auto request = request_with(
+      "{translation: [1, 2, 0], rotation: [0, 0, 0.29552020666133955, 0.955336489125606]}");
+  ASSERT_TRUE(request.ok()) << request.status();
+  auto plan = ToPlanRequest(*request, **model, "r.yaml");
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_EQ(plan->start.size(), 4);
+  EXPECT_NEAR(plan->start(0), 1, 1e-12);
+  EXPECT_NEAR(plan->start(1), 2, 1e-12);
+  EXPECT_NEAR(plan->start(2), 0.6, 1e-12);
+  EXPECT_EQ(plan->start(3), 0.5);
+  EXPECT_EQ(std::get<planning::JointGoal>(plan->goal).positions,
+            (Eigen::VectorXd(4) << 3, -1, 1.5, -0.5).finished());
+
+  // A planar base cannot lift or tilt; another multi-DOF joint is unknown.
+  auto lifted = request_with("{translation: [1, 2, 0.5], rotation: [0, 0, 0, 1]}");
+  ASSERT_TRUE(lifted.ok()) << lifted.status();
+  EXPECT_THAT(std::string(ToPlanRequest(*lifted, **model, "r.yaml").status().message()),
+              HasSubstr("'world_joint' at (1, 2, 0.5): a planar base moves in the xy plane"));
+  auto other = ParseMotionPlanRequestYaml(R"(
+group_name: all
+start_state:
+  joint_state: {name: [j], position: [0.5]}
+  multi_dof_joint_state: {joint_names: [caster], transforms: [{translation: [0, 0, 0], rotation: [0, 0, 0, 1]}]}
+goal_constraints:
+  - joint_constraints: [{joint_name: j, position: -0.5}]
+)", "r.yaml");
+  ASSERT_TRUE(other.ok()) << other.status();
+  EXPECT_THAT(std::string(ToPlanRequest(*other, **model, "r.yaml").status().message()),
+              HasSubstr("'caster' is not a virtual joint of robot 'cart'"));
+  auto unpaired = ParseMotionPlanRequestYaml(R"(
+group_name: all
+start_state:
+  joint_state: {name: [j], position: [0.5]}
+  multi_dof_joint_state: {joint_names: [world_joint], transforms: []}
+goal_constraints:
+  - joint_constraints: [{joint_name: j, position: -0.5}]
+)", "r.yaml");
+  EXPECT_THAT(std::string(unpaired.status().message()), HasSubstr("0 transforms for 1 joint names"));
 }
 
 TEST(MotionPlanRequestYaml, RejectsPoseGoalsAndPathConstraintsByName) {

@@ -50,7 +50,10 @@ std::shared_ptr<const kinematics::RobotModel> TestRobot() {
       "<joint name=\"a_y\" type=\"prismatic\"><parent link=\"box_x\"/><child link=\"box\"/>"
       "<axis xyz=\"0 1 0\"/><limit lower=\"-5\" upper=\"5\" velocity=\"1\" effort=\"1\"/></joint>";
   urdf += "</robot>";
-  srdf = "<robot name=\"io_test_robot\">" + srdf +
+  srdf = "<robot name=\"io_test_robot\">"
+         "<virtual_joint name=\"virtual_joint\" type=\"fixed\" parent_frame=\"world\" "
+         "child_link=\"base\"/>" +
+         srdf +
          "<group name=\"active\"><joint name=\"a_x\"/><joint name=\"a_y\"/></group>"
          "<group name=\"torso\"><joint name=\"torso\"/></group></robot>";
   kinematics::RobotSource source;

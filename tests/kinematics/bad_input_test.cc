@@ -509,9 +509,54 @@ TEST(Srdf, VirtualJointInAGroupStandsForTheBaseDofs) {
             (Eigen::VectorXd(4) << 1, 2, 0.5, 0).finished());
   auto fixed = RobotModel::Load(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
       <virtual_joint name="world_joint" type="planar" parent_frame="odom" child_link="a"/>
-      <group name="all"><joint name="world_joint"/><joint name="j"/></group>)")));
+      <group name="all"><joint name="world_joint"/><joint name="j"/></group>)")),
+                                {.base = BaseJoint::kNone});
   ASSERT_TRUE(fixed.ok()) << fixed.status();
   EXPECT_EQ((*fixed)->FindGroup("all")->dofs, (std::vector<int>{0}));
+}
+
+// As MoveIt reads an SRDF: a planar virtual joint on the root is the base,
+// its variables named after it; a floating one is where a fixed arm stands.
+TEST(Srdf, APlanarVirtualJointMakesTheBaseWithMoveItsNames) {
+  auto planar = RobotModel::Load(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
+      <virtual_joint name="world_joint" type="planar" parent_frame="odom" child_link="a"/>
+      <virtual_joint name="world_joint" type="planar" parent_frame="world" child_link="a"/>
+      <group name="all"><joint name="world_joint"/><joint name="j"/></group>)")));
+  ASSERT_TRUE(planar.ok()) << planar.status();
+  const RobotModel& m = **planar;
+  EXPECT_EQ(m.base_joint(), BaseJoint::kPlanar);
+  ASSERT_EQ(m.num_dofs(), 4);
+  EXPECT_EQ(m.dof_name(0), "world_joint/x");
+  EXPECT_EQ(m.dof_name(1), "world_joint/y");
+  EXPECT_EQ(m.dof_name(2), "world_joint/theta");
+  EXPECT_TRUE(m.FindLink("a_world_joint_x"));
+  EXPECT_EQ(m.FindGroup("all")->dofs, (std::vector<int>{0, 1, 2, 3}));
+  ASSERT_EQ(m.warnings().size(), 1u);
+  EXPECT_THAT(m.warnings()[0], HasSubstr("virtual_joint 'world_joint' is defined again"));
+
+  auto floating = RobotModel::Load(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
+      <virtual_joint name="v" type="floating" parent_frame="world" child_link="a"/>)")));
+  ASSERT_TRUE(floating.ok()) << floating.status();
+  EXPECT_EQ((*floating)->base_joint(), BaseJoint::kNone);
+  EXPECT_EQ((*floating)->num_dofs(), 1);
+  ASSERT_EQ((*floating)->warnings().size(), 1u);
+  EXPECT_THAT((*floating)->warnings()[0], HasSubstr("'v' is floating"));
+  auto asked = RobotModel::Load(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
+      <virtual_joint name="v" type="floating" parent_frame="world" child_link="a"/>)")),
+                                {.base = BaseJoint::kFloating});
+  ASSERT_TRUE(asked.ok()) << asked.status();
+  EXPECT_EQ((*asked)->dof_name(0), "v/trans_x");
+  EXPECT_EQ((*asked)->dof_name(5), "v/roll");
+}
+
+TEST(Srdf, AMovingVirtualJointMustBeTheRootsOnlyOne) {
+  ExpectError(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
+      <virtual_joint name="w" type="planar" parent_frame="world" child_link="b"/>)")),
+              "INVALID_VIRTUAL_JOINT", {"line", "'w' (planar): child link 'b' is not the URDF root 'a'"});
+  ExpectError(SourceFromStrings(Urdf(kTwoLinks), Srdf(R"(
+      <virtual_joint name="w" type="planar" parent_frame="world" child_link="a"/>
+      <virtual_joint name="v" type="floating" parent_frame="world" child_link="a"/>)")),
+              "INVALID_VIRTUAL_JOINT", {"'v' (floating): the root already has virtual_joint 'w'"});
 }
 
 }  // namespace

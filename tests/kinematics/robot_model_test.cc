@@ -5,6 +5,7 @@
 #include <fstream>
 #include <tuple>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -124,13 +125,34 @@ TEST(PandaModel, SrdfGroupsAndGroupStatesResolveToDofs) {
   EXPECT_EQ(model->group_states().size(), 5u);
 }
 
+// As MoveIt's setup assistant counts adjacency: a link without geometry
+// joins its neighbours, so a mount hung from a frame link is adjacent to
+// what the frame hangs from (the PR2's head_mount_link and head_tilt_link).
+TEST(RobotModel, LinksJoinedThroughALinkWithoutGeometryAreAdjacent) {
+  const char* box = R"(<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>)";
+  auto model = RobotModel::Load(testing::SourceFromStrings(testing::Urdf(fmt::format(R"(
+      <link name="tilt">{0}</link><link name="frame"/><link name="mount">{0}</link>
+      <link name="far">{0}</link>
+      <joint name="f" type="fixed"><parent link="tilt"/><child link="frame"/></joint>
+      <joint name="m" type="fixed"><parent link="frame"/><child link="mount"/></joint>
+      <joint name="j" type="fixed"><parent link="mount"/><child link="far"/></joint>)", box))));
+  ASSERT_TRUE(model.ok()) << model.status();
+  const RobotModel& m = **model;
+  const int tilt = *m.FindLink("tilt"), mount = *m.FindLink("mount"), far = *m.FindLink("far");
+  EXPECT_TRUE(m.SelfCollisionDisabled(tilt, mount));
+  EXPECT_TRUE(m.SelfCollisionDisabled(mount, far));
+  EXPECT_FALSE(m.SelfCollisionDisabled(tilt, far));
+}
+
 TEST(Pr2Model, LoadsWithPlanarBaseMimicJointsAndStlDaeMeshes) {
   TRAJOPT_REQUIRE_SHARED(urdf, "robots/pr2/pr2_description/urdf/robot.xml");
   TRAJOPT_REQUIRE_SHARED(srdf, "robots/pr2/pr2_description/srdf/robot.xml");
-  auto model = LoadFiles(urdf, srdf, {.base = BaseJoint::kPlanar});
+  // The SRDF's planar world_joint makes the base, as in MoveIt.
+  auto model = LoadFiles(urdf, srdf);
   ASSERT_NE(model, nullptr);
   EXPECT_EQ(model->links()[0].name, "base_footprint_base");
-  EXPECT_EQ(model->dof_name(0), "base_x");
+  EXPECT_EQ(model->dof_name(0), "world_joint/x");
+  EXPECT_EQ(model->dof_name(2), "world_joint/theta");
   // whole_body = arms + base (the SRDF's planar world_joint) + torso: the
   // paper's 18-DOF case.
   const Group* whole = model->FindGroup("whole_body");

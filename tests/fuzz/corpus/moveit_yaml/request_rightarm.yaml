@@ -8,7 +8,7 @@ start_state:
   joint_state:
     name: [r_j0, r_j1, r_j2, r_j3, r_j4, r_j5, r_j6, torso, r_finger]
     position: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.2, 0.065]
-  multi_dof_joint_state: {joint_names: [virtual_joint], transforms: [], twist: [], wrench: []}
+  multi_dof_joint_state: {joint_names: [virtual_joint], transforms: [{translation: [0, 0, 0], rotation: [0, 0, 0, 1]}], twist: [], wrench: []}
 goal_constraints:
   - joint_constraints:
       - {joint_name: r_j6, position: -0.6}
