@@ -25,6 +25,8 @@ target_link_libraries(trajopt-bench PRIVATE trajopt_ompl_rrtconnect trajopt_io C
                       nlohmann_json::nlohmann_json trajopt_executable)
 add_executable(trajopt-make-cells make_cells.cc)
 target_link_libraries(trajopt-make-cells PRIVATE trajopt_io CLI11::CLI11 trajopt_executable)
+add_executable(trajopt-make-pr2-problems make_pr2_problems.cc)
+target_link_libraries(trajopt-make-pr2-problems PRIVATE trajopt_io CLI11::CLI11 trajopt_executable)
 trajopt_benchmark(kinematics_bench SOURCES kinematics_bench.cc DEPS trajopt_kinematics)
 trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib trajopt_client trajopt_io)
 # It plans the demo robot, which building trajopt-server copies beside the binaries.

@@ -54,6 +54,7 @@
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include "bench/problem_files.h"
 #include "engine/collision/collision_world.h"
 #include "engine/collision/narrowphase.h"
 #include "engine/collision/robot_checker.h"
@@ -96,28 +97,6 @@ constexpr int kMaxGoalCandidates = 3'000;
 constexpr int kMaxStartSamples = 200;
 // A layout whose starts or goals cannot be found is drawn again.
 constexpr int kMaxAttempts = 20;
-
-// Uniform numbers from mt19937_64's raw output: the standard fixes the
-// engine bit for bit but leaves the distributions to each library, and the
-// cells must not change with the compiler.
-class Rng {
- public:
-  Rng(uint64_t seed, int layout, int cell) {
-    std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
-                      static_cast<uint32_t>(layout), static_cast<uint32_t>(cell)};
-    engine_.seed(seq);
-  }
-  double Uniform(double lo, double hi) {
-    return lo + (hi - lo) * static_cast<double>(engine_() >> 11) * 0x1.0p-53;
-  }
-  // In [lo, hi]; the modulo bias is below 1e-18 for these ranges.
-  int Int(int lo, int hi) {
-    return lo + static_cast<int>(engine_() % static_cast<uint64_t>(hi - lo + 1));
-  }
-
- private:
-  std::mt19937_64 engine_;
-};
 
 // Every number is written with 4 decimals (quaternions with 6) and checked
 // as written: rounding after the checks could move a goal into a limit or
@@ -650,14 +629,6 @@ StatusOr<std::optional<MadeCell>> TryMakeCell(const Panda& panda,
   return made;
 }
 
-// The shortest text that reads back as x, with a decimal point as in the
-// dev set ("0.0", not "0").
-std::string Number(double x) {
-  std::string text = fmt::format("{}", x);
-  if (text.find_first_of(".e") == std::string::npos) text += ".0";
-  return text;
-}
-
 std::string JointMap(const kinematics::RobotModel& model, const std::vector<int>& dofs,
                      const Eigen::VectorXd& q) {
   std::string out = "{";
@@ -719,14 +690,6 @@ std::string CellYaml(const Panda& panda, const MadeCell& made, const std::string
                        JointMap(model, panda.arm->dofs, task.goal), Number(task.start_time_s));
   }
   return out;
-}
-
-Status WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  out.close();
-  if (!out) return absl::InternalError(fmt::format("cannot write {}", path.string()));
-  return absl::OkStatus();
 }
 
 // Reads the cell back as trajopt-bench does and checks it as read (FORMAT.md
