@@ -4,12 +4,18 @@
 #   docker build -t trajopt-service .
 #   docker run --rm -p 127.0.0.1:50051:50051 -p 127.0.0.1:9464:9464 trajopt-service
 #
+# deploy/image-test.sh builds it with podman and runs it for real (health,
+# a plan through the published port, the user, the size); with podman, build
+# with --format docker, or the OCI format drops the HEALTHCHECK.
+#
 # The default CMD serves plaintext gRPC without tokens: a try-out on this
 # host, hence the ports published on 127.0.0.1 only. The deployments
 # (deploy/compose, deploy/k8s) add TLS and per-tenant tokens from secrets.
 #
 # Build stage: Debian 12 with exactly the packages CI installs (the same
-# deploy/install-deps.sh), Release, only the two binaries.
+# deploy/install-deps.sh), Release, only the two binaries, JOBS parallel
+# compiles (--build-arg JOBS=N; 2 by default), ccache kept in a build cache
+# mount so that a rebuild after a source edit recompiles only what changed.
 # Runtime stage: Debian 12 slim with only the shared libraries the binaries
 # load (ldd + dpkg -S on the built binaries; tests/deploy checks the list),
 # the binaries, and the demo robot in share/trajopt/models, where
@@ -21,9 +27,12 @@ WORKDIR /src
 COPY deploy/install-deps.sh deploy/install-deps.sh
 RUN bash deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release \
+ARG JOBS=2
+RUN --mount=type=cache,target=/ccache \
+    export CCACHE_DIR=/ccache \
+ && cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release \
           -DTRAJOPT_BUILD_TESTS=OFF -DTRAJOPT_BUILD_BENCH=OFF \
- && cmake --build /build -j"$(nproc)" --target trajopt-server trajopt \
+ && cmake --build /build -j"${JOBS}" --target trajopt-server trajopt \
  && cmake --install /build --prefix /opt/trajopt --strip
 
 FROM debian:12-slim AS runtime
