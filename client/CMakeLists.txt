@@ -4,9 +4,11 @@
 # service's conversion (server/convert.h), so both paths print the same JSON.
 trajopt_library(trajopt_client
   SOURCES client.cc
-  DEPS trajopt_proto trajopt_io trajopt_kinematics gRPC::grpc++ tinyxml2::tinyxml2 fmt::fmt)
+  DEPS trajopt_proto trajopt_io trajopt_kinematics gRPC::grpc++ tinyxml2::tinyxml2 fmt::fmt
+       OpenSSL::Crypto)
 
-add_executable(trajopt main.cc)
+# html_export.cc writes the viewer's page (server/viewer.h) for `plan --html`.
+add_executable(trajopt main.cc html_export.cc)
 target_link_libraries(trajopt PRIVATE trajopt_client trajopt_server_lib CLI11::CLI11
                       nlohmann_json::nlohmann_json trajopt_executable)
 install(TARGETS trajopt RUNTIME DESTINATION bin)

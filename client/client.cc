@@ -1,6 +1,9 @@
 #include "client/client.h"
 
 #include <fmt/format.h>
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <openssl/evp.h>
 #include <tinyxml2.h>
 
 #include <random>
@@ -104,6 +107,20 @@ StatusOr<std::shared_ptr<grpc::ChannelCredentials>> CredentialsFor(const ClientO
   return grpc::SslCredentials(ssl);
 }
 
+// Every page of a list (AIP-158): `call` once per page, following
+// next_page_token to the end; `items` picks a page's repeated field.
+template <typename Item, typename Response, typename Request, typename Call, typename Items>
+StatusOr<std::vector<Item>> AllPages(Request request, const Call& call, const Items& items) {
+  std::vector<Item> all;
+  do {
+    Response response;
+    TRAJOPT_RETURN_IF_ERROR(call(request, &response));
+    all.insert(all.end(), items(response).begin(), items(response).end());
+    request.set_page_token(response.next_page_token());
+  } while (!request.page_token().empty());
+  return all;
+}
+
 bool IsUnknownModel(const Status& status) {
   const std::string reason = ReasonOf(status);
   return status.code() == absl::StatusCode::kNotFound &&
@@ -120,7 +137,8 @@ StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(
   v1::RegisterRobotRequest request;
   request.set_urdf(source.urdf_xml);
   request.set_srdf(source.srdf_xml);
-  request.set_base_joint_type(v1::BASE_JOINT_TYPE_FIXED);
+  // As the CLI's own model of the robot reads it: the SRDF's virtual joint.
+  request.set_base_joint_type(v1::BASE_JOINT_TYPE_UNSPECIFIED);
   // The loader reads only collision meshes; visual ones stay home.
   tinyxml2::XMLDocument doc;
   if (doc.Parse(source.urdf_xml.data(), source.urdf_xml.size()) != tinyxml2::XML_SUCCESS) {
@@ -311,8 +329,36 @@ Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> chan
       planner_(v1::PlannerService::NewStub(channel_)),
       cells_(v1::CellService::NewStub(channel_)) {
   for (const auto& replica : replicas) {
-    replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica)});
+    replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica),
+                         v1::PlannerService::NewStub(replica)});
   }
+}
+
+std::string SceneContentId(const v1::Scene& scene) {
+  v1::Scene content;
+  *content.mutable_frame() = scene.frame();
+  *content.mutable_objects() = scene.objects();
+  std::string bytes;
+  {
+    google::protobuf::io::StringOutputStream stream(&bytes);
+    google::protobuf::io::CodedOutputStream coded(&stream);
+    coded.SetSerializationDeterministic(true);
+    content.SerializeToCodedStream(&coded);
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
+  std::string hex = "sha256:";
+  for (unsigned int i = 0; i < length; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
+}
+
+StatusOr<v1::Scene> SceneFromYaml(const std::string& yaml_path) {
+  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene scene, io::LoadPlanningSceneYaml(yaml_path));
+  v1::Scene wire;
+  ToProto(scene, wire.mutable_objects());
+  wire.set_scene_id(SceneContentId(wire));
+  return wire;
 }
 
 StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& options) {
@@ -369,6 +415,72 @@ StatusOr<v1::Robot> Client::GetRobot(const std::string& robot_id) {
   return robot;
 }
 
+StatusOr<std::vector<v1::Robot>> Client::ListRobots(v1::ListView view) {
+  v1::ListRobotsRequest request;
+  request.set_view(view);
+  return AllPages<v1::Robot, v1::ListRobotsResponse>(
+      request,
+      [&](const v1::ListRobotsRequest& page, v1::ListRobotsResponse* response) {
+        return FromGrpc(robots_->ListRobots(NewContext().get(), page, response));
+      },
+      [](const v1::ListRobotsResponse& response) -> const auto& { return response.robots(); });
+}
+
+Status Client::DeleteRobot(const std::string& robot_id) {
+  v1::DeleteRobotRequest request;
+  request.set_robot_id(robot_id);
+  v1::DeleteRobotResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(robots_->DeleteRobot(NewContext().get(), request, &response)));
+  std::lock_guard lock(mu_);
+  registered_robots_.erase(robot_id);
+  return absl::OkStatus();
+}
+
+StatusOr<v1::Scene> Client::GetScene(const std::string& scene_id) {
+  v1::GetSceneRequest request;
+  request.set_scene_id(scene_id);
+  v1::Scene scene;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(scenes_->GetScene(NewContext().get(), request, &scene)));
+  return scene;
+}
+
+StatusOr<std::vector<v1::Scene>> Client::ListScenes(v1::ListView view) {
+  v1::ListScenesRequest request;
+  request.set_view(view);
+  return AllPages<v1::Scene, v1::ListScenesResponse>(
+      request,
+      [&](const v1::ListScenesRequest& page, v1::ListScenesResponse* response) {
+        return FromGrpc(scenes_->ListScenes(NewContext().get(), page, response));
+      },
+      [](const v1::ListScenesResponse& response) -> const auto& { return response.scenes(); });
+}
+
+Status Client::DeleteScene(const std::string& scene_id) {
+  v1::DeleteSceneRequest request;
+  request.set_scene_id(scene_id);
+  v1::DeleteSceneResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(scenes_->DeleteScene(NewContext().get(), request, &response)));
+  std::lock_guard lock(mu_);
+  created_scenes_.erase(scene_id);
+  return absl::OkStatus();
+}
+
+Status Client::UseSceneForPlan(const v1::Scene& scene, v1::PlanRequest* request) {
+  const std::string id = SceneContentId(scene);
+  auto stored = GetScene(id);
+  if (stored.ok() && SceneContentId(*stored) == id) {
+    request->mutable_scene()->set_scene_id(id);
+    request->mutable_scene()->set_version(stored->version());
+    return absl::OkStatus();
+  }
+  // Another id, or one updated to other content since: the plan brings its own.
+  if (!stored.ok() && ReasonOf(stored.status()) != "UNKNOWN_SCENE") return stored.status();
+  v1::Scene* given = request->mutable_inline_scene();
+  *given->mutable_frame() = scene.frame();
+  *given->mutable_objects() = scene.objects();
+  return absl::OkStatus();
+}
+
 StatusOr<v1::Scene> Client::CreateScene(const v1::Scene& scene) {
   v1::CreateSceneRequest request;
   *request.mutable_scene() = scene;
@@ -380,11 +492,20 @@ StatusOr<v1::Scene> Client::CreateScene(const v1::Scene& scene) {
 }
 
 StatusOr<v1::Scene> Client::PushScene(const std::string& yaml_path, const std::string& scene_id) {
-  TRAJOPT_ASSIGN_OR_RETURN(collision::Scene scene, io::LoadPlanningSceneYaml(yaml_path));
-  v1::Scene wire;
-  wire.set_scene_id(scene_id);
-  ToProto(scene, wire.mutable_objects());
-  return CreateScene(wire);
+  TRAJOPT_ASSIGN_OR_RETURN(v1::Scene wire, SceneFromYaml(yaml_path));
+  if (!scene_id.empty()) {
+    wire.set_scene_id(scene_id);
+    return CreateScene(wire);
+  }
+  auto created = CreateScene(wire);
+  if (created.ok() || ReasonOf(created.status()) != "SCENE_EXISTS") return created;
+  // Stored before under its content id: the same scene, unless it was
+  // updated since (then SCENE_EXISTS stands).
+  TRAJOPT_ASSIGN_OR_RETURN(v1::Scene stored, GetScene(wire.scene_id()));
+  if (SceneContentId(stored) != wire.scene_id()) return created.status();
+  std::lock_guard lock(mu_);
+  created_scenes_[stored.scene_id()] = stored;
+  return stored;
 }
 
 StatusOr<v1::Scene> Client::UpdateScene(const v1::UpdateSceneRequest& request) {
@@ -449,9 +570,16 @@ StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
     v1::PlanEvent event;
     std::optional<v1::PlanResult> result;
     int results = 0;
+    bool stopping = false;
     while (reader->Read(&event)) {
       if (event.has_progress()) {
-        if (progress && !progress(event.progress())) context->TryCancel();
+        if (progress && !stopping && !progress(event.progress())) {
+          stopping = true;
+          // Stopped, the plan still ends with its best result; UNKNOWN_PLAN:
+          // it finished meanwhile, and the result is on its way.
+          auto stopped = CancelPlan(event.request_id(), affinity);
+          if (!stopped.ok() && ReasonOf(stopped.status()) != "UNKNOWN_PLAN") context->TryCancel();
+        }
       } else if (event.has_result()) {
         ++results;
         result = std::move(*event.mutable_result());
@@ -473,6 +601,31 @@ StatusOr<v1::PlanResult> Client::PlanStream(const v1::PlanRequest& request,
     result = attempt();
   }
   return result;
+}
+
+StatusOr<int> Client::CancelPlan(const std::string& request_id, const std::string& affinity) {
+  v1::CancelPlanRequest request;
+  request.set_request_id(request_id);
+  auto cancel = [&](v1::PlannerService::Stub& planner) -> StatusOr<int> {
+    v1::CancelPlanResponse response;
+    TRAJOPT_RETURN_IF_ERROR(
+        FromGrpc(planner.CancelPlan(NewContext(affinity).get(), request, &response)));
+    return response.stopped_count();
+  };
+  if (replicas_.empty()) return cancel(*planner_);
+  // The plan runs on one replica; the others say UNKNOWN_PLAN.
+  int stopped = 0;
+  std::optional<Status> error;
+  for (Replica& replica : replicas_) {
+    auto count = cancel(*replica.planner);
+    if (count.ok()) {
+      stopped += *count;
+    } else if (!error || ReasonOf(*error) == "UNKNOWN_PLAN") {
+      error = count.status();
+    }
+  }
+  if (stopped == 0 && error) return *error;
+  return stopped;
 }
 
 StatusOr<v1::Cell> Client::CreateCell(const v1::Cell& cell) {

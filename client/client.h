@@ -97,24 +97,53 @@ v1::Cell CellFromSpec(const io::CellSpec& spec, const std::vector<std::string>& 
 // A gRPC status as a trajopt::Status with the ErrorInfo reason attached.
 Status FromGrpc(const grpc::Status& status);
 
+// "sha256:<hex>" of a scene's frame and objects (deterministic protobuf
+// bytes; id, version and object_count are not part of it): the id under
+// which the same content is stored once, as robot ids are.
+std::string SceneContentId(const v1::Scene& scene);
+// A MoveIt PlanningScene YAML (engine/io) as a scene in the world frame,
+// with its SceneContentId as scene_id.
+StatusOr<v1::Scene> SceneFromYaml(const std::string& yaml_path);
+
 class Client {
  public:
   static StatusOr<std::unique_ptr<Client>> Connect(const ClientOptions& options);
 
   StatusOr<v1::Robot> RegisterRobot(const v1::RegisterRobotRequest& request);
   StatusOr<v1::Robot> GetRobot(const std::string& robot_id);
+  // Every page of ListRobots (SUMMARY: without joints, groups, link names).
+  StatusOr<std::vector<v1::Robot>> ListRobots(v1::ListView view = v1::LIST_VIEW_SUMMARY);
+  // Also forgets the robot for re-registration.
+  Status DeleteRobot(const std::string& robot_id);
   StatusOr<v1::Scene> CreateScene(const v1::Scene& scene);
-  // Reads a MoveIt PlanningScene YAML (engine/io) and creates it, in the
-  // world frame.
+  StatusOr<v1::Scene> GetScene(const std::string& scene_id);
+  // Every page of ListScenes (SUMMARY: without objects).
+  StatusOr<std::vector<v1::Scene>> ListScenes(v1::ListView view = v1::LIST_VIEW_SUMMARY);
+  Status DeleteScene(const std::string& scene_id);
+  // Creates the scene of a MoveIt PlanningScene YAML (SceneFromYaml) under
+  // `scene_id`, or under its content id when empty: then a scene already
+  // stored with that id and the same content is returned as it is.
   StatusOr<v1::Scene> PushScene(const std::string& yaml_path, const std::string& scene_id = "");
   StatusOr<v1::Scene> UpdateScene(const v1::UpdateSceneRequest& request);
+  // Points `request` at the stored scene of `scene`'s content id when the
+  // server holds it with that content (at its current version), and gives
+  // `scene` inline otherwise: nothing is stored for the plan.
+  Status UseSceneForPlan(const v1::Scene& scene, v1::PlanRequest* request);
 
   StatusOr<v1::PlanResponse> Plan(const v1::PlanRequest& request);
   // Calls `progress` for every iteration event as it arrives; returns the
-  // final result. Returning false from `progress` cancels the call.
+  // final result. Returning false from `progress` stops the plan with
+  // CancelPlan: the result is then the best one so far (termination
+  // CANCELLED). Only a server that cannot stop it that way (an error other
+  // than UNKNOWN_PLAN, which means it finished) has the call cancelled,
+  // which loses the result.
   using ProgressCallback = std::function<bool(const v1::IterationProgress&)>;
   StatusOr<v1::PlanResult> PlanStream(const v1::PlanRequest& request,
                                       const ProgressCallback& progress);
+  // Stops the plans in flight with this request id, on every replica with
+  // several addresses (with `affinity` as the plan's affinity key, when
+  // known). Returns how many were stopped.
+  StatusOr<int> CancelPlan(const std::string& request_id, const std::string& affinity = "");
 
   // Multi-robot cells (CellService). CommitMotion and PlanInCell with
   // commit are ABORTED (CELL_REVISION_STALE) when the cell moved on from the
@@ -154,6 +183,7 @@ class Client {
   struct Replica {
     std::unique_ptr<v1::RobotService::Stub> robots;
     std::unique_ptr<v1::SceneService::Stub> scenes;
+    std::unique_ptr<v1::PlannerService::Stub> planner;
   };
   std::vector<Replica> replicas_;
 

@@ -2,15 +2,22 @@
 //
 //   trajopt --server ADDR robots add URDF [--srdf SRDF] [--joint-limits joint_limits.yaml]
 //           [--package-path DIR ...]
-//   trajopt --server ADDR scenes push SCENE.yaml
+//   trajopt --server ADDR robots list [--json] | show ROBOT_ID | rm ROBOT_ID
+//   trajopt --server ADDR scenes push SCENE.yaml [--id ID]
+//   trajopt --server ADDR scenes list [--json] | show SCENE_ID | rm SCENE_ID
 //   trajopt [--server ADDR] plan --robot URDF --srdf SRDF --scene S.yaml --request R.yaml
 //           [--planner trajopt|trajopt-multi] [--joint-limits joint_limits.yaml] [--json]
-//           [--package-path DIR ...]
+//           [--package-path DIR ...] [--html FILE]
 //   trajopt [--server ADDR] cell plan CELL.yaml [--json]
 //   trajopt --server ADDR health
 //
-// Without --server, `plan` runs the engine in-process. --server may be given
-// several times: calls are balanced over the servers (round_robin).
+// Without --server, `plan` runs the engine in-process. With it, `plan`
+// registers the robot (idempotent: its id is a content hash) and plans in the
+// stored scene whose id is the scene file's content hash (as `scenes push`
+// stores it without --id) when the server has it, else with the scene
+// inline: it stores nothing per call. `show` prints the server's JSON.
+// --server may be given several times: calls are balanced over the servers
+// (round_robin).
 // --tls-ca (or --tls) talks TLS, --tls-cert/--tls-key add a client
 // certificate, --token (better: TRAJOPT_TOKEN) a bearer token.
 // Exit codes: 0 done (for plan: success), 1 error (the status code and reason
@@ -18,7 +25,10 @@
 
 #include <unistd.h>
 
+#include <google/protobuf/util/json_util.h>
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +37,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/client.h"
+#include "client/html_export.h"
 #include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/io/text_file.h"
@@ -70,6 +81,7 @@ struct PlanFlags {
   std::string joint_limits;  // MoveIt joint_limits.yaml; empty: none
   std::vector<std::string> package_paths;  // where package:// URIs are looked for
   bool json = false;
+  std::string html;  // --html: the standalone viewer page of the result
 };
 
 // The fields the benchmark runner writes per problem, plus the trajectory.
@@ -102,10 +114,27 @@ nlohmann::json ToJson(const PlanFlags& flags, const v1::PlanResult& result) {
   out["velocities"] = std::move(velocities);
   out["accelerations"] = std::move(accelerations);
   out["duration_s"] = seconds(result.duration());
+  // Over the server: which scene the plan saw ("stored" with its id and
+  // version, or "inline").
+  if (result.scene().source() != v1::SCENE_SOURCE_UNSPECIFIED) {
+    std::string source = v1::SceneSource_Name(result.scene().source()).substr(13);
+    std::transform(source.begin(), source.end(), source.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    out["scene_source"] = source;
+    if (result.scene().source() == v1::SCENE_SOURCE_STORED) {
+      out["scene_id"] = result.scene().scene_id();
+      out["scene_version"] = result.scene().version();
+    }
+  }
   return out;
 }
 
 int Report(const PlanFlags& flags, const v1::PlanResult& result) {
+  if (!flags.html.empty()) {
+    Status written = trajopt::client::WritePlanHtml(
+        flags.html, {flags.robot, flags.srdf, flags.scene, flags.package_paths}, result);
+    if (!written.ok()) return Fail(written);
+  }
   nlohmann::json json = ToJson(flags, result);
   if (flags.json) {
     std::cout << json.dump() << "\n";
@@ -280,15 +309,14 @@ int PlanRemote(trajopt::client::Client& client, const PlanFlags& flags) {
   if (!robot_request.ok()) return Fail(robot_request.status());
   auto robot = client.RegisterRobot(*robot_request);
   if (!robot.ok()) return Fail(robot.status());
-  auto scene = client.PushScene(flags.scene);
+  auto scene = trajopt::client::SceneFromYaml(flags.scene);
   if (!scene.ok()) return Fail(scene.status());
   auto problem = LoadProblem(flags, **model);
   if (!problem.ok()) return Fail(problem.status());
   v1::PlanRequest request;
   trajopt::client::ToProto(*problem, **model, &request);
   request.set_robot_id(robot->robot_id());
-  request.mutable_scene()->set_scene_id(scene->scene_id());
-  request.mutable_scene()->set_version(scene->version());
+  if (Status used = client.UseSceneForPlan(*scene, &request); !used.ok()) return Fail(used);
   const bool live = isatty(STDERR_FILENO) != 0;
   auto result = client.PlanStream(request, [live](const v1::IterationProgress& p) {
     if (live) {
@@ -301,6 +329,70 @@ int PlanRemote(trajopt::client::Client& client, const PlanFlags& flags) {
   if (live) std::fprintf(stderr, "\r\033[K");
   if (!result.ok()) return Fail(result.status());
   return Report(flags, *result);
+}
+
+int PrintJson(const google::protobuf::Message& message) {
+  std::string json;
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = true;
+  if (auto printed = google::protobuf::util::MessageToJsonString(message, &json, options);
+      !printed.ok()) {
+    return Fail(absl::InternalError(printed.ToString()));
+  }
+  std::cout << json;
+  return 0;
+}
+
+// `robots list`: one line per robot (id, name, DOFs, meshes, bytes), or the
+// summaries as one JSON array.
+int ListRobots(trajopt::client::Client& client, bool json) {
+  auto robots = client.ListRobots();
+  if (!robots.ok()) return Fail(robots.status());
+  if (json) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const v1::Robot& robot : *robots) {
+      out.push_back({{"robot_id", robot.robot_id()},
+                     {"name", robot.name()},
+                     {"dof_count", robot.dof_count()},
+                     {"mesh_count", robot.mesh_count()},
+                     {"total_size_bytes", robot.total_size_bytes()}});
+    }
+    std::cout << out.dump() << "\n";
+    return 0;
+  }
+  for (const v1::Robot& robot : *robots) {
+    std::cout << robot.robot_id() << "  " << robot.name() << "  dofs " << robot.dof_count()
+              << "  meshes " << robot.mesh_count() << "  bytes " << robot.total_size_bytes()
+              << "\n";
+  }
+  return 0;
+}
+
+// `scenes list`: one line per scene (id, version, objects, frame).
+int ListScenes(trajopt::client::Client& client, bool json) {
+  auto scenes = client.ListScenes();
+  if (!scenes.ok()) return Fail(scenes.status());
+  if (json) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const v1::Scene& scene : *scenes) {
+      out.push_back({{"scene_id", scene.scene_id()},
+                     {"version", scene.version()},
+                     {"object_count", scene.object_count()},
+                     {"frame_robot_id", scene.frame().robot_id()},
+                     {"frame_link", scene.frame().link()}});
+    }
+    std::cout << out.dump() << "\n";
+    return 0;
+  }
+  for (const v1::Scene& scene : *scenes) {
+    std::cout << scene.scene_id() << "  version " << scene.version() << "  objects "
+              << scene.object_count();
+    if (!scene.frame().robot_id().empty()) {
+      std::cout << "  frame " << scene.frame().robot_id() << "/" << scene.frame().link();
+    }
+    std::cout << "\n";
+  }
+  return 0;
 }
 
 }  // namespace
@@ -348,13 +440,31 @@ int main(int argc, char** argv) {
                    "MoveIt joint_limits.yaml: the acceleration limits that time the robot's plans")
       ->check(CLI::ExistingFile);
 
+  bool list_json = false;
+  std::string robot_id;
+  auto* robots_list = robots->add_subcommand("list", "list the robots (summaries)");
+  robots_list->add_flag("--json", list_json, "print them as one JSON array");
+  auto* robots_show = robots->add_subcommand("show", "print a robot as JSON");
+  robots_show->add_option("ROBOT_ID", robot_id)->required();
+  auto* robots_rm = robots->add_subcommand("rm", "delete a robot");
+  robots_rm->add_option("ROBOT_ID", robot_id)->required();
+
   auto* scenes = app.add_subcommand("scenes", "manage scenes on the server");
   scenes->require_subcommand(1);
   auto* scenes_push =
       scenes->add_subcommand("push", "create a scene from a MoveIt PlanningScene YAML");
   std::string scene_yaml, scene_id;
   scenes_push->add_option("SCENE", scene_yaml)->required()->check(CLI::ExistingFile);
-  scenes_push->add_option("--id", scene_id, "scene id (default: the server picks one)");
+  scenes_push->add_option(
+      "--id", scene_id,
+      "scene id (default: the content hash, which `plan --server` finds; pushing the same "
+      "content again returns the stored scene)");
+  auto* scenes_list = scenes->add_subcommand("list", "list the scenes (summaries)");
+  scenes_list->add_flag("--json", list_json, "print them as one JSON array");
+  auto* scenes_show = scenes->add_subcommand("show", "print a scene as JSON");
+  scenes_show->add_option("SCENE_ID", scene_id)->required();
+  auto* scenes_rm = scenes->add_subcommand("rm", "delete a scene");
+  scenes_rm->add_option("SCENE_ID", scene_id)->required();
 
   auto* plan = app.add_subcommand("plan", "plan one MoveIt problem");
   PlanFlags flags;
@@ -375,6 +485,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trajopt", "trajopt-multi"}))
       ->capture_default_str();
   plan->add_flag("--json", flags.json, "print the result as one JSON object");
+  plan->add_option("--html", flags.html,
+                   "write the result as a standalone viewer page (three.js inlined) to FILE");
 
   auto* cell = app.add_subcommand("cell", "multi-robot cells");
   cell->require_subcommand(1);
@@ -412,10 +524,30 @@ int main(int argc, char** argv) {
     std::cout << robot->robot_id() << "\n";
     return 0;
   }
+  if (robots_list->parsed()) return ListRobots(**client, list_json);
+  if (robots_show->parsed()) {
+    auto robot = (*client)->GetRobot(robot_id);
+    if (!robot.ok()) return Fail(robot.status());
+    return PrintJson(*robot);
+  }
+  if (robots_rm->parsed()) {
+    if (Status deleted = (*client)->DeleteRobot(robot_id); !deleted.ok()) return Fail(deleted);
+    return 0;
+  }
   if (scenes_push->parsed()) {
     auto scene = (*client)->PushScene(scene_yaml, scene_id);
     if (!scene.ok()) return Fail(scene.status());
     std::cout << scene->scene_id() << " version " << scene->version() << "\n";
+    return 0;
+  }
+  if (scenes_list->parsed()) return ListScenes(**client, list_json);
+  if (scenes_show->parsed()) {
+    auto scene = (*client)->GetScene(scene_id);
+    if (!scene.ok()) return Fail(scene.status());
+    return PrintJson(*scene);
+  }
+  if (scenes_rm->parsed()) {
+    if (Status deleted = (*client)->DeleteScene(scene_id); !deleted.ok()) return Fail(deleted);
     return 0;
   }
   if (plan->parsed()) return PlanRemote(**client, flags);

@@ -33,6 +33,11 @@
 #                    load balancer for the multi-replica test) openssl (the
 #                    security test's throwaway CA and certificates;
 #                    deploy/make-secrets.sh)
+#   viewer           libjs-three (three.js r111, compiled into the server's
+#                    /viewer/ page and `trajopt plan --html`) chromium
+#                    python3-websocket (the viewer's test drives headless
+#                    Chromium over its DevTools protocol; chromium is 123 MB to
+#                    fetch and 425 MB installed with its libraries, about 30 s)
 set -euo pipefail
 
 packages=(
@@ -45,6 +50,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev coinor-libipopt-dev
   python3-grpcio python3-grpc-tools python3-numpy python3-yaml python3-tqdm python3-setuptools
   python3-wheel python3-venv python3-pytest prometheus nginx-light openssl
+  libjs-three chromium python3-websocket
 )
 
 missing=()

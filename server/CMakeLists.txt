@@ -1,8 +1,35 @@
 # The planning service: gRPC services over the engine facade
 # (engine/planning/planner.h), the worker pool, metrics and logs.
+# The viewer's page and three.js (Debian's libjs-three), compiled in
+# (server/viewer.h): the server serves them from memory, never from disk.
+set(TRAJOPT_THREE_DIR /usr/share/javascript/three CACHE PATH "libjs-three's folder")
+set(TRAJOPT_VIEWER_ASSETS
+    index.html=${CMAKE_CURRENT_SOURCE_DIR}/viewer/index.html
+    viewer.js=${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer.js
+    viewer.css=${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer.css
+    three.min.js=${TRAJOPT_THREE_DIR}/three.min.js
+    OrbitControls.js=${TRAJOPT_THREE_DIR}/examples/js/controls/OrbitControls.js)
+set(asset_files "")
+foreach(asset IN LISTS TRAJOPT_VIEWER_ASSETS)
+  string(REGEX REPLACE "^[^=]*=" "" file "${asset}")
+  if(NOT EXISTS ${file})
+    message(FATAL_ERROR "${file} is missing: install libjs-three (deploy/install-deps.sh)")
+  endif()
+  list(APPEND asset_files ${file})
+endforeach()
+string(REPLACE ";" "|" assets_arg "${TRAJOPT_VIEWER_ASSETS}")
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc
+          -DASSETS=${assets_arg} -P ${CMAKE_CURRENT_SOURCE_DIR}/viewer/embed_assets.cmake
+  DEPENDS ${asset_files} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/embed_assets.cmake
+  COMMENT "Embedding the viewer's page and three.js" VERBATIM)
+
 trajopt_library(trajopt_server_lib
-  SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc cell_store.cc worker_pool.cc
-          metrics.cc logging.cc services.cc server.cc tls.cc tenants.cc
+  SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc cell_store.cc durable_store.cc
+          worker_pool.cc metrics.cc logging.cc services.cc server.cc tls.cc tenants.cc viewer.cc
+          memory_governor.cc malformed_request.cc
+          ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc
   DEPS trajopt_proto trajopt_etcd trajopt_planning trajopt_kinematics trajopt_collision trajopt_io
        PkgConfig::SECCOMP
        gRPC::grpc++ gRPC::grpc++_reflection PkgConfig::HTTPLIB OpenSSL::Crypto

@@ -42,9 +42,9 @@ Status CellExists(std::string_view cell_id) {
 }
 
 Status StoredCellInvalid(std::string_view cell_id, std::string_view why) {
-  return WithReason(absl::InternalError(fmt::format(
-                        "cell '{}' as stored in etcd cannot be read here: {}", cell_id, why)),
-                    "STORED_CELL_INVALID");
+  return WithReason(
+      absl::InternalError(fmt::format("cell '{}' as stored cannot be read here: {}", cell_id, why)),
+      "STORED_CELL_INVALID");
 }
 
 // etcd's errors as the cell calls answer them: with the etcd client's
@@ -210,8 +210,9 @@ StatusOr<std::shared_ptr<const CellState>> CellStore::Next(const std::string& ce
   // With etcd the other replicas build the cell from the description: this
   // one checks and holds the motion as it reads back (times to the
   // nanosecond) too, so that they all agree on the commits that follow.
+  // So does a restart from --data-dir.
   std::optional<JointTimeline> read_back;
-  if (etcd_ != nullptr) {
+  if (etcd_ != nullptr || store_ != nullptr) {
     TRAJOPT_ASSIGN_OR_RETURN(read_back,
                              FromProto(described, cell.robots()[r], cell.timeline(r), "motion"));
   }
@@ -244,8 +245,14 @@ StatusOr<std::shared_ptr<const CellState>> CellStore::Create(std::string_view te
   }
   auto entry = std::make_shared<Entry>();
   entry->state = state;
+  std::lock_guard write(write_mu_);
+  if (Find(scoped) != nullptr) return CellExists(cell_id);
+  if (store_ != nullptr) {
+    TRAJOPT_RETURN_IF_ERROR(
+        store_->Put(RecordKind::kCell, tenant, cell_id, state->description.SerializeAsString()));
+  }
   std::lock_guard lock(mu_);
-  if (!cells_.try_emplace(scoped, std::move(entry)).second) return CellExists(cell_id);
+  cells_.emplace(scoped, std::move(entry));
   return state;
 }
 
@@ -321,8 +328,13 @@ Status CellStore::Delete(std::string_view tenant, const std::string& cell_id) {
     }
     return *deleted ? absl::OkStatus() : UnknownCell(cell_id);
   }
+  std::lock_guard write(write_mu_);
+  if (Find(scoped) == nullptr) return UnknownCell(cell_id);
+  if (store_ != nullptr) {
+    TRAJOPT_RETURN_IF_ERROR(store_->Remove(RecordKind::kCell, tenant, cell_id));
+  }
   std::lock_guard lock(mu_);
-  if (cells_.erase(scoped) == 0) return UnknownCell(cell_id);
+  cells_.erase(scoped);
   return absl::OkStatus();
 }
 
@@ -364,10 +376,27 @@ StatusOr<std::shared_ptr<const CellState>> CellStore::Commit(std::string_view te
   if (expected_revision != seen->revision) return Stale(cell_id, expected_revision, seen->revision);
   // The check takes milliseconds: against `seen`, without the lock.
   TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const CellState> next, Next(cell_id, *seen, r, motion));
+  // Changes hold write_mu_: what is checked here holds until entry->state
+  // is swapped, while GetCell and plans go on reading the cell.
+  std::lock_guard write(write_mu_);
+  {
+    std::lock_guard lock(entry->mu);
+    // The check holds for `seen` only: another commit since then may be in
+    // the way of this one.
+    if (entry->state != seen) return LostRace(cell_id, expected_revision, entry->state->revision);
+  }
+  // Deleted (and perhaps created again) since it was read: a commit to it
+  // would bring it back.
+  if (const std::shared_ptr<Entry> now = Find(scoped); now != entry) {
+    if (now == nullptr) return UnknownCell(cell_id);
+    std::lock_guard lock(now->mu);
+    return LostRace(cell_id, expected_revision, now->state->revision);
+  }
+  if (store_ != nullptr) {
+    TRAJOPT_RETURN_IF_ERROR(
+        store_->Put(RecordKind::kCell, tenant, cell_id, next->description.SerializeAsString()));
+  }
   std::lock_guard lock(entry->mu);
-  // The check holds for `seen` only: another commit since then may be in
-  // the way of this one.
-  if (entry->state != seen) return LostRace(cell_id, expected_revision, entry->state->revision);
   entry->state = next;
   return next;
 }
@@ -375,6 +404,25 @@ StatusOr<std::shared_ptr<const CellState>> CellStore::Commit(std::string_view te
 int CellStore::size() const {
   std::lock_guard lock(mu_);
   return static_cast<int>(cells_.size());
+}
+
+int CellStore::Restore(DurableStore* store) {
+  int restored = 0;
+  for (const DurableRecord& record : store->Load(RecordKind::kCell)) {
+    auto state = Rebuild(record.tenant, record.id, record.payload, nullptr);
+    if (!state.ok()) {
+      LogNotRestored("cell_not_restored", record, state.status());
+      continue;
+    }
+    auto entry = std::make_shared<Entry>();
+    entry->state = *std::move(state);
+    std::lock_guard lock(mu_);
+    cells_.emplace(ScopedKey(record.tenant, record.id), std::move(entry));
+    ++restored;
+  }
+  std::lock_guard write(write_mu_);
+  store_ = store;
+  return restored;
 }
 
 // ------------------------------------------------------------------- etcd

@@ -20,6 +20,10 @@
 // the read is what makes a snapshot current. While etcd cannot be reached
 // every call but size() is UNAVAILABLE ETCD_UNAVAILABLE: nothing is served
 // from what this replica built earlier.
+//
+// In process, with --data-dir (Restore), every create, commit and delete is
+// written to a DurableStore, as that same description, before it returns,
+// and a restart rebuilds the cells from it as a replica does from etcd.
 
 #include <chrono>
 #include <condition_variable>
@@ -124,6 +128,14 @@ class CellStore {
   // The cells built in this process (with etcd: those cached here).
   int size() const;
 
+  // In process only. Builds the cells `store` holds, each under its tenant
+  // from its description as a replica builds one from etcd (one that fails,
+  // e.g. placing a robot that is gone, is logged, cell_not_restored, and
+  // skipped), and from then on writes every create, commit and delete to
+  // `store` before it returns. Call once, before serving, after the robots'
+  // and scenes' Restore. Returns the cells restored.
+  int Restore(DurableStore* store);
+
  private:
   struct Entry {
     mutable std::mutex mu;  // guards the fields below
@@ -174,6 +186,10 @@ class CellStore {
 
   const RobotRegistry* robots_;
   const SceneRegistry* scenes_;
+  // In process, --data-dir; null: memory only. Every change holds write_mu_
+  // across its write, so that files and cells change in the same order.
+  DurableStore* store_ = nullptr;
+  std::mutex write_mu_;
   mutable std::mutex mu_;  // guards the map, never held while a cell is built or checked
   // In process, the cells; with etcd, the cells built here; by ScopedKey.
   mutable std::map<std::string, std::shared_ptr<Entry>, std::less<>> cells_;

@@ -142,6 +142,19 @@ StatusOr<Shape> ShapeFromProto(const v1::SceneObject& object, std::string_view f
   return InvalidField(field, "MISSING_SHAPE", fmt::format("{}: no shape set", field));
 }
 
+// A joint the URDF declares fixed has one position: 0, its child where the
+// URDF's origin puts it. (MoveIt requests may list such joints, e.g. the
+// Panda's fingers.)
+constexpr double kFixedJointPosition = 0.0;
+constexpr double kFixedJointTolerance = 1e-9;
+
+bool IsUrdfFixedJoint(const kinematics::RobotModel& model, std::string_view name) {
+  for (const kinematics::Joint& joint : model.joints()) {
+    if (joint.name == name) return joint.type == kinematics::JointType::kFixed && !joint.is_virtual;
+  }
+  return false;
+}
+
 Status CheckFinitePositions(const v1::JointState& state, std::string_view positions_field) {
   for (int i = 0; i < state.positions_size(); ++i) {
     TRAJOPT_RETURN_IF_ERROR(CheckFinite(state.positions(i), Indexed(positions_field, i)));
@@ -469,10 +482,37 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
 
   if (configuration == nullptr && (request.fixed_joints().positions_size() > 0 ||
                                    request.fixed_joints().joint_names_size() > 0)) {
+    const v1::JointState& fixed_joints = request.fixed_joints();
+    if (fixed_joints.positions_size() != fixed_joints.joint_names_size()) {
+      return InvalidField(
+          "fixed_joints.positions", "JOINT_COUNT_MISMATCH",
+          fmt::format("fixed_joints has {} joint_names and {} positions",
+                      fixed_joints.joint_names_size(), fixed_joints.positions_size()));
+    }
+    TRAJOPT_RETURN_IF_ERROR(CheckFinitePositions(fixed_joints, "fixed_joints.positions"));
+    // The joints that hold a DOF; joints the URDF declares fixed (MoveIt
+    // requests list the Panda's fingers) are only checked.
+    v1::JointState held_joints;
     std::vector<int> dofs;
-    for (int i = 0; i < request.fixed_joints().joint_names_size(); ++i) {
-      const std::string& name = request.fixed_joints().joint_names(i);
+    std::set<std::string> listed;
+    for (int i = 0; i < fixed_joints.joint_names_size(); ++i) {
+      const std::string& name = fixed_joints.joint_names(i);
+      if (!listed.insert(name).second) {
+        return InvalidField(
+            Indexed("fixed_joints.joint_names", i), "DUPLICATE_JOINT",
+            fmt::format("fixed_joints.joint_names[{}]: joint '{}' is listed twice", i, name));
+      }
       std::optional<int> dof = model.FindDof(name);
+      if (!dof && IsUrdfFixedJoint(model, name)) {
+        const double value = fixed_joints.positions(i);
+        if (std::abs(value - kFixedJointPosition) > kFixedJointTolerance) {
+          return InvalidField(Indexed("fixed_joints.positions", i), "FIXED_JOINT_POSITION",
+                              fmt::format("fixed_joints.positions[{}] = {}: joint '{}' is fixed "
+                                          "in the URDF of robot '{}', at {}",
+                                          i, value, name, model.name(), kFixedJointPosition));
+        }
+        continue;
+      }
       if (!dof) {
         return InvalidField(Indexed("fixed_joints.joint_names", i), "UNKNOWN_JOINT",
                             fmt::format("fixed_joints.joint_names[{}] = '{}' is not a joint of "
@@ -486,16 +526,20 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
                                         i, name, what));
       }
       dofs.push_back(*dof);
+      held_joints.add_joint_names(name);
+      held_joints.add_positions(fixed_joints.positions(i));
     }
-    if (dofs.empty()) {
+    if (fixed_joints.joint_names_size() == 0) {
       return InvalidField("fixed_joints.joint_names", "MISSING_JOINT",
                           "fixed_joints.joint_names: positions of held joints need their names");
     }
-    TRAJOPT_ASSIGN_OR_RETURN(Eigen::VectorXd held, JointValues(request.fixed_joints(), dofs, model,
-                                                               "the robot", "fixed_joints"));
-    out.fixed_positions = model.default_configuration();
-    for (size_t i = 0; i < dofs.size(); ++i)
-      out.fixed_positions[dofs[i]] = held[static_cast<int>(i)];
+    if (!dofs.empty()) {
+      TRAJOPT_ASSIGN_OR_RETURN(Eigen::VectorXd held,
+                               JointValues(held_joints, dofs, model, "the robot", "fixed_joints"));
+      out.fixed_positions = model.default_configuration();
+      for (size_t i = 0; i < dofs.size(); ++i)
+        out.fixed_positions[dofs[i]] = held[static_cast<int>(i)];
+    }
   }
 
   TRAJOPT_ASSIGN_OR_RETURN(out.goal, GoalFromProto(request.goal(), group->dofs, model, what));

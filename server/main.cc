@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> model_dirs;
   double drain_grace_s = 10.0;
   double max_plan_time_s = 300.0;
+  int64_t memory_budget_mb = 0;
   bool reflection = false;
 
   CLI::App app{"trajopt-server: TrajOpt motion planning over gRPC"};
@@ -78,6 +79,11 @@ int main(int argc, char** argv) {
                  "the most sco.max_iterations a plan may ask for")
       ->envname("TRAJOPT_MAX_PLAN_ITERATIONS")
       ->capture_default_str();
+  app.add_option("--memory-budget-mb", memory_budget_mb,
+                 "estimated peak memory of the plans admitted at once; 0: half the machine's "
+                 "(or the cgroup's) memory")
+      ->envname("TRAJOPT_MEMORY_BUDGET_MB")
+      ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")
       ->envname("TRAJOPT_LOG_LEVEL")
       ->capture_default_str();
@@ -96,6 +102,11 @@ int main(int argc, char** argv) {
   app.add_option("--etcd-prefix", options.etcd.prefix, "the etcd key prefix of the cells")
       ->envname("TRAJOPT_ETCD_PREFIX")
       ->capture_default_str();
+  app.add_option("--data-dir", options.data_dir,
+                 "keep registered robots, scenes and (without --etcd) cells in this folder, "
+                 "each change on disk before it is acknowledged, and restore them at start; "
+                 "default: in memory only")
+      ->envname("TRAJOPT_DATA_DIR");
   app.add_option("--tls-cert", options.tls.cert,
                  "PEM certificate chain of the gRPC port (with --tls-key); default: plaintext")
       ->envname("TRAJOPT_TLS_CERT");
@@ -142,6 +153,12 @@ int main(int argc, char** argv) {
               << "; must be in (0, 86400]\n";
     return 2;
   }
+  if (memory_budget_mb < 0 || memory_budget_mb > (int64_t{1} << 30)) {
+    std::cerr << "trajopt-server: --memory-budget-mb = " << memory_budget_mb
+              << "; must be in [0, 2^30] (0: half the memory)\n";
+    return 2;
+  }
+  options.memory_budget_bytes = memory_budget_mb << 20;
   options.plan_limits.max_time =
       std::chrono::milliseconds(static_cast<long long>(max_plan_time_s * 1e3));
   if (model_dirs.empty()) {

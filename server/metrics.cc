@@ -103,15 +103,18 @@ void Histogram::Observe(double value) {
   ++count_;
 }
 
-void Histogram::Write(const std::string& name, std::string* out) const {
+void Histogram::Write(const std::string& name, const std::string& labels, std::string* out) const {
   std::lock_guard lock(mu_);
+  const std::string before_le = labels.empty() ? "" : labels + ",";
+  const std::string own = labels.empty() ? "" : "{" + labels + "}";
   uint64_t cumulative = 0;
   for (size_t i = 0; i < upper_bounds_.size(); ++i) {
     cumulative += counts_[i];
-    *out += fmt::format("{}_bucket{{le=\"{}\"}} {}\n", name, Number(upper_bounds_[i]), cumulative);
+    *out += fmt::format("{}_bucket{{{}le=\"{}\"}} {}\n", name, before_le, Number(upper_bounds_[i]),
+                        cumulative);
   }
-  *out += fmt::format("{}_bucket{{le=\"+Inf\"}} {}\n", name, count_);
-  *out += fmt::format("{}_sum {}\n{}_count {}\n", name, Number(sum_), name, count_);
+  *out += fmt::format("{}_bucket{{{}le=\"+Inf\"}} {}\n", name, before_le, count_);
+  *out += fmt::format("{}_sum{} {}\n{}_count{} {}\n", name, own, Number(sum_), name, own, count_);
 }
 
 double Histogram::Mean() const {
@@ -119,9 +122,19 @@ double Histogram::Mean() const {
   return count_ == 0 ? 0.0 : sum_ / static_cast<double>(count_);
 }
 
+namespace {
+// Seconds, from a millisecond to half a minute (plan and scene times).
+std::vector<double> SecondsBuckets() {
+  return {0.001, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30};
+}
+}  // namespace
+
 Metrics::Metrics()
     : plan_duration_s_({0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30}),
-      sco_iterations_({1, 2, 5, 10, 20, 40, 80, 160}) {}
+      sco_iterations_({1, 2, 5, 10, 20, 40, 80, 160}),
+      queue_wait_s_(SecondsBuckets()),
+      stored_scene_preparation_s_(SecondsBuckets()),
+      inline_scene_preparation_s_(SecondsBuckets()) {}
 
 void Metrics::SetGauges(Gauges gauges) {
   std::lock_guard lock(mu_);
@@ -134,12 +147,19 @@ void Metrics::CountRequest(const std::string& method, const std::string& code) {
 }
 
 void Metrics::ObservePlan(double duration_s, int iterations, long long narrowphase_calls,
-                          const std::string& termination) {
+                          const std::string& termination, bool success) {
   plan_duration_s_.Observe(duration_s);
   sco_iterations_.Observe(iterations);
   std::lock_guard lock(mu_);
-  ++terminations_[termination];
+  ++plans_[{termination, success}];
   collision_queries_ += static_cast<uint64_t>(narrowphase_calls);
+}
+
+void Metrics::ObserveQueueWait(double seconds) { queue_wait_s_.Observe(seconds); }
+
+void Metrics::ObserveScenePreparation(SceneKind kind, double seconds) {
+  (kind == SceneKind::kStored ? stored_scene_preparation_s_ : inline_scene_preparation_s_)
+      .Observe(seconds);
 }
 
 std::chrono::milliseconds Metrics::RetryDelay() const {
@@ -157,11 +177,11 @@ std::string Metrics::Exposition() const {
       out += fmt::format("trajopt_requests_total{{method=\"{}\",code=\"{}\"}} {}\n",
                          EscapeLabel(key.first), EscapeLabel(key.second), count);
     }
-    Header("trajopt_plan_terminations_total", "counter",
-           "Plans the engine finished, by SCO termination reason.", &out);
-    for (const auto& [termination, count] : terminations_) {
-      out += fmt::format("trajopt_plan_terminations_total{{termination=\"{}\"}} {}\n",
-                         EscapeLabel(termination), count);
+    Header("trajopt_plans_total", "counter",
+           "Plans the engine finished, by termination and by success.", &out);
+    for (const auto& [key, count] : plans_) {
+      out += fmt::format("trajopt_plans_total{{termination=\"{}\",success=\"{}\"}} {}\n",
+                         EscapeLabel(key.first), key.second ? "true" : "false", count);
     }
     Single("trajopt_collision_queries_total", "counter",
            "Narrowphase collision pair computations made by plans (optimizer's Bullet checker).",
@@ -179,9 +199,18 @@ std::string Metrics::Exposition() const {
   }
   Header("trajopt_plan_duration_seconds", "histogram",
          "Wall time of plan RPCs from arrival to result, queueing included.", &out);
-  plan_duration_s_.Write("trajopt_plan_duration_seconds", &out);
+  plan_duration_s_.Write("trajopt_plan_duration_seconds", "", &out);
   Header("trajopt_sco_iterations", "histogram", "SCO iterations per plan.", &out);
-  sco_iterations_.Write("trajopt_sco_iterations", &out);
+  sco_iterations_.Write("trajopt_sco_iterations", "", &out);
+  Header("trajopt_queue_wait_seconds", "histogram", "Time plans waited in the queue for a worker.",
+         &out);
+  queue_wait_s_.Write("trajopt_queue_wait_seconds", "", &out);
+  Header("trajopt_scene_preparation_seconds", "histogram",
+         "Time to build a scene's collision worlds: stored scenes when created or updated, "
+         "inline ones per plan.",
+         &out);
+  stored_scene_preparation_s_.Write("trajopt_scene_preparation_seconds", "kind=\"stored\"", &out);
+  inline_scene_preparation_s_.Write("trajopt_scene_preparation_seconds", "kind=\"inline\"", &out);
 
   const ProcessStats process = ReadProcessStats();
   Single("process_cpu_seconds_total", "counter", "Total user and system CPU time spent in seconds.",

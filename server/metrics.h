@@ -18,8 +18,9 @@ class Histogram {
  public:
   explicit Histogram(std::vector<double> upper_bounds);
   void Observe(double value);
-  // Appends the _bucket, _sum and _count samples of family `name`.
-  void Write(const std::string& name, std::string* out) const;
+  // Appends the _bucket, _sum and _count samples of family `name`, with
+  // `labels` (`key="value",...`, escaped) before le.
+  void Write(const std::string& name, const std::string& labels, std::string* out) const;
   double Mean() const;  // 0 before the first observation
 
  private:
@@ -53,8 +54,16 @@ class Metrics {
   void CountRequest(const std::string& method, const std::string& code);
   // One finished plan (any outcome the engine returned); narrowphase_calls
   // is planning::PlanResult::narrowphase_calls, summed over its inits.
+  // `termination` is a v1::Termination name: with `success`, a label set of
+  // at most 2 x 7 values.
   void ObservePlan(double duration_s, int iterations, long long narrowphase_calls,
-                   const std::string& termination);
+                   const std::string& termination, bool success);
+  // How long a plan waited for a worker (each plan a worker took up).
+  void ObserveQueueWait(double seconds);
+  // Building a scene's collision worlds: a stored one when it is created or
+  // updated (its checks included), an inline one on the worker of its plan.
+  enum class SceneKind { kStored, kInline };
+  void ObserveScenePreparation(SceneKind kind, double seconds);
 
   // The retry hint for RESOURCE_EXHAUSTED: the mean plan duration so far
   // (a slot frees about that often per worker), within [50 ms, 10 s].
@@ -65,11 +74,14 @@ class Metrics {
  private:
   mutable std::mutex mu_;
   std::map<std::pair<std::string, std::string>, uint64_t> requests_;  // (method, code)
-  std::map<std::string, uint64_t> terminations_;
+  std::map<std::pair<std::string, bool>, uint64_t> plans_;            // (termination, success)
   uint64_t collision_queries_ = 0;
   Gauges gauges_;
   Histogram plan_duration_s_;
   Histogram sco_iterations_;
+  Histogram queue_wait_s_;
+  Histogram stored_scene_preparation_s_;
+  Histogram inline_scene_preparation_s_;
 };
 
 }  // namespace trajopt::server

@@ -10,6 +10,7 @@
 #include "engine/io/moveit_yaml.h"
 #include "engine/kinematics/kinematics_state.h"
 #include "server/convert.h"
+#include "server/logging.h"
 #include "server/status_mapping.h"
 
 namespace trajopt::server {
@@ -48,8 +49,21 @@ kinematics::BaseJoint ToBaseJoint(v1::BaseJointType type) {
       return kinematics::BaseJoint::kPlanar;
     case v1::BASE_JOINT_TYPE_FLOATING:
       return kinematics::BaseJoint::kFloating;
-    default:
+    case v1::BASE_JOINT_TYPE_FIXED:
       return kinematics::BaseJoint::kNone;
+    default:  // UNSPECIFIED, the only other value Register lets through
+      return kinematics::BaseJoint::kFromSrdf;
+  }
+}
+
+v1::BaseJointType ToProto(kinematics::BaseJoint base) {
+  switch (base) {
+    case kinematics::BaseJoint::kPlanar:
+      return v1::BASE_JOINT_TYPE_PLANAR;
+    case kinematics::BaseJoint::kFloating:
+      return v1::BASE_JOINT_TYPE_FLOATING;
+    default:  // a model's base is never kFromSrdf
+      return v1::BASE_JOINT_TYPE_FIXED;
   }
 }
 
@@ -102,6 +116,11 @@ Status UnknownRobot(std::string_view robot_id, std::string_view field) {
       field);
 }
 
+Status UnknownScene(std::string_view scene_id, std::string_view field) {
+  return WithField(NotFound("UNKNOWN_SCENE", fmt::format("{}: no scene '{}'", field, scene_id)),
+                   field);
+}
+
 // Adds `delta` to the tenant's bytes, forgetting tenants that hold none.
 void AddHeld(std::map<std::string, int64_t, std::less<>>* bytes, std::string_view tenant,
              int64_t delta) {
@@ -150,6 +169,58 @@ Status RobotRegistry::CheckLimits(const v1::RegisterRobotRequest& request) const
   return absl::OkStatus();
 }
 
+kinematics::RobotSource RobotSourceOf(const v1::RegisterRobotRequest& request) {
+  kinematics::RobotSource source;
+  source.urdf_xml = request.urdf();
+  source.srdf_xml = request.srdf();
+  source.name = "RegisterRobotRequest.urdf";
+  source.srdf_name = "RegisterRobotRequest.srdf";
+  source.read_mesh = [&request](std::string_view uri) -> StatusOr<std::string> {
+    auto it = request.meshes().find(std::string(uri));
+    if (it == request.meshes().end()) {
+      return WithField(InvalidArgument("MESH_NOT_IN_BUNDLE",
+                                       fmt::format("meshes: '{}' is referenced by the URDF but "
+                                                   "was not sent",
+                                                   uri)),
+                       "meshes");
+    }
+    return it->second;
+  };
+  return source;
+}
+
+int RobotRegistry::Restore(DurableStore* store) {
+  int restored = 0;
+  for (const DurableRecord& record : store->Load(RecordKind::kRobot)) {
+    v1::RegisterRobotRequest request;
+    Status status = request.ParseFromString(record.payload)
+                        ? CheckLimits(request)
+                        : absl::DataLossError("the payload is not a RegisterRobotRequest");
+    if (status.ok()) {
+      auto registered =
+          Register(record.tenant, RobotSourceOf(request), request.base_joint_type(),
+                   request.allow_no_collision_geometry(), request.joint_limits_yaml());
+      status = registered.status();
+      // Content ids: a loader that hashes otherwise gives the robot a new
+      // one, under which it is kept from now on.
+      if (registered.ok() && registered->robot->info.robot_id() != record.id) {
+        const std::string& id = registered->robot->info.robot_id();
+        status = store->Put(RecordKind::kRobot, record.tenant, id, record.payload);
+        if (status.ok()) status = store->Remove(RecordKind::kRobot, record.tenant, record.id);
+        LogInfo("robot_id_changed", {{"file", record.file}, {"was", record.id}, {"now", id}});
+      }
+    }
+    if (!status.ok()) {
+      LogNotRestored("robot_not_restored", record, status);
+      continue;
+    }
+    ++restored;
+  }
+  std::lock_guard write(write_mu_);
+  store_ = store;
+  return restored;
+}
+
 StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
     std::string_view tenant, const kinematics::RobotSource& source,
     v1::BaseJointType base_joint_type, bool allow_no_collision_geometry,
@@ -186,7 +257,9 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
 
   Sha256 hash;
   hash.Add("trajopt.v1.robot");
-  hash.Add(std::to_string(static_cast<int>(options.base)));
+  // The base the model has, so that UNSPECIFIED and the type the SRDF gives
+  // name one robot.
+  hash.Add(std::to_string(static_cast<int>(geometry->model->base_joint())));
   hash.Add(source.urdf_xml);
   hash.Add(source.srdf_xml);
   hash.Add(joint_limits_yaml);
@@ -198,9 +271,7 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
   robot->geometry = std::move(geometry);
   robot->max_acceleration = std::move(max_acceleration);
   robot->info.set_robot_id("sha256:" + hash.HexDigest());
-  robot->info.set_base_joint_type(base_joint_type == v1::BASE_JOINT_TYPE_UNSPECIFIED
-                                      ? v1::BASE_JOINT_TYPE_FIXED
-                                      : base_joint_type);
+  robot->info.set_base_joint_type(ToProto(robot->geometry->model->base_joint()));
   robot->info.set_mesh_count(static_cast<int>(read.size()));
   int64_t used_bytes = static_cast<int64_t>(source.urdf_xml.size() + source.srdf_xml.size());
   for (const auto& [uri, bytes] : read) used_bytes += static_cast<int64_t>(bytes.size());
@@ -208,7 +279,8 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
   Describe(*robot->geometry->model, &robot->info);
 
   const std::string& robot_id = robot->info.robot_id();
-  std::lock_guard lock(mu_);
+  std::lock_guard write(write_mu_);
+  std::unique_lock lock(mu_);
   for (const std::string_view scope : {tenant, std::string_view()}) {
     if (auto it = robots_.find(ScopedKey(scope, robot_id)); it != robots_.end()) {
       return Registration{it->second, true};
@@ -221,9 +293,30 @@ StatusOr<RobotRegistry::Registration> RobotRegistry::Register(
   TRAJOPT_RETURN_IF_ERROR(CheckTenantBudget("this tenant's robots", tenant,
                                             HeldBy(tenant_bytes_, tenant), used_bytes,
                                             limits_.max_tenant_bytes, "--tenant-max-robot-bytes"));
+  if (store_ != nullptr) {
+    // What Restore registers again: the request as the loader used it.
+    v1::RegisterRobotRequest record;
+    record.set_urdf(source.urdf_xml);
+    record.set_srdf(source.srdf_xml);
+    record.mutable_meshes()->insert(read.begin(), read.end());
+    record.set_base_joint_type(base_joint_type);
+    record.set_allow_no_collision_geometry(allow_no_collision_geometry);
+    record.set_joint_limits_yaml(joint_limits_yaml);
+    // Not across the write: lookups go on. Changes hold write_mu_, so what
+    // was checked above still holds after it.
+    lock.unlock();
+    TRAJOPT_RETURN_IF_ERROR(
+        store_->Put(RecordKind::kRobot, tenant, robot_id, record.SerializeAsString()));
+    lock.lock();
+  }
   stored_bytes_ += used_bytes;
   AddHeld(&tenant_bytes_, tenant, used_bytes);
   auto it = robots_.emplace(ScopedKey(tenant, robot_id), robot).first;
+  // What MoveIt would warn about too (an SRDF pair naming a link the URDF
+  // lacks, a floating virtual joint): accepted, and said once.
+  for (const std::string& warning : robot->geometry->model->warnings()) {
+    LogWarn("robot_model_warning", {{"robot_id", robot_id}, {"warning", warning}});
+  }
   return Registration{it->second, false};
 }
 
@@ -255,7 +348,8 @@ std::vector<std::shared_ptr<const RegisteredRobot>> RobotRegistry::List(
 }
 
 Status RobotRegistry::Delete(std::string_view tenant, std::string_view robot_id) {
-  std::lock_guard lock(mu_);
+  std::lock_guard write(write_mu_);
+  std::unique_lock lock(mu_);
   auto it = robots_.find(ScopedKey(tenant, robot_id));
   if (it == robots_.end()) {
     if (!tenant.empty() && robots_.contains(ScopedKey("", robot_id))) {
@@ -267,6 +361,13 @@ Status RobotRegistry::Delete(std::string_view tenant, std::string_view robot_id)
           "robot_id");
     }
     return UnknownRobot(robot_id, "robot_id");
+  }
+  if (store_ != nullptr) {
+    // Not across the write: lookups go on. Changes hold write_mu_, so `it`
+    // stays valid.
+    lock.unlock();
+    TRAJOPT_RETURN_IF_ERROR(store_->Remove(RecordKind::kRobot, tenant, robot_id));
+    lock.lock();
   }
   const int64_t bytes = it->second->info.total_size_bytes();
   stored_bytes_ -= bytes;
@@ -332,10 +433,40 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(std::string_view tenant,
                                                                    v1::Scene scene) {
-  auto stored = std::make_shared<StoredScene>();
   TRAJOPT_RETURN_IF_ERROR(CheckIdLength(scene.scene_id(), "scene.scene_id"));
   if (scene.scene_id().empty()) scene.set_scene_id(RandomId("scene"));
   scene.set_version(1);
+  return Add(tenant, std::move(scene));
+}
+
+int SceneRegistry::Restore(DurableStore* store) {
+  int restored = 0;
+  for (const DurableRecord& record : store->Load(RecordKind::kScene)) {
+    v1::Scene scene;
+    Status status;
+    if (!scene.ParseFromString(record.payload)) {
+      status = absl::DataLossError("the payload is not a Scene");
+    } else if (scene.scene_id() != record.id || scene.version() < 1) {
+      status = absl::DataLossError(fmt::format("the payload is scene '{}' at version {}",
+                                               scene.scene_id(), scene.version()));
+    } else {
+      status = CheckIdLength(scene.scene_id(), "scene.scene_id");
+    }
+    if (status.ok()) status = Add(record.tenant, std::move(scene)).status();
+    if (!status.ok()) {
+      LogNotRestored("scene_not_restored", record, status);
+      continue;
+    }
+    ++restored;
+  }
+  std::lock_guard write(write_mu_);
+  store_ = store;
+  return restored;
+}
+
+StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Add(std::string_view tenant,
+                                                                v1::Scene scene) {
+  auto stored = std::make_shared<StoredScene>();
   stored->size_bytes = static_cast<int64_t>(scene.ByteSizeLong()) + WorldBytes(scene.objects());
   // Before converting anything.
   TRAJOPT_RETURN_IF_ERROR(CheckBudget(tenant, "", stored->size_bytes));
@@ -344,7 +475,8 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(std::string_v
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
   stored->scene = std::move(scene);
   const std::string key = ScopedKey(tenant, stored->scene.scene_id());
-  std::lock_guard lock(mu_);
+  std::lock_guard write(write_mu_);
+  std::unique_lock lock(mu_);
   if (scenes_.contains(key)) {
     return WithField(
         AlreadyExists("SCENE_EXISTS", fmt::format("scene.scene_id: scene '{}' exists; update it "
@@ -353,6 +485,13 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(std::string_v
         "scene.scene_id");
   }
   TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(tenant, "", stored->size_bytes));
+  if (store_ != nullptr) {
+    // Not across the write: lookups go on; changes hold write_mu_.
+    lock.unlock();
+    TRAJOPT_RETURN_IF_ERROR(store_->Put(RecordKind::kScene, tenant, stored->scene.scene_id(),
+                                        stored->scene.SerializeAsString()));
+    lock.lock();
+  }
   stored_bytes_ += stored->size_bytes;
   AddHeld(&tenant_bytes_, tenant, stored->size_bytes);
   scenes_.emplace(key, stored);
@@ -372,12 +511,11 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   TRAJOPT_ASSIGN_OR_RETURN(collision::Scene world,
                            ToWorld(tenant, request.frame(), request.objects(), ""));
   TRAJOPT_ASSIGN_OR_RETURN(stored->world, planning::PreparedScene::Build(world));
-  std::lock_guard lock(mu_);
+  std::lock_guard write(write_mu_);
+  std::unique_lock lock(mu_);
   auto it = scenes_.find(key);
   if (it == scenes_.end()) {
-    return WithField(
-        NotFound("UNKNOWN_SCENE", fmt::format("scene_id: no scene '{}'", request.scene_id())),
-        "scene_id");
+    return UnknownScene(request.scene_id(), "scene_id");
   }
   const int64_t current = it->second->scene.version();
   if (request.expected_version() != current) {
@@ -389,6 +527,14 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Update(
   stored->scene.set_version(current + 1);
   stored->size_bytes = static_cast<int64_t>(stored->scene.ByteSizeLong()) + world_bytes;
   TRAJOPT_RETURN_IF_ERROR(CheckBudgetLocked(tenant, key, stored->size_bytes));
+  if (store_ != nullptr) {
+    // Not across the write: lookups go on. Changes hold write_mu_, so `it`
+    // and the version stay as checked.
+    lock.unlock();
+    TRAJOPT_RETURN_IF_ERROR(store_->Put(RecordKind::kScene, tenant, request.scene_id(),
+                                        stored->scene.SerializeAsString()));
+    lock.lock();
+  }
   stored_bytes_ += stored->size_bytes - it->second->size_bytes;
   AddHeld(&tenant_bytes_, tenant, stored->size_bytes - it->second->size_bytes);
   it->second = stored;
@@ -439,8 +585,7 @@ StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Get(std::string_view
     if (it != scenes_.end()) stored = it->second;
   }
   if (stored == nullptr) {
-    const std::string f = fmt::format("{}scene_id", field);
-    return WithField(NotFound("UNKNOWN_SCENE", fmt::format("{}: no scene '{}'", f, scene_id)), f);
+    return UnknownScene(scene_id, fmt::format("{}scene_id", field));
   }
   if (version != 0 && version != stored->scene.version()) {
     const std::string f = fmt::format("{}version", field);
@@ -461,14 +606,22 @@ std::vector<std::shared_ptr<const StoredScene>> SceneRegistry::List(std::string_
   return out;
 }
 
-bool SceneRegistry::Delete(std::string_view tenant, std::string_view scene_id) {
-  std::lock_guard lock(mu_);
+Status SceneRegistry::Remove(std::string_view tenant, std::string_view scene_id) {
+  std::lock_guard write(write_mu_);
+  std::unique_lock lock(mu_);
   auto it = scenes_.find(ScopedKey(tenant, scene_id));
-  if (it == scenes_.end()) return false;
+  if (it == scenes_.end()) {
+    return UnknownScene(scene_id, "scene_id");
+  }
+  if (store_ != nullptr) {
+    lock.unlock();
+    TRAJOPT_RETURN_IF_ERROR(store_->Remove(RecordKind::kScene, tenant, scene_id));
+    lock.lock();
+  }
   stored_bytes_ -= it->second->size_bytes;
   AddHeld(&tenant_bytes_, tenant, -it->second->size_bytes);
   scenes_.erase(it);
-  return true;
+  return absl::OkStatus();
 }
 
 int SceneRegistry::size() const {

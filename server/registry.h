@@ -5,6 +5,12 @@
 // maps only: it is held for lookups and inserts, never while loading a robot,
 // building a scene's collision worlds or planning.
 //
+// With --data-dir (Restore) every change is also written to a DurableStore
+// before the call returns, so a change acknowledged to a client survives a
+// crash. Changes then take one more lock, held across that write and the
+// map update (not across loading or building), so that the file and the
+// map change in the same order; lookups do not take it.
+//
 // Every call names the tenant it is for (server/tenants.h; "" on a server
 // without --tokens). A tenant sees only what it created, plus the robots
 // loaded from --model-dir: another tenant's robot, scene or cell is
@@ -23,6 +29,7 @@
 #include "engine/common/status.h"
 #include "engine/kinematics/robot_model.h"
 #include "engine/planning/planner.h"
+#include "server/durable_store.h"
 #include "server/mesh_sandbox.h"
 #include "trajopt/v1/trajopt.pb.h"
 
@@ -99,6 +106,14 @@ class RobotRegistry {
   // TOO_MANY_MESHES / ROBOT_TOO_LARGE).
   Status CheckLimits(const v1::RegisterRobotRequest& request) const;
 
+  // Registers the robots `store` holds, each under its tenant through
+  // CheckLimits and Register as a RegisterRobot request is (one that fails
+  // is logged, robot_not_restored, and skipped), and from then on writes
+  // every registration and delete to `store` before it returns: the
+  // request's URDF, SRDF, joint limits and the meshes the loader read. Call
+  // once, before serving, after --model-dir. Returns the robots restored.
+  int Restore(DurableStore* store);
+
   // The tenant's robot, else the shared one of that id; nullptr when neither.
   std::shared_ptr<const RegisteredRobot> Find(std::string_view tenant,
                                               std::string_view robot_id) const;
@@ -120,11 +135,18 @@ class RobotRegistry {
   // One parser for every registration, so that its cap on concurrent
   // sandbox children holds across them.
   kinematics::MeshParser parse_mesh_;
+  DurableStore* store_ = nullptr;  // --data-dir; null: memory only
+  std::mutex write_mu_;            // held by every change across its write to store_
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<const RegisteredRobot>, std::less<>> robots_;  // ScopedKey
   int64_t stored_bytes_ = 0;                                  // total_size_bytes of robots_
   std::map<std::string, int64_t, std::less<>> tenant_bytes_;  // the same per tenant
 };
+
+// The source a RegisterRobot request describes: its URDF, SRDF and meshes
+// (a URI it does not carry is INVALID_ARGUMENT MESH_NOT_IN_BUNDLE). It
+// reads `request`, which must outlive it.
+kinematics::RobotSource RobotSourceOf(const v1::RegisterRobotRequest& request);
 
 // Ids a client may choose (scenes, cells, requests) are echoed in logs and
 // errors: ID_TOO_LONG naming `field` past collision::kMaxIdBytes.
@@ -161,13 +183,23 @@ class SceneRegistry {
                                                    const std::string& scene_id, int64_t version,
                                                    std::string_view field) const;
   std::vector<std::shared_ptr<const StoredScene>> List(std::string_view tenant) const;
-  bool Delete(std::string_view tenant, std::string_view scene_id);
+  // NOT_FOUND UNKNOWN_SCENE naming "scene_id" when the tenant has no such
+  // scene; DURABLE_WRITE_FAILED when its file could not be deleted.
+  Status Remove(std::string_view tenant, std::string_view scene_id);
   int size() const;
   int64_t stored_bytes() const;  // held against SceneLimits::max_stored_bytes
 
   // RESOURCE_EXHAUSTED (INLINE_SCENE_TOO_LARGE) when an inline scene would
   // hold more than SceneLimits::max_inline_bytes.
   Status CheckInline(const v1::Scene& scene) const;
+
+  // Stores the scenes `store` holds, each under its tenant at its version,
+  // through the checks and conversion of Create (one that fails, e.g. whose
+  // frame names a robot that is gone, is logged, scene_not_restored, and
+  // skipped), and from then on writes every create, update and delete to
+  // `store` before it returns. Call once, before serving, after the robots'
+  // Restore. Returns the scenes restored.
+  int Restore(DurableStore* store);
 
   // Checks and converts a scene's objects into the world frame (used for
   // stored and inline scenes alike), the frame's robot being one `tenant`
@@ -178,8 +210,14 @@ class SceneRegistry {
       std::string_view field) const;
 
  private:
+  // Create's and Restore's: checks, converts and stores `scene` (id and
+  // version set) for `tenant`.
+  StatusOr<std::shared_ptr<const StoredScene>> Add(std::string_view tenant, v1::Scene scene);
+
   const RobotRegistry* robots_;
   SceneLimits limits_;
+  DurableStore* store_ = nullptr;  // --data-dir; null: memory only
+  std::mutex write_mu_;            // held by every change across its write to store_
   mutable std::mutex mu_;
   // STORAGE_FULL unless the scenes held, less the one under the key
   // `replaced` (if any), plus `adding` bytes fit the budget; then

@@ -10,8 +10,10 @@
 #include <filesystem>
 
 #include "server/logging.h"
+#include "server/malformed_request.h"
 #include "server/metrics.h"
 #include "server/services.h"
+#include "server/viewer.h"
 #include "server/worker_pool.h"
 
 // Last: httplib.h leaves macros behind that break Eigen headers included
@@ -96,7 +98,7 @@ Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
         kinematics::RobotSourceFromFiles(urdf.string(), fs::exists(srdf) ? srdf.string() : ""));
     // In the scope "": every tenant's to read, no tenant's to delete.
     TRAJOPT_ASSIGN_OR_RETURN(auto registered,
-                             robots->Register("", source, v1::BASE_JOINT_TYPE_FIXED));
+                             robots->Register("", source, v1::BASE_JOINT_TYPE_UNSPECIFIED));
     LogInfo("robot_loaded", {{"robot_id", registered.robot->info.robot_id()},
                              {"name", registered.robot->info.name()},
                              {"urdf", urdf.string()}});
@@ -123,6 +125,9 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
                            fmt::format("--max-message-bytes = {}; must be in [1 KiB, "
                                        "1 GiB]",
                                        options.max_message_bytes));
+  }
+  if (options.memory_budget_bytes < 0) {
+    return InvalidArgument("INVALID_FLAG", "--memory-budget-mb must be >= 0 (0: half the memory)");
   }
   if (options.plan_limits.max_time.count() <= 0 || options.plan_limits.max_iterations < 1) {
     return InvalidArgument("INVALID_FLAG",
@@ -173,15 +178,36 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   for (const std::string& dir : options.model_dirs) {
     TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
   }
+  const auto restore_start = std::chrono::steady_clock::now();
+  int restored_robots = 0, restored_scenes = 0, restored_cells = 0;
+  if (!options.data_dir.empty()) {
+    TRAJOPT_ASSIGN_OR_RETURN(server->store_, DurableStore::Open(options.data_dir));
+    // After the models, which the stored scenes and cells may name.
+    restored_robots = server->robots_->Restore(server->store_.get());
+    restored_scenes = server->scenes_->Restore(server->store_.get());
+  }
   // After the models: the cells stored in etcd are built from them.
   if (options.etcd.endpoints.empty()) {
     server->cells_ = std::make_unique<CellStore>(server->robots_.get(), server->scenes_.get());
+    if (server->store_ != nullptr) restored_cells = server->cells_->Restore(server->store_.get());
   } else {
     TRAJOPT_ASSIGN_OR_RETURN(
         server->cells_,
         CellStore::Connect(server->robots_.get(), server->scenes_.get(), options.etcd));
   }
+  if (server->store_ != nullptr) {
+    LogInfo("data_dir_restored",
+            {{"data_dir", options.data_dir},
+             {"robots", std::to_string(restored_robots)},
+             {"scenes", std::to_string(restored_scenes)},
+             {"cells", options.etcd.endpoints.empty() ? std::to_string(restored_cells) : "etcd"},
+             {"ms", std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                       std::chrono::steady_clock::now() - restore_start)
+                                       .count())}});
+  }
   server->metrics_ = std::make_unique<Metrics>();
+  server->memory_ = std::make_unique<MemoryGovernor>(
+      options.memory_budget_bytes > 0 ? options.memory_budget_bytes : DefaultMemoryBudgetBytes());
   server->pool_ = std::make_unique<WorkerPool>(options.workers, options.queue_depth);
   WorkerPool* pool = server->pool_.get();
   RobotRegistry* robots = server->robots_.get();
@@ -207,6 +233,14 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
                          options.plan_limits,
                          server->tokens_.get(),
                          server->tenant_plans_.get()};
+  // The viewer on the HTTP port; with --tokens only on a loopback one, since
+  // the port has no TLS for the tokens (server/viewer.h).
+  if (!options.metrics_listen.empty() &&
+      (server->tokens_ == nullptr || IsLoopback(options.metrics_listen))) {
+    server->viewer_ = std::make_unique<Viewer>(robots, scenes, server->tokens_.get());
+    context.plan_tap = server->viewer_.get();
+  }
+  context.memory = server->memory_.get();
   server->robot_service_ = std::make_unique<RobotServiceImpl>(context);
   server->scene_service_ = std::make_unique<SceneServiceImpl>(context);
   server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
@@ -224,6 +258,16 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
       static_cast<int>(std::min<int64_t>(2 * options.max_message_bytes, INT32_MAX));
   builder.SetMaxReceiveMessageSize(transport_limit);
   builder.SetMaxSendMessageSize(transport_limit);
+  // gRPC 1.51 checks a compressed message against the limit above, then
+  // inflates it in full: 500 KB of gzip became 500 MiB. Compressed requests
+  // are refused instead, before their message is read: UNIMPLEMENTED
+  // "Compression algorithm 'gzip' is disabled." (no client here sends one).
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
+  // Undecodable requests are INVALID_ARGUMENT / MALFORMED_REQUEST.
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(MalformedRequestInterceptorFactory(server->metrics_.get()));
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.RegisterService(server->robot_service_.get());
   builder.RegisterService(server->scene_service_.get());
   builder.RegisterService(server->planner_service_.get());
@@ -251,6 +295,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
     server->http_->Get("/metrics", [metrics](const httplib::Request&, httplib::Response& response) {
       response.set_content(metrics->Exposition(), "text/plain; version=0.0.4; charset=utf-8");
     });
+    if (server->viewer_ != nullptr) server->viewer_->Mount(server->http_.get());
     const auto& [host, port] = host_port;
     server->metrics_port_ = port == 0 ? server->http_->bind_to_any_port(host)
                                       : (server->http_->bind_to_port(host, port) ? port : -1);
@@ -267,6 +312,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
            {"metrics_port", std::to_string(server->metrics_port_)},
            {"workers", std::to_string(options.workers)},
            {"queue_depth", std::to_string(options.queue_depth)},
+           {"memory_budget_mb", std::to_string(server->memory_->budget() >> 20)},
            {"robots", std::to_string(robots->size())},
            {"tls", !options.tls.enabled()          ? "off"
                    : options.tls.client_ca.empty() ? "on"
@@ -274,6 +320,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
            {"tenants",
             server->tokens_ == nullptr ? "off" : std::to_string(server->tokens_->tenant_count())},
            {"reflection", reflection ? "on" : "off"},
+           {"viewer", server->viewer_ != nullptr ? "/viewer/" : "off"},
            {"cells",
             options.etcd.endpoints.empty() ? "in process" : "etcd " + options.etcd.endpoints}});
   return server;
@@ -296,6 +343,7 @@ void Server::Shutdown() {
   if (pool_ != nullptr) pool_->Stop();
   pool_.reset();
   if (http_ != nullptr) {
+    if (viewer_ != nullptr) viewer_->Stop();  // ends its event streams
     http_->stop();
     if (http_thread_.joinable()) http_thread_.join();
   }

@@ -33,6 +33,7 @@ class SceneServiceImpl;
 class PlannerServiceImpl;
 class CellServiceImpl;
 class CellStore;
+class Viewer;
 
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";         // port 0 picks a free one
@@ -49,9 +50,16 @@ struct ServerOptions {
   RobotLimits robot_limits;
   SceneLimits scene_limits;
   PlanLimits plan_limits;
+  // The estimated peaks of the plans admitted at once (--memory-budget-mb,
+  // server/memory_governor.h); 0: DefaultMemoryBudgetBytes().
+  int64_t memory_budget_bytes = 0;
   // Cells in etcd, shared with the replicas that name the same endpoints and
   // prefix (--etcd, --etcd-prefix); no endpoints: in this process only.
   EtcdCellOptions etcd;
+  // --data-dir: the robots clients register, the scenes and (without etcd)
+  // the cells are kept here (server/durable_store.h), each change before it
+  // is acknowledged, and restored at start; empty: in memory only.
+  std::string data_dir;
   // TLS on the gRPC port, mutual when a client CA is named (--tls-cert,
   // --tls-key, --tls-client-ca). /metrics stays plain HTTP.
   TlsFiles tls;
@@ -95,12 +103,15 @@ class Server {
   explicit Server(const ServerOptions& options);
 
   ServerOptions options_;
+  std::unique_ptr<DurableStore> store_;  // before the registries that write to it
   std::unique_ptr<RobotRegistry> robots_;
   std::unique_ptr<SceneRegistry> scenes_;
   std::unique_ptr<CellStore> cells_;
   std::unique_ptr<TenantTokens> tokens_;           // null without --tokens
   std::unique_ptr<TenantPlanLimit> tenant_plans_;  // null without --tokens
   std::unique_ptr<Metrics> metrics_;
+  std::unique_ptr<MemoryGovernor> memory_;  // outlives the plans it admits
+  std::unique_ptr<Viewer> viewer_;  // null when /viewer/ is not served (server/viewer.h)
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<RobotServiceImpl> robot_service_;
   std::unique_ptr<SceneServiceImpl> scene_service_;

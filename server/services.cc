@@ -2,15 +2,18 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <deque>
 #include <functional>
 #include <mutex>
 #include <optional>
 #include <random>
 
+#include "absl/strings/escaping.h"
 #include "server/convert.h"
 #include "server/logging.h"
 #include "server/status_mapping.h"
+#include "server/viewer.h"
 
 namespace trajopt::server {
 namespace {
@@ -73,6 +76,68 @@ Status CheckSize(const ServiceContext& context, const google::protobuf::Message&
       "MESSAGE_TOO_LARGE");
 }
 
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// AIP-158 paging of a list ordered by id. A page token is the last id of
+// the page before, with the list and view it belongs to, in web-safe
+// base64: opaque to clients, and checked when it comes back.
+constexpr int kDefaultPageSize = 50;
+constexpr int kMaxPageSize = 1000;
+
+std::string PageToken(std::string_view list, v1::ListView view, std::string_view last_id) {
+  return absl::WebSafeBase64Escape(fmt::format("{}/{}/{}", list, static_cast<int>(view), last_id));
+}
+
+// The items of `sorted` (ascending ids) on the page `page_token` names, at
+// most `page_size` of them, and the token of the next page ("" after the
+// last). INVALID_PAGE_SIZE, INVALID_PAGE_TOKEN.
+template <typename T>
+StatusOr<std::vector<T>> Page(std::string_view list, const std::vector<T>& sorted,
+                              const std::function<const std::string&(const T&)>& id_of,
+                              int page_size, const std::string& page_token,
+                              v1::ListView requested_view, std::string* next_page_token) {
+  if (!v1::ListView_IsValid(requested_view)) {
+    return InvalidField(
+        "view", "INVALID_VIEW",
+        fmt::format("view = {} is not a ListView", static_cast<int>(requested_view)));
+  }
+  const v1::ListView view =
+      requested_view == v1::LIST_VIEW_FULL ? v1::LIST_VIEW_FULL : v1::LIST_VIEW_SUMMARY;
+  if (page_size < 0) {
+    return InvalidField(
+        "page_size", "INVALID_PAGE_SIZE",
+        fmt::format("page_size = {}; must be >= 0 (0: {})", page_size, kDefaultPageSize));
+  }
+  const size_t size = page_size == 0 ? kDefaultPageSize : std::min(page_size, kMaxPageSize);
+  auto first = sorted.begin();
+  if (!page_token.empty()) {
+    std::string decoded;
+    const std::string prefix = fmt::format("{}/{}/", list, static_cast<int>(view));
+    if (!absl::WebSafeBase64Unescape(page_token, &decoded) || decoded.rfind(prefix, 0) != 0) {
+      return InvalidField(
+          "page_token", "INVALID_PAGE_TOKEN",
+          fmt::format("page_token is not a next_page_token of {} with this view", list));
+    }
+    const std::string after = decoded.substr(prefix.size());
+    first =
+        std::upper_bound(sorted.begin(), sorted.end(), after,
+                         [&](const std::string& id, const T& item) { return id < id_of(item); });
+  }
+  const auto last = sorted.end() - first > static_cast<std::ptrdiff_t>(size)
+                        ? first + static_cast<std::ptrdiff_t>(size)
+                        : sorted.end();
+  next_page_token->clear();
+  if (last != sorted.end()) *next_page_token = PageToken(list, view, id_of(*(last - 1)));
+  return std::vector<T>(first, last);
+}
+
+// What GetScene, CreateScene, UpdateScene and full lists return.
+v1::Scene SceneReply(const StoredScene& stored) {
+  v1::Scene scene = stored.scene;
+  scene.set_object_count(scene.objects_size());
+  return scene;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------ robots
@@ -90,23 +155,8 @@ grpc::Status RobotServiceImpl::RegisterRobot(grpc::ServerContext* ctx,
     status = context_.robots->CheckLimits(*request);
   }
   if (status.ok()) {
-    kinematics::RobotSource source;
-    source.urdf_xml = request->urdf();
-    source.srdf_xml = request->srdf();
-    source.name = "RegisterRobotRequest.urdf";
-    source.srdf_name = "RegisterRobotRequest.srdf";
-    source.read_mesh = [request](std::string_view uri) -> StatusOr<std::string> {
-      auto it = request->meshes().find(std::string(uri));
-      if (it == request->meshes().end()) {
-        return WithField(InvalidArgument("MESH_NOT_IN_BUNDLE",
-                                         fmt::format("meshes: '{}' is referenced by the URDF but "
-                                                     "was not sent",
-                                                     uri)),
-                         "meshes");
-      }
-      return it->second;
-    };
-    auto registered = context_.robots->Register(tenant, source, request->base_joint_type(),
+    auto registered = context_.robots->Register(tenant, RobotSourceOf(*request),
+                                                request->base_joint_type(),
                                                 request->allow_no_collision_geometry(),
                                                 request->joint_limits_yaml());
     if (registered.ok()) {
@@ -140,13 +190,33 @@ grpc::Status RobotServiceImpl::GetRobot(grpc::ServerContext* ctx,
                 request->robot_id());
 }
 
-grpc::Status RobotServiceImpl::ListRobots(grpc::ServerContext* ctx, const v1::ListRobotsRequest*,
+grpc::Status RobotServiceImpl::ListRobots(grpc::ServerContext* ctx,
+                                          const v1::ListRobotsRequest* request,
                                           v1::ListRobotsResponse* response) {
   const auto start = Clock::now();
   std::string tenant;
-  const Status status = Authenticate(context_, *ctx, &tenant);
+  Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) {
-    for (const auto& robot : context_.robots->List(tenant)) *response->add_robots() = robot->info;
+    using Robot = std::shared_ptr<const RegisteredRobot>;
+    std::vector<Robot> robots = context_.robots->List(tenant);
+    const std::function<const std::string&(const Robot&)> id_of =
+        [](const Robot& robot) -> const std::string& { return robot->info.robot_id(); };
+    std::sort(robots.begin(), robots.end(),
+              [&](const Robot& a, const Robot& b) { return id_of(a) < id_of(b); });
+    auto page = Page("robots", robots, id_of, request->page_size(), request->page_token(),
+                     request->view(), response->mutable_next_page_token());
+    if (page.ok()) {
+      for (const Robot& robot : *page) {
+        v1::Robot* out = response->add_robots();
+        *out = robot->info;
+        if (request->view() != v1::LIST_VIEW_FULL) {
+          out->clear_joints();
+          out->clear_groups();
+          out->clear_link_names();
+        }
+      }
+    }
+    status = page.status();
   }
   return Finish(context_, "ListRobots", RequestIdOf(*ctx, ""), start, tenant, status);
 }
@@ -172,8 +242,13 @@ grpc::Status SceneServiceImpl::CreateScene(grpc::ServerContext* ctx,
   Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) status = CheckSize(context_, *request);
   if (status.ok()) {
+    const auto prepare_start = Clock::now();
     auto stored = context_.scenes->Create(tenant, request->scene());
-    if (stored.ok()) *response = (*stored)->scene;
+    if (stored.ok()) {
+      context_.metrics->ObserveScenePreparation(Metrics::SceneKind::kStored,
+                                                Seconds(Clock::now() - prepare_start));
+      *response = SceneReply(**stored);
+    }
     status = stored.status();
   }
   return Finish(context_, "CreateScene", RequestIdOf(*ctx, ""), start, tenant, status,
@@ -187,21 +262,41 @@ grpc::Status SceneServiceImpl::GetScene(grpc::ServerContext* ctx,
   Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) {
     auto stored = context_.scenes->Get(tenant, request->scene_id(), 0, "");
-    if (stored.ok()) *response = (*stored)->scene;
+    if (stored.ok()) *response = SceneReply(**stored);
     status = stored.status();
   }
   return Finish(context_, "GetScene", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
-grpc::Status SceneServiceImpl::ListScenes(grpc::ServerContext* ctx, const v1::ListScenesRequest*,
+grpc::Status SceneServiceImpl::ListScenes(grpc::ServerContext* ctx,
+                                          const v1::ListScenesRequest* request,
                                           v1::ListScenesResponse* response) {
   const auto start = Clock::now();
   std::string tenant;
-  const Status status = Authenticate(context_, *ctx, &tenant);
+  Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) {
-    for (const auto& stored : context_.scenes->List(tenant)) {
-      *response->add_scenes() = stored->scene;
+    using Stored = std::shared_ptr<const StoredScene>;
+    std::vector<Stored> scenes = context_.scenes->List(tenant);
+    const std::function<const std::string&(const Stored&)> id_of =
+        [](const Stored& stored) -> const std::string& { return stored->scene.scene_id(); };
+    std::sort(scenes.begin(), scenes.end(),
+              [&](const Stored& a, const Stored& b) { return id_of(a) < id_of(b); });
+    auto page = Page("scenes", scenes, id_of, request->page_size(), request->page_token(),
+                     request->view(), response->mutable_next_page_token());
+    if (page.ok()) {
+      for (const Stored& stored : *page) {
+        v1::Scene* out = response->add_scenes();
+        if (request->view() == v1::LIST_VIEW_FULL) {
+          *out = SceneReply(*stored);
+        } else {
+          out->set_scene_id(stored->scene.scene_id());
+          out->set_version(stored->scene.version());
+          *out->mutable_frame() = stored->scene.frame();
+          out->set_object_count(stored->scene.objects_size());
+        }
+      }
     }
+    status = page.status();
   }
   return Finish(context_, "ListScenes", RequestIdOf(*ctx, ""), start, tenant, status);
 }
@@ -214,8 +309,13 @@ grpc::Status SceneServiceImpl::UpdateScene(grpc::ServerContext* ctx,
   Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) status = CheckSize(context_, *request);
   if (status.ok()) {
+    const auto prepare_start = Clock::now();
     auto stored = context_.scenes->Update(tenant, *request);
-    if (stored.ok()) *response = (*stored)->scene;
+    if (stored.ok()) {
+      context_.metrics->ObserveScenePreparation(Metrics::SceneKind::kStored,
+                                                Seconds(Clock::now() - prepare_start));
+      *response = SceneReply(**stored);
+    }
     status = stored.status();
   }
   return Finish(context_, "UpdateScene", RequestIdOf(*ctx, ""), start, tenant, status);
@@ -227,9 +327,7 @@ grpc::Status SceneServiceImpl::DeleteScene(grpc::ServerContext* ctx,
   const auto start = Clock::now();
   std::string tenant;
   Status status = Authenticate(context_, *ctx, &tenant);
-  if (status.ok() && !context_.scenes->Delete(tenant, request->scene_id())) {
-    status = context_.scenes->Get(tenant, request->scene_id(), 0, "").status();
-  }
+  if (status.ok()) status = context_.scenes->Remove(tenant, request->scene_id());
   return Finish(context_, "DeleteScene", RequestIdOf(*ctx, ""), start, tenant, status);
 }
 
@@ -238,11 +336,17 @@ grpc::Status SceneServiceImpl::DeleteScene(grpc::ServerContext* ctx,
 namespace {
 
 // The server's checks of a converted plan: planning::ValidatePlanRequest and
-// the --max-plan-* limits. `wire_field` names an engine field path as the
-// request spells it.
+// the --max-plan-* limits. A time limit the request leaves unset becomes the
+// engine's default or --max-plan-time-s, whichever is smaller (the plan then
+// answers TIME_LIMIT with its best result when the cap stops it); one it
+// sets above the cap is refused. `wire_field` names an engine field path as
+// the request spells it.
 Status CheckPlan(const ServiceContext& context, const kinematics::RobotModel& model,
-                 const planning::PlanRequest& request,
+                 const v1::ScoOptions& wire_sco, planning::PlanRequest& request,
                  const std::function<std::string(const std::string&)>& wire_field) {
+  if (!wire_sco.has_time_limit()) {
+    request.sco.time_limit = std::min(request.sco.time_limit, context.plan_limits.max_time);
+  }
   if (Status valid = planning::ValidatePlanRequest(model, request); !valid.ok()) {
     return WithField(valid, wire_field(FieldOf(valid)));
   }
@@ -274,6 +378,13 @@ Status ShuttingDown() {
   return WithReason(absl::UnavailableError("the server is shutting down"), "SHUTTING_DOWN");
 }
 
+// The part of a call's time left that the solve leaves for the answer: the
+// last iteration past the limit, the stopped plan's validation and timing,
+// and the reply. A quarter of it, in [20 ms, 2 s].
+std::chrono::milliseconds AnswerMargin(std::chrono::milliseconds left) {
+  return std::clamp(left / 4, std::chrono::milliseconds(20), std::chrono::milliseconds(2000));
+}
+
 // A plan through the worker pool, as Plan, PlanStream and PlanInCell run
 // one: admission, the call's deadline as the solve's time limit,
 // cancellation, logs and metrics. A subclass prepares and solves its
@@ -282,8 +393,9 @@ Status ShuttingDown() {
 // delete the reactor at any time.
 class PlanCall {
  public:
-  PlanCall(const ServiceContext& context, const char* method)
-      : context_(context), method_(method) {}
+  // `in_flight`: where CancelPlan finds the call; null: not cancellable that way.
+  PlanCall(const ServiceContext& context, const char* method, InFlightPlans* in_flight = nullptr)
+      : context_(context), method_(method), in_flight_(in_flight) {}
   virtual ~PlanCall() = default;
 
   // Validates and queues the call, or completes it at once with the error.
@@ -309,6 +421,8 @@ class PlanCall {
   // that could still make the call fail: PlanInCell commits it here, so
   // that no motion is committed for a call that then ends in an error.
   virtual Status Accept() { return absl::OkStatus(); }
+  // What the result says about the call beyond the engine's result.
+  virtual void Describe(v1::PlanResult*) const {}
   virtual void Progress(const sco::IterationSummary& summary) = 0;
   virtual void Complete(const Status& status, v1::PlanResult* result) = 0;
 
@@ -317,6 +431,9 @@ class PlanCall {
     // Given back before the answer leaves, so that a client that sends its
     // next plan on seeing it finds its place free.
     tenant_plan_.reset();
+    memory_.reset();
+    if (cancellable_) in_flight_->Remove(tenant_, request_id_, &stop_requested_);
+    if (tap_ != nullptr) tap_->Finish(robot_id_, status, result);
     RequestLog entry;
     entry.request_id = request_id_;
     entry.method = method_;
@@ -329,7 +446,8 @@ class PlanCall {
       entry.termination = v1::Termination_Name(result->termination());
       entry.iterations = result->iteration_count();
       context_.metrics->ObservePlan(entry.duration.count(), result->iteration_count(),
-                                    result->narrowphase_call_count(), entry.termination);
+                                    result->narrowphase_call_count(), entry.termination,
+                                    result->success());
     }
     LogRequest(entry);
     context_.metrics->CountRequest(method_, entry.code);
@@ -340,7 +458,17 @@ class PlanCall {
   std::string request_id_;
   std::string tenant_;  // "" without --tokens
   std::string robot_id_;
+  // The client is gone: it cancelled, the deadline passed, or the stream broke.
   std::atomic<bool> cancelled_{false};
+  // Holds `peak_bytes` of the memory budget until Record, or is
+  // MEMORY_BUDGET_EXCEEDED (memory_governor.h).
+  Status AdmitMemory(int64_t peak_bytes) {
+    if (context_.memory == nullptr) return absl::OkStatus();
+    TRAJOPT_ASSIGN_OR_RETURN(MemoryGovernor::Slot slot,
+                             context_.memory->Admit(peak_bytes, context_.metrics->RetryDelay()));
+    memory_.emplace(std::move(slot));
+    return absl::OkStatus();
+  }
 
  private:
   Status Submit(grpc::CallbackServerContext* ctx, const google::protobuf::Message& wire,
@@ -357,6 +485,13 @@ class PlanCall {
           TenantPlanLimit::Slot slot,
           context_.tenant_plans->Acquire(tenant_, context_.metrics->RetryDelay()));
       tenant_plan_.emplace(std::move(slot));
+    }
+    if (context_.plan_tap != nullptr) {
+      tap_ = context_.plan_tap->Begin(tenant_, request_id_, method_, wire);
+    }
+    if (in_flight_ != nullptr) {
+      in_flight_->Add(tenant_, request_id_, &stop_requested_);
+      cancellable_ = true;
     }
     switch (context_.pool->Submit([this](bool run) {
       if (run) return Run();
@@ -379,42 +514,43 @@ class PlanCall {
   // On a worker: plan and complete the call.
   void Run() {
     const auto dequeued = Clock::now();
+    context_.metrics->ObserveQueueWait(Seconds(dequeued - received_));
     if (cancelled_) return Complete(StoppedStatus(), nullptr);
+    if (stop_requested_) {
+      return Complete(WithReason(absl::CancelledError("CancelPlan stopped the plan before a "
+                                                      "worker took it up"),
+                                 "PLAN_CANCELLED"),
+                      nullptr);
+    }
     if (Status loaded = Load(); !loaded.ok()) return Complete(loaded, nullptr);
-    // The call's deadline bounds the solve: the time left becomes the SCO
-    // time limit when it is the smaller one.
-    bool deadline_bound = false;
+    // The call's deadline bounds the solve, less the time the answer
+    // needs: the solve stops early enough that its best result so far
+    // (TIME_LIMIT) reaches the client in time.
     std::chrono::milliseconds& time_limit = engine_request().sco.time_limit;
     if (deadline_ != std::chrono::system_clock::time_point::max()) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
           deadline_ - std::chrono::system_clock::now());
-      if (left.count() <= 0) return Complete(StoppedStatus(), nullptr);
-      if (left < time_limit) {
-        time_limit = left;
-        deadline_bound = true;
-      }
+      const auto margin = AnswerMargin(left);
+      if (left <= margin) return Complete(DeadlineExceeded(), nullptr);
+      time_limit = std::min(time_limit, left - margin);
     }
+    // CancelPlan stops the solve as the client's own cancel does, but the
+    // client is still there to take the best result so far.
     const planning::ProgressCallback progress = [this](const sco::IterationSummary& s) {
-      if (cancelled_) return false;
+      if (cancelled_ || stop_requested_) return false;
+      if (tap_ != nullptr) tap_->Progress(s);
       Progress(s);
       return true;
     };
     auto result = Solve(progress);
     if (!result.ok()) return Complete(result.status(), nullptr);
-    if (result->termination == sco::Termination::kCancelled) {
-      return Complete(StoppedStatus(), nullptr);
-    }
-    // The deadline ends the plan when it is what stopped the solve (which
-    // may stop up to a millisecond early), and when it passed meanwhile:
-    // a multi-init plan that ran out of time returns its best attempt, whose
-    // own termination can be anything, and the client has stopped waiting.
-    if (deadline_bound &&
-        (result->termination == sco::Termination::kTimeLimit || DeadlinePassed())) {
-      return Complete(DeadlineExceeded(), nullptr);
-    }
+    // Nobody reads an answer once the client cancelled or its deadline
+    // passed (a solve can overrun its time limit by one QP solve).
+    if (cancelled_ || DeadlinePassed()) return Complete(StoppedStatus(), nullptr);
     if (Status accepted = Accept(); !accepted.ok()) return Complete(accepted, nullptr);
     v1::PlanResult wire;
     ToProto(*result, &wire);
+    Describe(&wire);
     auto* queue_time = wire.mutable_timings()->mutable_queue_time();
     const auto queued_ns =
         std::chrono::duration_cast<std::chrono::nanoseconds>(dequeued - received_).count();
@@ -442,13 +578,19 @@ class PlanCall {
   std::chrono::system_clock::time_point deadline_;
   // Held from admission until Record (--tenant-max-plans).
   std::optional<TenantPlanLimit::Slot> tenant_plan_;
+  std::optional<MemoryGovernor::Slot> memory_;  // from admission until Record
+  InFlightPlans* in_flight_;
+  bool cancellable_ = false;                 // in in_flight_ from admission until Record
+  std::atomic<bool> stop_requested_{false};  // set by CancelPlan
+  std::shared_ptr<PlanTap::Plan> tap_;       // the viewer's record of the call, from admission
 };
 
 // Plan and PlanStream: one robot in a stored scene, an inline one, or none.
 class ScenePlan : public PlanCall {
  public:
-  ScenePlan(const ServiceContext& context, const char* method, const v1::PlanRequest* wire)
-      : PlanCall(context, method), wire_(wire) {}
+  ScenePlan(const ServiceContext& context, const char* method, const v1::PlanRequest* wire,
+            InFlightPlans* in_flight)
+      : PlanCall(context, method, in_flight), wire_(wire) {}
 
  protected:
   Status Prepare() override {
@@ -470,8 +612,15 @@ class ScenePlan : public PlanCall {
     }
     const kinematics::RobotModel& model = *robot_->geometry->model;
     TRAJOPT_ASSIGN_OR_RETURN(request_, FromProto(*wire_, model, robot_->max_acceleration));
-    return CheckPlan(context_, model, request_,
-                     [this](const std::string& field) { return WireField(field, *wire_); });
+    TRAJOPT_RETURN_IF_ERROR(
+        CheckPlan(context_, model, wire_->sco(), request_,
+                  [this](const std::string& field) { return WireField(field, *wire_); }));
+    const bool inline_scene = wire_->has_inline_scene();
+    return AdmitMemory(EstimatePlanBytes(
+        model, request_,
+        inline_scene ? wire_->inline_scene().objects_size()
+                     : (stored_scene_ != nullptr ? stored_scene_->scene.objects_size() : 0),
+        inline_scene ? &wire_->inline_scene() : nullptr));
   }
   planning::PlanRequest& engine_request() override { return request_; }
   StatusOr<planning::PlanResult> Solve(const planning::ProgressCallback& progress) override {
@@ -480,13 +629,39 @@ class ScenePlan : public PlanCall {
     // An inline scene is converted here, by the worker (its convex hulls
     // can take seconds), under the queue's admission and after the deadline
     // check.
+    const auto prepare_start = Clock::now();
     collision::Scene scene;
     if (wire_->has_inline_scene()) {
       TRAJOPT_ASSIGN_OR_RETURN(
           scene, context_.scenes->ToWorld(tenant_, wire_->inline_scene().frame(),
                                           wire_->inline_scene().objects(), "inline_scene."));
     }
-    return planner.Plan(scene, request_, progress);
+    TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const planning::PreparedScene> prepared,
+                             planning::PreparedScene::Build(scene));
+    const Clock::duration prepare_time = Clock::now() - prepare_start;
+    if (wire_->has_inline_scene()) {
+      context_.metrics->ObserveScenePreparation(Metrics::SceneKind::kInline, Seconds(prepare_time));
+    }
+    TRAJOPT_ASSIGN_OR_RETURN(planning::PlanResult result,
+                             planner.Plan(*prepared, request_, progress));
+    result.total_time += prepare_time;  // as Planner::Plan(scene) counts it
+    return result;
+  }
+  void Describe(v1::PlanResult* result) const override {
+    v1::PlannedScene* scene = result->mutable_scene();
+    switch (wire_->scene_source_case()) {
+      case v1::PlanRequest::kScene:
+        scene->set_source(v1::SCENE_SOURCE_STORED);
+        scene->set_scene_id(stored_scene_->scene.scene_id());
+        scene->set_version(stored_scene_->scene.version());
+        break;
+      case v1::PlanRequest::kInlineScene:
+        scene->set_source(v1::SCENE_SOURCE_INLINE);
+        break;
+      case v1::PlanRequest::SCENE_SOURCE_NOT_SET:
+        scene->set_source(v1::SCENE_SOURCE_NONE);
+        break;
+    }
   }
 
  private:
@@ -499,8 +674,8 @@ class ScenePlan : public PlanCall {
 class UnaryPlanReactor final : public grpc::ServerUnaryReactor, public ScenePlan {
  public:
   UnaryPlanReactor(const ServiceContext& context, const v1::PlanRequest* request,
-                   v1::PlanResponse* response)
-      : ScenePlan(context, "Plan", request), response_(response) {}
+                   v1::PlanResponse* response, InFlightPlans* in_flight)
+      : ScenePlan(context, "Plan", request, in_flight), response_(response) {}
 
   void OnCancel() override { cancelled_ = true; }
   void OnDone() override { delete this; }
@@ -520,8 +695,9 @@ class UnaryPlanReactor final : public grpc::ServerUnaryReactor, public ScenePlan
 
 class StreamPlanReactor final : public grpc::ServerWriteReactor<v1::PlanEvent>, public ScenePlan {
  public:
-  StreamPlanReactor(const ServiceContext& context, const v1::PlanRequest* request)
-      : ScenePlan(context, "PlanStream", request) {}
+  StreamPlanReactor(const ServiceContext& context, const v1::PlanRequest* request,
+                    InFlightPlans* in_flight)
+      : ScenePlan(context, "PlanStream", request, in_flight) {}
 
   void OnWriteDone(bool ok) override {
     std::unique_lock lock(mu_);
@@ -610,8 +786,17 @@ class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
     TRAJOPT_ASSIGN_OR_RETURN(robot_, FindCellRobot(cell, wire_->robot(), "robot"));
     robot_id_ = snapshot_->description.robots(robot_).robot_id();
     TRAJOPT_ASSIGN_OR_RETURN(task_, FromProto(*wire_, cell, robot_));
-    return CheckPlan(context_, *cell.robots()[robot_].geometry->model, task_.request,
-                     [this](const std::string& field) { return WireField(field, *wire_); });
+    const kinematics::RobotModel& model = *cell.robots()[robot_].geometry->model;
+    TRAJOPT_RETURN_IF_ERROR(
+        CheckPlan(context_, model, wire_->plan().sco(), task_.request,
+                  [this](const std::string& field) { return WireField(field, *wire_); }));
+    // Read on the worker, so admitted here: the other robots' links are
+    // obstacles too.
+    int64_t obstacles = snapshot_->description.objects_size();
+    for (const auto& other : cell.robots()) obstacles += other.geometry->model->links().size();
+    return AdmitMemory(EstimatePlanBytes(model, task_.request,
+                                         obstacles - static_cast<int64_t>(model.links().size()),
+                                         nullptr));
   }
   planning::PlanRequest& engine_request() override { return task_.request; }
   StatusOr<planning::PlanResult> Solve(const planning::ProgressCallback& progress) override {
@@ -665,16 +850,71 @@ class CellPlanReactor final : public grpc::ServerUnaryReactor, public PlanCall {
 grpc::ServerUnaryReactor* PlannerServiceImpl::Plan(grpc::CallbackServerContext* ctx,
                                                    const v1::PlanRequest* request,
                                                    v1::PlanResponse* response) {
-  auto* reactor = new UnaryPlanReactor(context_, request, response);
+  auto* reactor = new UnaryPlanReactor(context_, request, response, &in_flight_);
   reactor->Start(ctx, *request, request->request_id());
   return reactor;
 }
 
 grpc::ServerWriteReactor<v1::PlanEvent>* PlannerServiceImpl::PlanStream(
     grpc::CallbackServerContext* ctx, const v1::PlanRequest* request) {
-  auto* reactor = new StreamPlanReactor(context_, request);
+  auto* reactor = new StreamPlanReactor(context_, request, &in_flight_);
   reactor->Start(ctx, *request, request->request_id());
   return reactor;
+}
+
+grpc::ServerUnaryReactor* PlannerServiceImpl::CancelPlan(grpc::CallbackServerContext* ctx,
+                                                         const v1::CancelPlanRequest* request,
+                                                         v1::CancelPlanResponse* response) {
+  const auto start = Clock::now();
+  std::string tenant;
+  const auto cancel = [&]() -> Status {
+    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant));
+    if (request->request_id().empty()) {
+      return InvalidField("request_id", "MISSING_REQUEST_ID",
+                          "request_id: the id of the plan to stop (each PlanEvent carries it)");
+    }
+    TRAJOPT_RETURN_IF_ERROR(CheckIdLength(request->request_id(), "request_id"));
+    const int stopped = in_flight_.Stop(tenant, request->request_id());
+    if (stopped == 0) {
+      return WithField(
+          NotFound("UNKNOWN_PLAN", fmt::format("request_id: no plan '{}' is in flight (it may have "
+                                               "finished)",
+                                               request->request_id())),
+          "request_id");
+    }
+    response->set_stopped_count(stopped);
+    return absl::OkStatus();
+  };
+  const Status status = cancel();
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  reactor->Finish(Finish(context_, "CancelPlan", RequestIdOf(*ctx, ""), start, tenant, status));
+  return reactor;
+}
+
+void InFlightPlans::Add(const std::string& tenant, const std::string& request_id,
+                        std::atomic<bool>* stop) {
+  std::lock_guard lock(mu_);
+  plans_.emplace(std::make_pair(tenant, request_id), stop);
+}
+
+void InFlightPlans::Remove(const std::string& tenant, const std::string& request_id,
+                           std::atomic<bool>* stop) {
+  std::lock_guard lock(mu_);
+  auto [first, last] = plans_.equal_range(std::make_pair(tenant, request_id));
+  for (auto it = first; it != last; ++it) {
+    if (it->second == stop) {
+      plans_.erase(it);
+      return;
+    }
+  }
+}
+
+int InFlightPlans::Stop(const std::string& tenant, const std::string& request_id) {
+  std::lock_guard lock(mu_);
+  auto [first, last] = plans_.equal_range(std::make_pair(tenant, request_id));
+  int stopped = 0;
+  for (auto it = first; it != last; ++it, ++stopped) *it->second = true;
+  return stopped;
 }
 
 // ------------------------------------------------------------------- cells

@@ -8,11 +8,15 @@
 
 #include <atomic>
 #include <chrono>
+#include <map>
+#include <mutex>
 #include <string>
+#include <utility>
 
 #include <grpcpp/grpcpp.h>
 
 #include "server/cell_store.h"
+#include "server/memory_governor.h"
 #include "server/metrics.h"
 #include "server/registry.h"
 #include "server/tenants.h"
@@ -20,6 +24,8 @@
 #include "trajopt/v1/trajopt.grpc.pb.h"
 
 namespace trajopt::server {
+
+class PlanTap;
 
 // What every service reads; owned by the Server, outlives the services.
 // What one plan may ask for, whatever its request says: past either limit a
@@ -44,6 +50,10 @@ struct ServiceContext {
   const TenantTokens* tokens = nullptr;
   // Plans in flight per tenant (--tenant-max-plans); null without tokens.
   TenantPlanLimit* tenant_plans = nullptr;
+  // Told of every plan call (the viewer, server/viewer.h); null: nobody.
+  PlanTap* plan_tap = nullptr;
+  // Admits plans by their estimated peak memory (--memory-budget-mb).
+  MemoryGovernor* memory = nullptr;
 };
 
 class RobotServiceImpl final : public v1::RobotService::Service {
@@ -80,6 +90,21 @@ class SceneServiceImpl final : public v1::SceneService::Service {
   ServiceContext context_;
 };
 
+// Plan and PlanStream calls from admission until their answer, by tenant
+// and request id, for CancelPlan. Each is its stop flag, which Stop sets
+// and which stays valid until Remove.
+class InFlightPlans {
+ public:
+  void Add(const std::string& tenant, const std::string& request_id, std::atomic<bool>* stop);
+  void Remove(const std::string& tenant, const std::string& request_id, std::atomic<bool>* stop);
+  // Sets the flags of the tenant's plans with this id; returns how many.
+  int Stop(const std::string& tenant, const std::string& request_id);
+
+ private:
+  std::mutex mu_;
+  std::multimap<std::pair<std::string, std::string>, std::atomic<bool>*> plans_;
+};
+
 class PlannerServiceImpl final : public v1::PlannerService::CallbackService {
  public:
   explicit PlannerServiceImpl(ServiceContext context) : context_(context) {}
@@ -87,9 +112,14 @@ class PlannerServiceImpl final : public v1::PlannerService::CallbackService {
                                  v1::PlanResponse* response) override;
   grpc::ServerWriteReactor<v1::PlanEvent>* PlanStream(grpc::CallbackServerContext* ctx,
                                                       const v1::PlanRequest* request) override;
+  // Answered on the gRPC thread: it only sets flags.
+  grpc::ServerUnaryReactor* CancelPlan(grpc::CallbackServerContext* ctx,
+                                       const v1::CancelPlanRequest* request,
+                                       v1::CancelPlanResponse* response) override;
 
  private:
   ServiceContext context_;
+  InFlightPlans in_flight_;
 };
 
 // Cell CRUD and CommitMotion are synchronous; PlanInCell goes through the

@@ -7,6 +7,8 @@
 #include <mutex>
 #include <thread>
 
+#include <fmt/format.h>
+
 #include "engine/planning/initialization.h"
 #include "engine/planning/resolved_request.h"
 #include "engine/planning/result_timing.h"
@@ -221,6 +223,9 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
     return a.sco.max_violation < b.sco.max_violation;
   };
   size_t next = 0;
+  // Set when the time limit ended an attempt or the portfolio with inits
+  // left to try.
+  bool out_of_time = false;
   while (true) {
     if (next >= inits.size()) {
       if (waypoints_added) break;
@@ -247,6 +252,7 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
       Attempt& a = **attempt;
       ++tried;
       effort += a.effort;
+      out_of_time = out_of_time || a.sco.termination == sco::Termination::kTimeLimit;
       const bool stop = a.result.success || a.sco.termination == sco::Termination::kCancelled ||
                         a.sco.termination == sco::Termination::kTimeLimit;
       if (!best || better(a, *best)) best = std::move(a);
@@ -255,7 +261,11 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
         break;
       }
     }
-    if (done || Clock::now() >= deadline) break;
+    if (done) break;
+    if (Clock::now() >= deadline) {
+      out_of_time = next < inits.size() || !waypoints_added;
+      break;
+    }
   }
 
   PlanResult result = std::move(best->result);
@@ -270,6 +280,20 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
   result.path_length_rad = PathLength(result.trajectory);
   result.termination = sco_result.termination;
   result.message = sco_result.message;
+  // A portfolio that was stopped says so, whichever attempt was best: the
+  // caller's cancel (through the progress callback) first, then the time
+  // limit. The best attempt's own ending follows in the message. (Every
+  // thread of the portfolio has been joined.)
+  if (cancelled || out_of_time) {
+    const sco::Termination stopped =
+        cancelled ? sco::Termination::kCancelled : sco::Termination::kTimeLimit;
+    if (stopped != result.termination) {
+      result.message =
+          fmt::format("{} after {} initialization(s); the best one ended: {}",
+                      cancelled ? "cancelled" : "out of time", tried, sco_result.message);
+      result.termination = stopped;
+    }
+  }
   result.iterations = effort.iterations;
   result.qp_solves = effort.qp_solves;
   result.qp_iterations = effort.qp_iterations;

@@ -9,12 +9,14 @@
 add_library(trajopt_fuzz_server STATIC
   ${PROJECT_SOURCE_DIR}/server/convert.cc
   ${PROJECT_SOURCE_DIR}/server/registry.cc
+  ${PROJECT_SOURCE_DIR}/server/durable_store.cc
+  ${PROJECT_SOURCE_DIR}/server/logging.cc
   ${PROJECT_SOURCE_DIR}/server/mesh_sandbox.cc
   ${PROJECT_SOURCE_DIR}/server/status_mapping.cc)
 target_include_directories(trajopt_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajopt_fuzz_server
   PUBLIC trajopt_proto trajopt_io trajopt_planning trajopt_collision trajopt_kinematics
-         trajopt_common PkgConfig::SECCOMP OpenSSL::Crypto gRPC::grpc++ fmt::fmt
+         trajopt_common PkgConfig::SECCOMP OpenSSL::Crypto gRPC::grpc++ spdlog::spdlog fmt::fmt
   PRIVATE trajopt_warnings)
 
 # The invariants every fuzzer asserts and the robot they plan for.

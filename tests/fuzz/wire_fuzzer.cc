@@ -92,7 +92,9 @@ void FuzzCreateScene(v1::CreateSceneRequest& wire) {
   Unalias(wire.mutable_scene()->mutable_frame()->mutable_robot_id());
   auto stored = s.scenes.Create(kTenant, wire.scene());
   if (!Accepted(stored, "SceneRegistry::Create")) return;
-  if (!s.scenes.Delete(kTenant, (*stored)->scene.scene_id())) Fail("a created scene is gone", "");
+  if (const Status removed = s.scenes.Remove(kTenant, (*stored)->scene.scene_id()); !removed.ok()) {
+    Fail("a created scene is gone", removed.ToString());
+  }
 }
 
 void FuzzRegisterRobot(const v1::RegisterRobotRequest& wire) {

@@ -323,6 +323,32 @@ TEST(Planner, ScoOptionErrorsNameTheirRequestField) {
             "PlanRequest.sco.max_iterations: ScoOptions.max_iterations = -1; must be >= 0");
 }
 
+// As MoveIt compares them, continuous joints (the PR2's wrist rolls, a
+// planar base's heading) reach their goal modulo 2 pi, by the shorter turn.
+TEST(Planner, ContinuousJointsReachTheirGoalByTheShorterTurn) {
+  kinematics::RobotSource source;
+  source.name = "wheel.urdf";
+  source.urdf_xml = R"(<robot name="wheel"><link name="a"/>
+      <link name="b"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+      <joint name="spin" type="continuous"><parent link="a"/><child link="b"/>
+        <axis xyz="0 0 1"/><limit effort="1" velocity="1"/></joint></robot>)";
+  source.srdf_xml = R"(<robot name="wheel"><group name="all"><joint name="spin"/></group></robot>)";
+  auto model = kinematics::RobotModel::Load(source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const Planner planner = PlannerFor(*model);
+  PlanRequest request;
+  request.group = "all";
+  request.start = Eigen::VectorXd::Constant(1, 3.0);
+  request.goal = JointGoal{Eigen::VectorXd::Constant(1, -3.0 + 4 * M_PI)};
+  request.num_steps = 5;
+  auto result = planner.Plan(collision::Scene{}, request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->success) << result->message;
+  // -3 + 4 pi is the angle 2 pi - 3 + 2 pi; from 3 the shorter turn ends at 2 pi - 3.
+  EXPECT_NEAR(result->trajectory(request.num_steps - 1, 0), 2 * M_PI - 3.0, 1e-3);
+  EXPECT_LT(result->path_length_rad, 0.3);
+}
+
 // Problem `id` of a MotionBenchMaker scene folder, for the Panda of
 // `panda_dir`: the robot, the scene and the request.
 struct MbmCase {
@@ -395,6 +421,39 @@ TEST(Planner, ParallelInitsGiveTheSameAnswerAsOneThread) {
     EXPECT_EQ(parallel->trajectory, one->trajectory) << threads << " threads";
     EXPECT_EQ(parallel->inits_tried, one->inits_tried) << threads << " threads";
     EXPECT_TRUE(parallel->collision_free);
+  }
+}
+
+// A caller's cancel (the progress callback) ends the portfolio as
+// CANCELLED with the best attempt's trajectory, validated, whichever
+// attempt that was: here during the first optimization, and at the start of
+// the next one (each optimization's iterations count from 1).
+TEST(Planner, ACancelledPortfolioReturnsItsBestAttemptValidated) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
+  auto problem = LoadMbmCase(panda, dir, "0019");
+  ASSERT_TRUE(problem.ok()) << problem.status();
+  auto scene = PreparedScene::Build(problem->scene);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  const Planner planner = PlannerFor(problem->model);
+  for (const bool in_second_init : {false, true}) {
+    int iterations = 0;
+    const ProgressCallback progress = [&](const sco::IterationSummary& s) {
+      ++iterations;
+      return in_second_init ? !(s.iteration == 1 && iterations > 1) : iterations < 2;
+    };
+    auto result = planner.Plan(**scene, problem->request, progress);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->termination, sco::Termination::kCancelled) << result->message;
+    // (A refinement of the first init also counts its iterations from 1.)
+    EXPECT_LE(result->inits_tried, in_second_init ? 2 : 1);
+    EXPECT_EQ(result->iterations, iterations);
+    EXPECT_EQ(result->trajectory.rows(), problem->request.num_steps);
+    EXPECT_EQ(result->trajectory.row(0).transpose(), problem->request.start);
+    // The validator's verdict, as for any plan: a contact unless clear.
+    EXPECT_GT(result->validate_time.count(), 0.0);
+    EXPECT_EQ(result->first_contact.has_value(), !result->collision_free);
+    EXPECT_FALSE(result->timed.time_from_start_s.empty());
   }
 }
 

@@ -243,3 +243,61 @@ def test_the_readme_quick_start_runs_as_written(server: str, venv_python: Path) 
     assert success == "True" and int(iterations) >= 1
     assert "(11,) (11, 7) (11, 7)" in done.stdout
     assert "plan: " in done.stderr  # the progress bar
+
+
+def test_lists_page_and_summarize_unless_asked_for_everything(client: Client,
+                                                             demo_robot: Robot) -> None:
+    for i in range(3):
+        client.create_scene(SHAPES, scene_id=f"paged-{i}")
+    summaries = client.list_scenes()
+    one_by_one = client.list_scenes(page_size=1)
+    assert [s.scene_id for s in one_by_one] == [s.scene_id for s in summaries]
+    assert [s.scene_id for s in summaries] == sorted(s.scene_id for s in summaries)
+    paged = {s.scene_id: s for s in summaries if s.scene_id.startswith("paged-")}
+    assert sorted(paged) == ["paged-0", "paged-1", "paged-2"]
+    assert all(len(s.objects) == 0 and s.object_count == 5 for s in paged.values())
+    full = {s.scene_id: s for s in client.list_scenes(full=True)}
+    assert [o.id for o in full["paged-1"].objects] == ["crate", "ball", "post", "rail", "wedge"]
+    assert client.get_scene("paged-1").object_count == 5
+    client.delete_scene("paged-2")
+    assert "paged-2" not in {s.scene_id for s in client.list_scenes()}
+
+    robots = client.list_robots()
+    mine = next(r for r in robots if r.robot_id == demo_robot.robot_id)
+    assert mine.dof_count == 7 and len(mine.joints) == 0
+    everything = next(r for r in client.list_robots(full=True)
+                      if r.robot_id == demo_robot.robot_id)
+    assert [j.name for j in everything.joints] == JOINTS
+    assert client.get_robot(demo_robot.robot_id).name == "demo_arm"
+
+    with pytest.raises(TrajoptError) as caught:
+        client.list_scenes(page_size=-1)
+    assert caught.value.code == grpc.StatusCode.INVALID_ARGUMENT
+    assert (caught.value.reason, caught.value.field) == ("INVALID_PAGE_SIZE", "page_size")
+
+
+def test_a_stopped_stream_ends_with_its_best_result_so_far(client: Client,
+                                                           demo_robot: Robot) -> None:
+    scene = client.create_scene(Scene.from_moveit_yaml(DEMO / "scene.yaml"))
+    request = plan_request(demo_robot, "arm", DEMO_START, DEMO_GOAL, scene=scene)
+    request.num_steps = 1000  # slow enough to stop mid-solve
+    request.sco.max_iterations.value = 1000
+    request.sco.function_tolerance.value = 1e-12
+    request.sco.step_tolerance.value = 1e-12
+    events = []
+    for event in client.plan_stream_proto(request):
+        if not events:
+            assert isinstance(event, Progress) and event.request_id
+            assert client.cancel_plan(event.request_id) == 1
+        events.append(event)
+    result = events[-1]
+    assert isinstance(result, PlanResult)
+    assert all(isinstance(e, Progress) for e in events[:-1])
+    assert result.termination == "CANCELLED", result.message
+    assert result.positions.shape == (1000, 7)
+    assert result.timings.validate_s > 0
+    assert (result.scene_source, result.scene_id, result.scene_version) == (
+        "STORED", scene.scene_id, 1)
+    with pytest.raises(TrajoptError) as caught:
+        client.cancel_plan(events[0].request_id)
+    assert (caught.value.code, caught.value.reason) == (grpc.StatusCode.NOT_FOUND, "UNKNOWN_PLAN")

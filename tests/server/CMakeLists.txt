@@ -46,3 +46,13 @@ add_dependencies(cell_replicas_test trajopt-server)
 trajopt_test(security_test SOURCES security_test.cc
              DEPS trajopt_server_test_support trajopt_server_lib fmt::fmt)
 add_dependencies(security_test trajopt-server trajopt)
+# --data-dir: servers SIGKILLed during a burst of changes and restarted on
+# their folder, damaged files, tenants and cells restored.
+trajopt_test(durability_test SOURCES durability_test.cc
+             DEPS trajopt_server_test_support fmt::fmt)
+add_dependencies(durability_test trajopt-server)
+# Work bounded before it runs: the memory governor, a gzip bomb, undecodable
+# requests (tests/server/hardening_test.cc).
+trajopt_test(hardening_test SOURCES hardening_test.cc
+             DEPS trajopt_server_test_support fmt::fmt)
+add_dependencies(hardening_test trajopt-server)

@@ -62,17 +62,29 @@ TEST_F(MetricsTest, PromtoolAcceptsTheExpositionWithEveryFamily) {
   ASSERT_FALSE(robot.ok());
   const std::string metrics = HttpGet(server_->metrics_port(), "/metrics");
   ASSERT_FALSE(metrics.empty());
-  for (const char* family :
-       {"trajopt_requests_total{method=\"GetRobot\",code=\"NOT_FOUND\"} 1",
-        "# TYPE trajopt_plan_duration_seconds histogram",
-        "trajopt_plan_duration_seconds_bucket{le=\"+Inf\"} 0",
-        "# TYPE trajopt_collision_queries_total counter", "trajopt_collision_queries_total 0",
-        "# TYPE trajopt_sco_iterations histogram", "trajopt_queue_depth 0",
-        "trajopt_busy_workers 0", "trajopt_workers 1", "trajopt_robots_loaded 1",
-        "trajopt_scenes_loaded 0", "trajopt_cells_loaded 0", "trajopt_robot_bytes",
-        "trajopt_scene_bytes 0",
-        "process_resident_memory_bytes", "process_cpu_seconds_total",
-        "process_start_time_seconds"}) {
+  for (const char* family : {"trajopt_requests_total{method=\"GetRobot\",code=\"NOT_FOUND\"} 1",
+                             "# TYPE trajopt_plan_duration_seconds histogram",
+                             "trajopt_plan_duration_seconds_bucket{le=\"+Inf\"} 0",
+                             "# TYPE trajopt_collision_queries_total counter",
+                             "trajopt_collision_queries_total 0",
+                             "# TYPE trajopt_sco_iterations histogram",
+                             "# TYPE trajopt_plans_total counter",
+                             "# TYPE trajopt_queue_wait_seconds histogram",
+                             "trajopt_queue_wait_seconds_count 0",
+                             "# TYPE trajopt_scene_preparation_seconds histogram",
+                             "trajopt_scene_preparation_seconds_count{kind=\"stored\"} 0",
+                             "trajopt_scene_preparation_seconds_count{kind=\"inline\"} 0",
+                             "trajopt_queue_depth 0",
+                             "trajopt_busy_workers 0",
+                             "trajopt_workers 1",
+                             "trajopt_robots_loaded 1",
+                             "trajopt_scenes_loaded 0",
+                             "trajopt_cells_loaded 0",
+                             "trajopt_robot_bytes",
+                             "trajopt_scene_bytes 0",
+                             "process_resident_memory_bytes",
+                             "process_cpu_seconds_total",
+                             "process_start_time_seconds"}) {
     EXPECT_NE(metrics.find(family), std::string::npos) << family << "\n" << metrics;
   }
   auto [code, output] = Promtool(metrics);

@@ -600,9 +600,11 @@ TEST_F(SecurityTest, ATenantPastItsPlansInFlightIsRefusedAndTheOthersAreNot) {
   Problem bobs = RegisterDemo(*bob_);
   std::atomic<bool> stop{false};
   auto started = std::make_shared<std::promise<void>>();
+  v1::PlanRequest slow_request = Slow(alices.request);
+  slow_request.set_request_id("alices-slow-plan");
   auto slow = std::async(std::launch::async, [&] {
     bool first = true;
-    return alice_->PlanStream(Slow(alices.request), [&](const v1::IterationProgress&) {
+    return alice_->PlanStream(slow_request, [&](const v1::IterationProgress&) {
       if (first) started->set_value();
       first = false;
       return !stop.load();
@@ -614,11 +616,16 @@ TEST_F(SecurityTest, ATenantPastItsPlansInFlightIsRefusedAndTheOthersAreNot) {
   EXPECT_EQ(CodeAndReason(refused),
             (std::pair{absl::StatusCode::kResourceExhausted, std::string("TENANT_PLAN_LIMIT")}));
   EXPECT_THAT(std::string(refused.message()), HasSubstr("--tenant-max-plans"));
+  // Bob cannot stop her plan: CancelPlan sees his own plans only.
+  EXPECT_EQ(CodeAndReason(bob_->CancelPlan("alices-slow-plan").status()),
+            (std::pair{absl::StatusCode::kNotFound, std::string("UNKNOWN_PLAN")}));
   // Bob's plan queues behind alice's and runs once she cancels hers.
   auto bobs_plan = std::async(std::launch::async, [&] { return bob_->Plan(bobs.request); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  stop = true;
-  EXPECT_EQ(slow.get().status().code(), absl::StatusCode::kCancelled);
+  stop = true;  // CancelPlan: her plan ends with its best result so far
+  auto stopped = slow.get();
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  EXPECT_EQ(stopped->termination(), v1::TERMINATION_CANCELLED);
   auto planned = bobs_plan.get();
   ASSERT_TRUE(planned.ok()) << planned.status();
   EXPECT_TRUE(planned->result().success());

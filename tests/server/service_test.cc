@@ -73,7 +73,7 @@ class ServiceTest : public ::testing::Test {
   }
   // Starts Slow(request) streaming and returns once its first iteration has
   // arrived, so it holds a worker until `stop` is set (the client then
-  // cancels it).
+  // stops it with CancelPlan, and gets its best result so far).
   std::future<StatusOr<v1::PlanResult>> StartSlowPlan(const v1::PlanRequest& request,
                                                       const std::atomic<bool>* stop) {
     auto started = std::make_shared<std::promise<void>>();
@@ -145,6 +145,10 @@ TEST_F(ServiceTest, PlansSeeTheSceneVersionTheyName) {
   auto stored = client_->Plan(problem.request);
   ASSERT_TRUE(stored.ok()) << stored.status();
   ASSERT_TRUE(stored->result().collision_free());
+  // Each result names the scene version it was planned against.
+  EXPECT_EQ(stored->result().scene().source(), v1::SCENE_SOURCE_STORED);
+  EXPECT_EQ(stored->result().scene().scene_id(), problem.scene.scene_id());
+  EXPECT_EQ(stored->result().scene().version(), problem.scene.version());
 
   v1::PlanRequest inline_request = problem.request;
   *inline_request.mutable_inline_scene()->mutable_frame() = problem.scene.frame();
@@ -152,6 +156,8 @@ TEST_F(ServiceTest, PlansSeeTheSceneVersionTheyName) {
   auto given_inline = client_->Plan(inline_request);
   ASSERT_TRUE(given_inline.ok()) << given_inline.status();
   EXPECT_EQ(positions(given_inline->result()), positions(stored->result()));
+  EXPECT_EQ(given_inline->result().scene().source(), v1::SCENE_SOURCE_INLINE);
+  EXPECT_EQ(given_inline->result().scene().scene_id(), "");
 
   // Version 2 encloses the whole arm in a solid box: no plan is collision-free.
   v1::UpdateSceneRequest update;
@@ -169,6 +175,7 @@ TEST_F(ServiceTest, PlansSeeTheSceneVersionTheyName) {
   auto enclosed = client_->Plan(problem.request);  // version 0: the current one
   ASSERT_TRUE(enclosed.ok()) << enclosed.status();
   EXPECT_FALSE(enclosed->result().collision_free());
+  EXPECT_EQ(enclosed->result().scene().version(), problem.scene.version() + 1);
 
   // Version 3 has the original objects again, and the original plan.
   update.set_expected_version(problem.scene.version() + 1);
@@ -193,6 +200,36 @@ TEST_F(ServiceTest, PlansAPandaMotionBenchMakerProblemCollisionFree) {
   EXPECT_TRUE(result->collision_free()) << result->message();
 }
 
+// MoveIt requests list the Panda's fingers, which this URDF fixes: a fixed
+// joint at its one position (0) is accepted, anywhere else refused by name.
+TEST_F(ServiceTest, FixedUrdfJointsAreAcceptedAtTheirFixedPosition) {
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  TRAJOPT_REQUIRE_SHARED(mbm, "benchmarks/mbm_panda/bookshelf_small_panda");
+  Start({"--workers=1"});
+  Problem problem = Register(*client_, panda + "/panda.urdf", panda + "/panda.srdf",
+                             mbm + "/scene0001.yaml", mbm + "/request0001.yaml");
+  v1::PlanRequest request = problem.request;
+  request.mutable_fixed_joints()->Clear();
+  for (const char* finger : {"panda_finger_joint1", "panda_finger_joint2"}) {
+    request.mutable_fixed_joints()->add_joint_names(finger);
+    request.mutable_fixed_joints()->add_positions(0.0);
+  }
+  auto planned = client_->Plan(request);
+  ASSERT_TRUE(planned.ok()) << planned.status();
+  EXPECT_TRUE(planned->result().collision_free()) << planned->result().message();
+
+  request.mutable_fixed_joints()->set_positions(1, 0.065);
+  auto refused = client_->Plan(request);
+  EXPECT_EQ(CodeAndReason(refused.status()), std::make_pair(absl::StatusCode::kInvalidArgument,
+                                                            std::string("FIXED_JOINT_POSITION")));
+  EXPECT_EQ(FieldOf(refused.status()), "fixed_joints.positions[1]");
+  EXPECT_THAT(std::string(refused.status().message()), HasSubstr("panda_finger_joint2"));
+  // Not a joint at all stays UNKNOWN_JOINT.
+  request.mutable_fixed_joints()->set_joint_names(1, "panda_thumb");
+  EXPECT_EQ(CodeAndReason(client_->Plan(request).status()),
+            std::make_pair(absl::StatusCode::kInvalidArgument, std::string("UNKNOWN_JOINT")));
+}
+
 TEST_F(ServiceTest, StreamSendsIncreasingIterationsThenExactlyOneResult) {
   Start({"--workers=1"});
   Problem problem = RegisterDemo(*client_);
@@ -208,16 +245,93 @@ TEST_F(ServiceTest, StreamSendsIncreasingIterationsThenExactlyOneResult) {
   EXPECT_EQ(static_cast<int>(iterations.size()), result->iteration_count());
 }
 
-TEST_F(ServiceTest, CancellingMidSolveFreesTheWorker) {
+// CancelPlan stops a stream without losing its work: the last event is the
+// result, with the best trajectory so far, validated.
+TEST_F(ServiceTest, AStoppedStreamEndsWithItsBestResultSoFar) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::PlannerService::NewStub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  v1::PlanRequest request = Slow(problem.request);
+  request.set_request_id("stop-me");
+  auto reader = stub->PlanStream(&context, request);
+  std::vector<v1::PlanEvent> events;
+  v1::PlanEvent event;
+  while (reader->Read(&event)) {
+    if (events.empty()) {
+      ASSERT_TRUE(event.has_progress());
+      EXPECT_EQ(event.request_id(), "stop-me");
+      auto stopped = client_->CancelPlan(event.request_id());
+      ASSERT_TRUE(stopped.ok()) << stopped.status();
+      EXPECT_EQ(*stopped, 1);
+    }
+    events.push_back(event);
+  }
+  const grpc::Status status = reader->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_GE(events.size(), 2u);
+  ASSERT_TRUE(events.back().has_result());
+  const v1::PlanResult& result = events.back().result();
+  EXPECT_EQ(result.termination(), v1::TERMINATION_CANCELLED) << result.message();
+  EXPECT_EQ(result.trajectory().points_size(), request.num_steps());
+  EXPECT_EQ(result.trajectory().joint_names_size(), request.start().joint_names_size());
+  EXPECT_GT(result.duration().seconds() + result.duration().nanos(), 0);
+  EXPECT_GT(result.timings().validate_time().seconds() + result.timings().validate_time().nanos(),
+            0);  // the validator checked it
+  EXPECT_EQ(result.scene().scene_id(), problem.scene.scene_id());
+  EXPECT_LT(result.iteration_count(), 1000);
+  // Only the last event is a result.
+  for (size_t i = 0; i + 1 < events.size(); ++i) EXPECT_TRUE(events[i].has_progress());
+  // The plan is no longer in flight.
+  EXPECT_EQ(CodeAndReason(client_->CancelPlan("stop-me").status()),
+            std::make_pair(absl::StatusCode::kNotFound, std::string("UNKNOWN_PLAN")));
+  // The client library stops a stream that way when its callback says so.
+  int seen = 0;
+  auto stopped = client_->PlanStream(Slow(problem.request),
+                                     [&](const v1::IterationProgress&) { return ++seen < 2; });
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  EXPECT_EQ(stopped->termination(), v1::TERMINATION_CANCELLED);
+  EXPECT_EQ(stopped->trajectory().points_size(), 1000);
+}
+
+// A unary plan stopped by CancelPlan answers with its best result too.
+TEST_F(ServiceTest, AStoppedPlanAnswersWithItsBestResultSoFar) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  v1::PlanRequest request = Slow(problem.request);
+  request.set_request_id("unary-stop");
+  auto running = std::async(std::launch::async, [&] { return client_->Plan(request); });
+  // Stopped once a worker runs it (a queued one would end PLAN_CANCELLED).
+  ASSERT_TRUE(Eventually([&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 1;
+  }));
+  auto stopped = client_->CancelPlan("unary-stop");
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  auto response = running.get();
+  ASSERT_TRUE(response.ok()) << response.status();
+  EXPECT_EQ(response->request_id(), "unary-stop");
+  EXPECT_EQ(response->result().termination(), v1::TERMINATION_CANCELLED);
+  EXPECT_EQ(response->result().trajectory().points_size(), 1000);
+}
+
+// A client that cancels the call itself is gone: no result, and the worker
+// lets go of the solve.
+TEST_F(ServiceTest, CancellingTheCallMidSolveFreesTheWorker) {
   Start({"--workers=1", "--queue-depth=0"});
   Problem problem = RegisterDemo(*client_);
   const auto start = std::chrono::steady_clock::now();
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  auto stub = v1::PlannerService::NewStub(channel);
+  grpc::ClientContext context;
+  auto reader = stub->PlanStream(&context, Slow(problem.request));
+  v1::PlanEvent event;
   int events = 0;
-  auto cancelled = client_->PlanStream(Slow(problem.request), [&](const v1::IterationProgress&) {
-    return ++events < 2;  // cancel at the second iteration
-  });
-  EXPECT_EQ(CodeAndReason(cancelled.status()),
-            std::make_pair(absl::StatusCode::kCancelled, std::string()));
+  while (reader->Read(&event)) {
+    if (++events == 2) context.TryCancel();  // at the second iteration
+  }
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
   // The single worker takes the next plan: the cancelled solve let go.
   EXPECT_TRUE(Eventually([&] {
     return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 0;
@@ -237,25 +351,6 @@ TEST_F(ServiceTest, UnsetNumStepsPlansWithThePlannersDefault) {
   EXPECT_EQ(response->result().trajectory().points_size(), planning::PlanRequest().num_steps);
 }
 
-TEST_F(ServiceTest, ShortDeadlineGivesDeadlineExceededAndFreesTheWorker) {
-  Start({"--workers=1", "--queue-depth=0"});
-  Problem problem = RegisterDemo(*client_);
-  client::ClientOptions options;
-  options.addresses = {server_->address()};
-  options.timeout = std::chrono::milliseconds(150);
-  auto hurried = *Client::Connect(options);
-  auto late = hurried->Plan(Slow(problem.request));
-  EXPECT_EQ(late.status().code(), absl::StatusCode::kDeadlineExceeded) << late.status();
-  EXPECT_TRUE(Eventually([&] {
-    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 0;
-  }));
-  auto next = client_->Plan(problem.request);
-  EXPECT_TRUE(next.ok()) << next.status();
-  // The server finished the call with DEADLINE_EXCEEDED itself.
-  EXPECT_TRUE(Eventually(
-      [&] { return server_->logs().find("code=DEADLINE_EXCEEDED") != std::string::npos; }));
-}
-
 // A scene of `boxes` unit boxes, as CreateScene takes it.
 v1::Scene Boxes(const std::string& id, int boxes) {
   v1::Scene scene;
@@ -269,6 +364,133 @@ v1::Scene Boxes(const std::string& id, int boxes) {
     box->mutable_pose()->mutable_position_m()->set_x(3 + i);
   }
   return scene;
+}
+
+// The deadline bounds the solve, which stops early enough to answer in time
+// with its best result so far, unary and streamed.
+TEST_F(ServiceTest, ADeadlineEndsThePlanWithItsBestResultInTime) {
+  Start({"--workers=1", "--queue-depth=0"});
+  Problem problem = RegisterDemo(*client_);
+  // Slow() with a trust region that must shrink to 1e-9 before it counts
+  // as converged takes longer than this in the ASan build; its solve gets
+  // three quarters of it.
+  constexpr auto kDeadline = std::chrono::seconds(4);
+  client::ClientOptions options;
+  options.addresses = {server_->address()};
+  options.timeout = kDeadline;
+  auto hurried = *Client::Connect(options);
+  const auto start = std::chrono::steady_clock::now();
+  v1::PlanRequest slower = Slow(problem.request);
+  slower.mutable_sco()->mutable_min_trust_region()->set_value(1e-9);
+  slower.mutable_sco()->mutable_improve_ratio_threshold()->set_value(0.9);
+  auto bounded = hurried->Plan(slower);
+  ASSERT_TRUE(bounded.ok()) << bounded.status();
+  std::cout << "unary plan answered after "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+            << " s of a " << kDeadline.count() << " s deadline\n";
+  EXPECT_EQ(bounded->result().termination(), v1::TERMINATION_TIME_LIMIT)
+      << bounded->result().message();
+  EXPECT_EQ(bounded->result().trajectory().points_size(), 1000);
+  auto streamed = hurried->PlanStream(slower, {});
+  ASSERT_TRUE(streamed.ok()) << streamed.status();
+  EXPECT_EQ(streamed->termination(), v1::TERMINATION_TIME_LIMIT);
+  EXPECT_EQ(streamed->trajectory().points_size(), 1000);
+  EXPECT_TRUE(Eventually([&] {
+    return MetricValue(HttpGet(server_->metrics_port(), "/metrics"), "trajopt_busy_workers") == 0;
+  }));
+  auto next = client_->Plan(problem.request);
+  EXPECT_TRUE(next.ok()) << next.status();
+}
+
+// Lists page in id order (AIP-158) and return summaries unless asked for
+// the full view; a token they did not make is refused.
+TEST_F(ServiceTest, ListsPageInIdOrderWithSummariesByDefault) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(client_->CreateScene(Boxes(fmt::format("page-{}", i), 3)).ok());
+  }
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  auto scenes = v1::SceneService::NewStub(channel);
+  std::vector<std::string> ids;
+  v1::ListScenesRequest request;
+  request.set_page_size(2);
+  int pages = 0;
+  do {
+    grpc::ClientContext context;
+    v1::ListScenesResponse response;
+    ASSERT_TRUE(scenes->ListScenes(&context, request, &response).ok());
+    EXPECT_LE(response.scenes_size(), 2);
+    for (const v1::Scene& scene : response.scenes()) {
+      ids.push_back(scene.scene_id());
+      EXPECT_EQ(scene.objects_size(), 0);  // a summary
+      EXPECT_GT(scene.object_count(), 0);
+      EXPECT_GT(scene.version(), 0);
+    }
+    request.set_page_token(response.next_page_token());
+    ++pages;
+  } while (!request.page_token().empty() && pages < 10);
+  EXPECT_EQ(pages, 3);  // 5 scenes: the demo's and four
+  ASSERT_EQ(ids.size(), 5u);
+  EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+
+  auto full = client_->ListScenes(v1::LIST_VIEW_FULL);
+  ASSERT_TRUE(full.ok()) << full.status();
+  ASSERT_EQ(full->size(), 5u);
+  for (const v1::Scene& scene : *full) EXPECT_EQ(scene.objects_size(), scene.object_count());
+
+  auto bad_list = [&](const v1::ListScenesRequest& bad) {
+    grpc::ClientContext context;
+    v1::ListScenesResponse response;
+    return CodeAndReason(client::FromGrpc(scenes->ListScenes(&context, bad, &response)));
+  };
+  v1::ListScenesRequest bad;
+  bad.set_page_token("not-a-token");
+  EXPECT_EQ(bad_list(bad),
+            std::make_pair(absl::StatusCode::kInvalidArgument, std::string("INVALID_PAGE_TOKEN")));
+  // A token of one view is not one of the other.
+  request.Clear();
+  request.set_page_size(1);
+  {
+    grpc::ClientContext context;
+    v1::ListScenesResponse response;
+    ASSERT_TRUE(scenes->ListScenes(&context, request, &response).ok());
+    bad.set_page_token(response.next_page_token());
+  }
+  bad.set_view(v1::LIST_VIEW_FULL);
+  EXPECT_EQ(bad_list(bad),
+            std::make_pair(absl::StatusCode::kInvalidArgument, std::string("INVALID_PAGE_TOKEN")));
+  bad.Clear();
+  bad.set_page_size(-1);
+  EXPECT_EQ(bad_list(bad),
+            std::make_pair(absl::StatusCode::kInvalidArgument, std::string("INVALID_PAGE_SIZE")));
+
+  auto summaries = client_->ListRobots();
+  ASSERT_TRUE(summaries.ok()) << summaries.status();
+  ASSERT_EQ(summaries->size(), 1u);
+  EXPECT_EQ(summaries->front().robot_id(), problem.robot.robot_id());
+  EXPECT_EQ(summaries->front().joints_size(), 0);
+  EXPECT_GT(summaries->front().dof_count(), 0);
+  auto robots = client_->ListRobots(v1::LIST_VIEW_FULL);
+  ASSERT_TRUE(robots.ok()) << robots.status();
+  EXPECT_EQ(robots->front().joints_size(), robots->front().dof_count());
+}
+
+// What a service owner watches: queue waits, plans by termination and
+// success, and the time scenes take to prepare.
+TEST_F(ServiceTest, MetricsCountPlansByOutcomeAndTimeQueuesAndScenes) {
+  Start({"--workers=1"});
+  Problem problem = RegisterDemo(*client_);
+  ASSERT_TRUE(client_->Plan(problem.request).ok());
+  v1::PlanRequest inline_request = problem.request;
+  *inline_request.mutable_inline_scene()->mutable_objects() = problem.scene.objects();
+  ASSERT_TRUE(client_->Plan(inline_request).ok());
+  const std::string metrics = HttpGet(server_->metrics_port(), "/metrics");
+  EXPECT_THAT(metrics, HasSubstr("trajopt_plans_total{termination=\"TERMINATION_CONVERGED\","
+                                 "success=\"true\"} 2"));
+  EXPECT_EQ(MetricValue(metrics, "trajopt_queue_wait_seconds_count"), 2);
+  EXPECT_THAT(metrics, HasSubstr("trajopt_scene_preparation_seconds_count{kind=\"stored\"} 1"));
+  EXPECT_THAT(metrics, HasSubstr("trajopt_scene_preparation_seconds_count{kind=\"inline\"} 1"));
 }
 
 TEST_F(ServiceTest, StoredScenesAreHeldToTheirByteBudget) {
@@ -391,7 +613,9 @@ TEST_F(ServiceTest, FullQueueGivesResourceExhaustedWithARetryHint) {
   }
   EXPECT_TRUE(has_reason);
   EXPECT_TRUE(has_retry);
-  EXPECT_EQ(running.get().status().code(), absl::StatusCode::kCancelled);
+  auto stopped = running.get();
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  EXPECT_EQ(stopped->termination(), v1::TERMINATION_CANCELLED);
 }
 
 // An inline scene's convex hulls are computed by a worker, after admission:
@@ -420,7 +644,9 @@ TEST_F(ServiceTest, InlineScenesAreConvertedOnlyOnceAdmitted) {
   EXPECT_EQ(CodeAndReason(refused.status()),
             std::make_pair(absl::StatusCode::kResourceExhausted, std::string("QUEUE_FULL")));
   stop = true;
-  EXPECT_FALSE(running.get().ok());  // cancelled by its client
+  auto stopped = running.get();
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  EXPECT_EQ(stopped->termination(), v1::TERMINATION_CANCELLED);
 }
 
 TEST_F(ServiceTest, SigtermLetsTheRunningPlanFinishAndExitsZero) {
@@ -459,8 +685,13 @@ TEST_F(ServiceTest, SigtermAnswersQueuedPlansShuttingDownAtOnce) {
   EXPECT_LT(std::chrono::steady_clock::now() - signalled, std::chrono::seconds(20));
   EXPECT_EQ(CodeAndReason(queued.get().status()),
             std::make_pair(absl::StatusCode::kUnavailable, std::string("SHUTTING_DOWN")));
-  stop = true;  // the client cancels the running plan; the server then exits
-  EXPECT_FALSE(running.get().ok());  // cancelled by its client
+  stop = true;  // the client stops the running plan; the server then exits
+  // Its best result so far, or CANCELLED when the draining server no
+  // longer took the CancelPlan and the client cancelled the call.
+  auto stopped = running.get();
+  EXPECT_TRUE(stopped.ok() ? stopped->termination() == v1::TERMINATION_CANCELLED
+                           : stopped.status().code() == absl::StatusCode::kCancelled)
+      << stopped.status();
   EXPECT_EQ(server_->SignalAndWait(SIGTERM, std::chrono::seconds(60)), 0) << server_->logs();
 }
 
@@ -520,6 +751,76 @@ TEST_F(ServiceTest, CliPlansOverTheServerAndInProcessWithTheSameJson) {
                                     " --timeout-s 2 health");
   EXPECT_NE(bad_code, 0);
   EXPECT_NE(bad.find("UNAVAILABLE"), std::string::npos) << bad;
+}
+
+// The CLI manages what the server holds, and `plan --server` stores no
+// scene: it plans in the stored scene of the same content, or inline.
+TEST_F(ServiceTest, CliListsShowsAndRemovesAndPlansWithoutStoringScenes) {
+  Start({"--workers=1"});
+  const DemoFiles demo = Demo();
+  const std::string cli = BinDir() + "/trajopt --server " + server_->address();
+  const std::string plan = " plan --robot " + demo.urdf + " --srdf " + demo.srdf + " --scene " +
+                           demo.scene + " --request " + demo.request + " --json";
+  auto scene_count = [&] {
+    auto listed = client_->ListScenes();
+    EXPECT_TRUE(listed.ok()) << listed.status();
+    return listed.ok() ? static_cast<int>(listed->size()) : -1;
+  };
+  for (int i = 0; i < 2; ++i) {
+    auto [code, output] = RunCommand(cli + plan);
+    ASSERT_EQ(code, 0) << output;
+    auto json = nlohmann::json::parse(output, nullptr, false);
+    ASSERT_FALSE(json.is_discarded()) << output;
+    EXPECT_EQ(json["scene_source"], "inline") << output;
+  }
+  EXPECT_EQ(scene_count(), 0);
+
+  auto [push_code, pushed] = RunCommand(cli + " scenes push " + demo.scene);
+  ASSERT_EQ(push_code, 0) << pushed;
+  ASSERT_EQ(pushed.rfind("sha256:", 0), 0u) << pushed;
+  const std::string scene_id = pushed.substr(0, pushed.find(' '));
+  auto [again_code, again] = RunCommand(cli + " scenes push " + demo.scene);
+  EXPECT_EQ(again_code, 0) << again;
+  EXPECT_EQ(again, pushed);  // the same content is stored once
+  auto [code, output] = RunCommand(cli + plan);
+  ASSERT_EQ(code, 0) << output;
+  auto json = nlohmann::json::parse(output, nullptr, false);
+  ASSERT_FALSE(json.is_discarded()) << output;
+  EXPECT_EQ(json["scene_source"], "stored") << output;
+  EXPECT_EQ(json["scene_id"], scene_id) << output;
+  EXPECT_EQ(json["scene_version"], 1) << output;
+  EXPECT_EQ(scene_count(), 1);
+
+  auto [list_code, listed] = RunCommand(cli + " scenes list");
+  EXPECT_EQ(list_code, 0) << listed;
+  EXPECT_THAT(listed, HasSubstr(scene_id + "  version 1  objects "));
+  auto [show_code, shown] = RunCommand(cli + " scenes show " + scene_id);
+  EXPECT_EQ(show_code, 0) << shown;
+  EXPECT_THAT(shown, HasSubstr("\"objects\""));
+  auto [rm_code, removed] = RunCommand(cli + " scenes rm " + scene_id);
+  EXPECT_EQ(rm_code, 0) << removed;
+  EXPECT_EQ(scene_count(), 0);
+  auto [gone_code, gone] = RunCommand(cli + " scenes show " + scene_id);
+  EXPECT_EQ(gone_code, 1);
+  EXPECT_THAT(gone, HasSubstr("UNKNOWN_SCENE"));
+
+  auto robot = client_->ListRobots();
+  ASSERT_TRUE(robot.ok() && robot->size() == 1u);
+  const std::string robot_id = robot->front().robot_id();
+  auto [robots_code, robots] = RunCommand(cli + " robots list --json");
+  EXPECT_EQ(robots_code, 0) << robots;
+  auto robots_json = nlohmann::json::parse(robots, nullptr, false);
+  ASSERT_TRUE(robots_json.is_array()) << robots;
+  EXPECT_EQ(robots_json[0]["robot_id"], robot_id);
+  EXPECT_EQ(robots_json[0]["name"], "demo_arm");
+  auto [robot_code, shown_robot] = RunCommand(cli + " robots show " + robot_id);
+  EXPECT_EQ(robot_code, 0) << shown_robot;
+  EXPECT_THAT(shown_robot, HasSubstr("\"joints\""));
+  auto [robot_rm_code, robot_removed] = RunCommand(cli + " robots rm " + robot_id);
+  EXPECT_EQ(robot_rm_code, 0) << robot_removed;
+  auto none = client_->ListRobots();
+  ASSERT_TRUE(none.ok()) << none.status();
+  EXPECT_TRUE(none->empty());
 }
 
 // ------------------------------------------------------------ bad input
@@ -926,6 +1227,15 @@ TEST_F(BadInputTest, RobotsCarryTheirAccelerationLimits) {
   EXPECT_EQ(CodeAndReason(bad.status()),
             std::make_pair(kInvalid, std::string("MOVEIT_YAML_INVALID_FIELD")));
   EXPECT_EQ(FieldOf(bad.status()), "joint_limits_yaml");
+}
+
+TEST_F(BadInputTest, CancelPlanNamesAPlanInFlight) {
+  EXPECT_EQ(CodeAndReason(client_->CancelPlan("no-such-plan").status()),
+            std::make_pair(absl::StatusCode::kNotFound, std::string("UNKNOWN_PLAN")));
+  auto missing = client_->CancelPlan("");
+  EXPECT_EQ(CodeAndReason(missing.status()),
+            std::make_pair(kInvalid, std::string("MISSING_REQUEST_ID")));
+  EXPECT_EQ(FieldOf(missing.status()), "request_id");
 }
 
 TEST_F(BadInputTest, StaleSceneVersionIsAborted) {

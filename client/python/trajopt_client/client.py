@@ -20,8 +20,8 @@ from trajopt_client.scene import Pose, Scene, SceneRef
 # Joint values: in the group's DOF order, or by joint name.
 JointValues = Union[Sequence[float], np.ndarray, Mapping[str, float]]
 
-_BASE_JOINT_TYPES = {"fixed": pb.BASE_JOINT_TYPE_FIXED, "planar": pb.BASE_JOINT_TYPE_PLANAR,
-                     "floating": pb.BASE_JOINT_TYPE_FLOATING}
+_BASE_JOINT_TYPES = {"srdf": pb.BASE_JOINT_TYPE_UNSPECIFIED, "fixed": pb.BASE_JOINT_TYPE_FIXED,
+                     "planar": pb.BASE_JOINT_TYPE_PLANAR, "floating": pb.BASE_JOINT_TYPE_FLOATING}
 _Response = TypeVar("_Response")
 
 
@@ -189,10 +189,20 @@ class Client:
         except grpc.RpcError as error:
             raise TrajoptError.from_rpc_error(error) from error
 
+    def _all_pages(self, method: Callable[..., Any], request: Any, field: str) -> list[Any]:
+        """Every item of a list call (AIP-158), following next_page_token."""
+        items: list[Any] = []
+        while True:
+            response = self._call(method, request)
+            items.extend(getattr(response, field))
+            if not response.next_page_token:
+                return items
+            request.page_token = response.next_page_token
+
     def register_robot(self, urdf_path: PathLike, srdf_path: PathLike | None = None,
                        joint_limits_path: PathLike | None = None, *,
                        package_paths: Iterable[PathLike] = (),
-                       model_root: PathLike | None = None, base_joint_type: str = "fixed",
+                       model_root: PathLike | None = None, base_joint_type: str = "srdf",
                        allow_no_collision_geometry: bool = False) -> Robot:
         """Registers the robot a URDF describes, with the collision meshes it
         names (resolved as trajopt_client.meshes says: package:// as ROS
@@ -207,7 +217,9 @@ class Client:
             package_paths: more folders to find ROS packages under.
             model_root: where the C++ rules' fallback paths must stay;
                 None: the URDF's folder.
-            base_joint_type: "fixed", "planar" (x, y, yaw) or "floating".
+            base_joint_type: "srdf" (as MoveIt reads the SRDF: planar for a
+                planar virtual joint, such as the PR2's world_joint, else
+                fixed), "fixed", "planar" (x, y, yaw) or "floating".
             allow_no_collision_geometry: register a robot none of whose
                 links has collision geometry (otherwise NO_COLLISION_GEOMETRY).
         """
@@ -242,6 +254,55 @@ class Client:
         wire.scene_id = scene_id
         created = self._call(self._scenes.CreateScene, pb.CreateSceneRequest(scene=wire))
         return SceneRef(created.scene_id, created.version, tuple(o.id for o in created.objects))
+
+    def list_robots(self, *, full: bool = False, page_size: int = 0) -> list[pb.Robot]:
+        """Every robot the server holds for this client, page by page.
+
+        Args:
+            full: with joints, groups and link names (as get_robot); False:
+                summaries (id, name, dof_count, mesh_count, total_size_bytes).
+            page_size: robots per reply; 0: the server's default (50).
+        """
+        view = pb.LIST_VIEW_FULL if full else pb.LIST_VIEW_SUMMARY
+        return self._all_pages(self._robots.ListRobots,
+                               pb.ListRobotsRequest(page_size=page_size, view=view), "robots")
+
+    def get_robot(self, robot_id: str) -> pb.Robot:
+        """A registered robot, in full."""
+        return self._call(self._robots.GetRobot, pb.GetRobotRequest(robot_id=robot_id))
+
+    def delete_robot(self, robot_id: str) -> None:
+        """Deletes a robot; plans already running keep it."""
+        self._call(self._robots.DeleteRobot, pb.DeleteRobotRequest(robot_id=robot_id))
+
+    def list_scenes(self, *, full: bool = False, page_size: int = 0) -> list[pb.Scene]:
+        """Every stored scene, page by page.
+
+        Args:
+            full: with their objects; False: summaries (id, version, frame,
+                object_count), which keep the replies small.
+            page_size: scenes per reply; 0: the server's default (50).
+        """
+        view = pb.LIST_VIEW_FULL if full else pb.LIST_VIEW_SUMMARY
+        return self._all_pages(self._scenes.ListScenes,
+                               pb.ListScenesRequest(page_size=page_size, view=view), "scenes")
+
+    def get_scene(self, scene_id: str) -> pb.Scene:
+        """A stored scene with its objects, at its current version."""
+        return self._call(self._scenes.GetScene, pb.GetSceneRequest(scene_id=scene_id))
+
+    def delete_scene(self, scene_id: str) -> None:
+        """Deletes a stored scene."""
+        self._call(self._scenes.DeleteScene, pb.DeleteSceneRequest(scene_id=scene_id))
+
+    def cancel_plan(self, request_id: str) -> int:
+        """Stops this client's plans in flight with `request_id` (every
+        Progress of plan_stream carries it). Each still ends with its best
+        result so far, termination "CANCELLED". Returns how many were
+        stopped; none in flight raises NOT_FOUND / UNKNOWN_PLAN."""
+        response = self._call(self._planner.CancelPlan,
+                              pb.CancelPlanRequest(request_id=request_id))
+        return response.stopped_count
 
     def plan(self, robot: Robot | str, group: str, start: JointValues,
              goal: JointValues | PoseGoal, *, scene: SceneRef | Scene | None = None,
@@ -305,7 +366,7 @@ class Client:
         try:
             for event in call:
                 if event.HasField("progress"):
-                    progress = Progress.from_proto(event.progress)
+                    progress = Progress.from_proto(event.progress, event.request_id)
                     if bar is not None:
                         bar.set_postfix(merit=f"{progress.merit:.4g}",
                                         violation=f"{progress.max_violation:.2g}",

@@ -71,14 +71,16 @@ class Progress:
     penalty: float  # mu
     accepted: bool  # the trust-region step was accepted
     elapsed_s: float  # since the optimization started
+    request_id: str  # the plan's, as Client.cancel_plan takes it
 
     @staticmethod
-    def from_proto(progress: pb.IterationProgress) -> Progress:
+    def from_proto(progress: pb.IterationProgress, request_id: str = "") -> Progress:
         """From the wire form."""
         return Progress(iteration=progress.iteration, penalty_round=progress.penalty_round,
                         merit=progress.merit, max_violation=progress.max_violation,
                         trust_region=progress.trust_region, penalty=progress.penalty,
-                        accepted=progress.accepted, elapsed_s=_seconds(progress.elapsed))
+                        accepted=progress.accepted, elapsed_s=_seconds(progress.elapsed),
+                        request_id=request_id)
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,11 @@ class PlanResult:
     violations: dict[str, float]  # constraint term -> violation still left
     timings: Timings
     narrowphase_call_count: int
+    # The scene planned against: "STORED" (with scene_id and scene_version),
+    # "INLINE" or "NONE".
+    scene_source: str
+    scene_id: str
+    scene_version: int
 
     @staticmethod
     def from_proto(result: pb.PlanResult, request_id: str) -> PlanResult:
@@ -172,4 +179,7 @@ class PlanResult:
                             validate_s=_seconds(t.validate_time),
                             timing_s=_seconds(t.timing_time), total_s=_seconds(t.total_time)),
             narrowphase_call_count=result.narrowphase_call_count,
+            scene_source=_enum_name(pb.SceneSource, result.scene.source, "SCENE_SOURCE_"),
+            scene_id=result.scene.scene_id,
+            scene_version=result.scene.version,
         )
