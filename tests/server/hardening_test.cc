@@ -54,10 +54,9 @@ v1::RegisterRobotRequest Chain(int joints) {
   urdf += "</robot>";
   v1::RegisterRobotRequest request;
   request.set_urdf(urdf);
-  request.set_srdf(fmt::format(
-      R"(<?xml version="1.0"?><robot name="chain"><group name="arm">)"
-      R"(<chain base_link="l0" tip_link="l{}"/></group></robot>)",
-      joints));
+  request.set_srdf(fmt::format(R"(<?xml version="1.0"?><robot name="chain"><group name="arm">)"
+                               R"(<chain base_link="l0" tip_link="l{}"/></group></robot>)",
+                               joints));
   return request;
 }
 
@@ -75,18 +74,6 @@ v1::PlanRequest ChainPlan(const std::string& robot_id, int joints, int steps) {
     goal->add_joint_names(fmt::format("j{}", i));
     goal->add_positions(0.1);
   }
-  return request;
-}
-
-// A plan that keeps a worker busy until told to stop (as service_test's):
-// the most waypoints and a tolerance it cannot reach early.
-v1::PlanRequest Slow(v1::PlanRequest request) {
-  request.set_num_steps(1000);
-  request.set_init_strategy(v1::INIT_STRATEGY_STRAIGHT_LINE);
-  request.mutable_sco()->mutable_max_iterations()->set_value(1000);
-  request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_step_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_time_limit()->set_seconds(120);
   return request;
 }
 
@@ -154,9 +141,8 @@ TEST_F(HardeningTest, APlanEstimatedAboveTheBudgetIsRefusedBeforeItRuns) {
   const auto start = std::chrono::steady_clock::now();
   auto refused = client_->Plan(ChainPlan(chain->robot_id(), 99, 20));
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
-  EXPECT_EQ(CodeAndReason(refused.status()),
-            std::make_pair(absl::StatusCode::kResourceExhausted,
-                           std::string("MEMORY_BUDGET_EXCEEDED")));
+  EXPECT_EQ(CodeAndReason(refused.status()), std::make_pair(absl::StatusCode::kResourceExhausted,
+                                                            std::string("MEMORY_BUDGET_EXCEEDED")));
   EXPECT_THAT(std::string(refused.status().message()), HasSubstr("memory budget of 256 MiB"));
   EXPECT_THAT(std::string(refused.status().message()), HasSubstr("--memory-budget-mb"));
   EXPECT_NE(server_->logs().find("reason=MEMORY_BUDGET_EXCEEDED"), std::string::npos);
@@ -178,11 +164,12 @@ TEST_F(HardeningTest, AdmittedPlansShareTheBudgetUntilTheyEnd) {
   std::promise<void> started;
   auto running = std::async(std::launch::async, [&] {
     bool first = true;
-    return client_->PlanStream(Slow(problem.request), [&](const v1::IterationProgress&) {
-      if (first) started.set_value();
-      first = false;
-      return !stop.load();
-    });
+    return client_->PlanStream(Slow(problem.request, v1::INIT_STRATEGY_STRAIGHT_LINE),
+                               [&](const v1::IterationProgress&) {
+                                 if (first) started.set_value();
+                                 first = false;
+                                 return !stop.load();
+                               });
   });
   ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
 
@@ -190,10 +177,11 @@ TEST_F(HardeningTest, AdmittedPlansShareTheBudgetUntilTheyEnd) {
   auto stub = v1::PlannerService::NewStub(channel);
   grpc::ClientContext context;
   v1::PlanResponse response;
-  const grpc::Status second = stub->Plan(&context, Slow(problem.request), &response);
-  EXPECT_EQ(CodeAndReason(client::FromGrpc(second)),
-            std::make_pair(absl::StatusCode::kResourceExhausted,
-                           std::string("MEMORY_BUDGET_EXCEEDED")));
+  const grpc::Status second =
+      stub->Plan(&context, Slow(problem.request, v1::INIT_STRATEGY_STRAIGHT_LINE), &response);
+  EXPECT_EQ(
+      CodeAndReason(client::FromGrpc(second)),
+      std::make_pair(absl::StatusCode::kResourceExhausted, std::string("MEMORY_BUDGET_EXCEEDED")));
   EXPECT_TRUE(HasRetryInfo(second));
   EXPECT_THAT(second.error_message(), HasSubstr("the 1 plans admitted hold"));
   stop = true;
@@ -201,7 +189,7 @@ TEST_F(HardeningTest, AdmittedPlansShareTheBudgetUntilTheyEnd) {
   ASSERT_TRUE(stopped.ok()) << stopped.status();
 
   // Given back: the same plan is admitted now (and stopped at once).
-  auto again = client_->PlanStream(Slow(problem.request),
+  auto again = client_->PlanStream(Slow(problem.request, v1::INIT_STRATEGY_STRAIGHT_LINE),
                                    [](const v1::IterationProgress&) { return false; });
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_EQ(again->termination(), v1::TERMINATION_CANCELLED);
@@ -249,9 +237,9 @@ TEST_F(HardeningTest, UndecodableRequestsAreInvalidArgumentMalformedRequest) {
     for (const std::string& bytes : garbage) {
       SCOPED_TRACE(fmt::format("{} {}", method, bytes.size()));
       const grpc::Status status = RawCall(server_->address(), method, bytes);
-      EXPECT_EQ(CodeAndReason(client::FromGrpc(status)),
-                std::make_pair(absl::StatusCode::kInvalidArgument,
-                               std::string("MALFORMED_REQUEST")));
+      EXPECT_EQ(
+          CodeAndReason(client::FromGrpc(status)),
+          std::make_pair(absl::StatusCode::kInvalidArgument, std::string("MALFORMED_REQUEST")));
       EXPECT_THAT(status.error_message(), HasSubstr(method));
     }
   }

@@ -212,18 +212,6 @@ v1::PlanInCellRequest ArmTask(const std::string& cell_id) {
   return request;
 }
 
-// The demo problem's request, made slow enough to hold a worker until the
-// client cancels it (as service_test's StartSlowPlan does).
-v1::PlanRequest Slow(v1::PlanRequest request) {
-  request.set_num_steps(1000);
-  request.set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
-  request.mutable_sco()->mutable_max_iterations()->set_value(1000);
-  request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_step_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_time_limit()->set_seconds(120);
-  return request;
-}
-
 class SecurityTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_EQ(pki_.error(), "") << pki_.error(); }

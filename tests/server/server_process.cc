@@ -174,4 +174,14 @@ double MetricValue(const std::string& exposition, const std::string& name) {
   return std::numeric_limits<double>::quiet_NaN();
 }
 
+v1::PlanRequest Slow(v1::PlanRequest request, v1::InitStrategy init) {
+  request.set_num_steps(1000);
+  request.set_init_strategy(init);
+  request.mutable_sco()->mutable_max_iterations()->set_value(1000);
+  request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
+  request.mutable_sco()->mutable_step_tolerance()->set_value(1e-12);
+  request.mutable_sco()->mutable_time_limit()->set_seconds(120);
+  return request;
+}
+
 }  // namespace trajopt::testing

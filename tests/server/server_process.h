@@ -73,6 +73,12 @@ Problem Register(client::Client& client, const std::string& urdf, const std::str
 // The demo problem (models/demo_arm).
 Problem RegisterDemo(client::Client& client);
 
+// `request` made slow enough to hold a worker until it is stopped: the most
+// waypoints a request may have and tolerances it cannot reach early. (With
+// 400 waypoints it converged in 280 ms in a Debug build.)
+v1::PlanRequest Slow(v1::PlanRequest request,
+                     v1::InitStrategy init = v1::INIT_STRATEGY_MULTI_INIT);
+
 // The value of the unlabelled sample `name` in a Prometheus exposition, or
 // NaN when it is absent.
 double MetricValue(const std::string& exposition, const std::string& name);

@@ -32,19 +32,6 @@ using ::testing::HasSubstr;
 using ::trajopt::client::Client;
 namespace v1 = ::trajopt::v1;
 
-// A plan that keeps a worker busy for a while: the most waypoints a request
-// may have and a tolerance it cannot reach early. (With 400 waypoints it
-// converged in 280 ms in a Debug build, inside the deadline test's budget.)
-v1::PlanRequest Slow(v1::PlanRequest request) {
-  request.set_num_steps(1000);
-  request.set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
-  request.mutable_sco()->mutable_max_iterations()->set_value(1000);
-  request.mutable_sco()->mutable_function_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_step_tolerance()->set_value(1e-12);
-  request.mutable_sco()->mutable_time_limit()->set_seconds(120);
-  return request;
-}
-
 // The (code, reason) a failed call carries.
 std::pair<absl::StatusCode, std::string> CodeAndReason(const Status& status) {
   return {status.code(), ReasonOf(status)};
