@@ -511,7 +511,9 @@ StatusOr<std::vector<std::pair<std::string, double>>> BaseValues(
       return error("a planar base moves in the xy plane and turns about z only");
     }
     return std::vector<std::pair<std::string, double>>{
-        {joint + "/x", p.x()}, {joint + "/y", p.y()}, {joint + "/theta", std::atan2(R(1, 0), R(0, 0))}};
+        {joint + "/x", p.x()},
+        {joint + "/y", p.y()},
+        {joint + "/theta", std::atan2(R(1, 0), R(0, 0))}};
   }
   if (model.FindDof(joint + "/yaw")) {  // floating: R = Rz(yaw) Ry(pitch) Rx(roll)
     return std::vector<std::pair<std::string, double>>{
