@@ -4,13 +4,17 @@
 #include <poll.h>
 #include <seccomp.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -18,6 +22,7 @@
 #include <semaphore>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -236,66 +241,287 @@ bool ReadAll(int fd, Clock::time_point deadline, std::string* out) {
   }
 }
 
-StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri,
-                                    const Eigen::Vector3d& scale, const MeshSandboxLimits& limits,
-                                    const kinematics::MeshParser& parse) {
-  int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) return ParserUnavailable(uri, errno);
-  // Without /proc the address space goes unlimited; CPU and wall time still hold.
-  const int64_t mapped = MappedBytes();
-  const int64_t memory_limit = mapped > 0 ? mapped + limits.max_memory_bytes : 0;
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    // Die with the server: the child holds copies of its sockets, and a
-    // child stuck without using CPU time would otherwise outlive it.
-    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) _exit(4);
-    close(fds[0]);
-    RunChild(fds[1], bytes, uri, scale, limits, memory_limit, parse);
+// What the fork server says about one child once it has ended, on the
+// request's report pipe (host byte order: the reader forked the writer).
+struct ChildReport {
+  int32_t fork_error = 0;  // errno of a failed fork; then nothing else is set
+  int32_t wait_status = 0;
+  int32_t timed_out = 0;  // killed at MeshSandboxLimits::timeout
+};
+
+// One request to the fork server: the header below in the message, the
+// mesh bytes followed by the uri in the memfd that comes with it, and the
+// write ends of the answer and report pipes.
+struct RequestHeader {
+  double scale[3];
+  uint64_t bytes_size;
+  uint64_t uri_size;
+};
+constexpr int kRequestFds = 3;  // memfd, answer pipe, report pipe
+
+void WriteReport(int fd, const ChildReport& report) {
+  while (write(fd, &report, sizeof(report)) < 0 && errno == EINTR) {
   }
-  close(fds[1]);
-  if (pid < 0) {
-    const int error = errno;
-    close(fds[0]);
-    return ParserUnavailable(uri, error);
-  }
-  std::string answer;
-  const bool in_time = ReadAll(fds[0], Clock::now() + limits.timeout, &answer);
-  close(fds[0]);
-  if (!in_time) kill(pid, SIGKILL);
-  int wait_status = 0;
-  while (waitpid(pid, &wait_status, 0) < 0 && errno == EINTR) {
-  }
-  if (!in_time) {
-    return ParseError(uri, fmt::format("the parser took longer than {} s and was stopped",
-                                       limits.timeout.count()));
-  }
-  if (WIFSIGNALED(wait_status)) {
-    const int signal = WTERMSIG(wait_status);
-    if (signal == SIGXCPU || signal == SIGKILL) {
-      return ParseError(uri, fmt::format("the parser exceeded its {} s of CPU time",
-                                         limits.max_cpu_time.count()));
-    }
-    return ParseError(uri, fmt::format("the parser crashed ({})", strsignal(signal)));
-  }
-  if (!WIFEXITED(wait_status) || WEXITSTATUS(wait_status) != 0) {
-    return ParseError(uri, fmt::format("the parser failed (exit status {})",
-                                       WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : -1));
-  }
-  return Decode(answer, uri);
+  close(fd);
 }
+
+// The child of the fork server: reads its request from the memfd before
+// anything hostile has run, then parses confined (RunChild).
+[[noreturn]] void RunRequest(const RequestHeader& header, int memfd, int answer_fd,
+                             const MeshSandboxLimits& limits, const kinematics::MeshParser& parse) {
+  // The fork server is single-threaded, so this is the death of that process.
+  if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0) _exit(4);
+  sigset_t all;
+  sigemptyset(&all);
+  sigprocmask(SIG_SETMASK, &all, nullptr);
+  const int64_t mapped = MappedBytes();
+  std::string request(header.bytes_size + header.uri_size, '\0');
+  for (size_t done = 0; done < request.size();) {
+    const ssize_t n = pread(memfd, request.data() + done, request.size() - done,
+                            static_cast<off_t>(done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) _exit(6);
+    done += static_cast<size_t>(n);
+  }
+  close(memfd);
+  const std::string_view bytes(request.data(), header.bytes_size);
+  const std::string_view uri(request.data() + header.bytes_size, header.uri_size);
+  // Without /proc the address space goes unlimited; CPU and wall time still hold.
+  const int64_t memory_limit = mapped > 0 ? mapped + limits.max_memory_bytes : 0;
+  RunChild(answer_fd, bytes, uri, Eigen::Vector3d(header.scale[0], header.scale[1], header.scale[2]),
+           limits, memory_limit, parse);
+}
+
+// The fork server's loop: one child per request, each killed at its wall
+// time, each reported on its report pipe once reaped. Ends, killing its
+// children, when the server's end of `requests` closes.
+[[noreturn]] void ServeForks(int requests, const MeshSandboxLimits& limits,
+                             const kinematics::MeshParser& parse) {
+  struct Child {
+    pid_t pid;
+    int report_fd;
+    Clock::time_point deadline;
+    bool killed;
+  };
+  std::vector<Child> children;
+  sigset_t child_ended;
+  sigemptyset(&child_ended);
+  sigaddset(&child_ended, SIGCHLD);
+  sigprocmask(SIG_BLOCK, &child_ended, nullptr);
+  signal(SIGPIPE, SIG_IGN);  // a server thread that gave up has closed its pipes
+  const int reaper = signalfd(-1, &child_ended, SFD_CLOEXEC);
+  if (reaper < 0) _exit(7);
+  auto stop = [&] {
+    for (const Child& child : children) kill(child.pid, SIGKILL);
+    _exit(0);
+  };
+  for (;;) {
+    int wait_ms = -1;
+    for (const Child& child : children) {
+      if (child.killed) continue;
+      const auto left = std::chrono::ceil<std::chrono::milliseconds>(child.deadline - Clock::now());
+      wait_ms = std::clamp<int>(static_cast<int>(left.count()), 0, wait_ms < 0 ? INT32_MAX : wait_ms);
+    }
+    pollfd ready[2] = {{requests, POLLIN, 0}, {reaper, POLLIN, 0}};
+    if (poll(ready, 2, wait_ms) < 0 && errno != EINTR) stop();
+    for (Child& child : children) {
+      if (!child.killed && Clock::now() >= child.deadline) {
+        kill(child.pid, SIGKILL);
+        child.killed = true;
+      }
+    }
+    if (ready[1].revents != 0) {
+      signalfd_siginfo info;
+      while (read(reaper, &info, sizeof(info)) < 0 && errno == EINTR) {
+      }
+      int status = 0;
+      for (pid_t pid; (pid = waitpid(-1, &status, WNOHANG)) > 0;) {
+        const auto ended = std::find_if(children.begin(), children.end(),
+                                        [pid](const Child& c) { return c.pid == pid; });
+        if (ended == children.end()) continue;
+        WriteReport(ended->report_fd, {.wait_status = status, .timed_out = ended->killed});
+        children.erase(ended);
+      }
+    }
+    if (ready[0].revents == 0) continue;
+    RequestHeader header;
+    iovec io{&header, sizeof(header)};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int) * kRequestFds)];
+    msghdr message{};
+    message.msg_iov = &io;
+    message.msg_iovlen = 1;
+    message.msg_control = control;
+    message.msg_controllen = sizeof(control);
+    const ssize_t got = recvmsg(requests, &message, MSG_CMSG_CLOEXEC);
+    if (got == 0 || (got < 0 && errno != EINTR)) stop();  // the server is gone
+    if (got < 0) continue;
+    const cmsghdr* fds = CMSG_FIRSTHDR(&message);
+    if (fds == nullptr || fds->cmsg_type != SCM_RIGHTS ||
+        fds->cmsg_len != CMSG_LEN(sizeof(int) * kRequestFds)) {
+      continue;  // only the server writes here, and it always sends three
+    }
+    int fd[kRequestFds];
+    std::memcpy(fd, CMSG_DATA(fds), sizeof(fd));
+    if (got != static_cast<ssize_t>(sizeof(header)) || (message.msg_flags & MSG_CTRUNC) != 0) {
+      for (const int f : fd) close(f);
+      continue;
+    }
+    const pid_t pid = fork();
+    if (pid == 0) RunRequest(header, fd[0], fd[1], limits, parse);
+    close(fd[0]);
+    close(fd[1]);  // the child's answer pipe ends with the child
+    if (pid < 0) {
+      WriteReport(fd[2], {.fork_error = errno});
+      continue;
+    }
+    children.push_back({pid, fd[2], Clock::now() + limits.timeout, false});
+  }
+}
+
+// The server's handle on its fork server: started once, while the process
+// has one thread (see the header), and stopped with the last parser copy.
+class ForkServer {
+ public:
+  ForkServer(const MeshSandboxLimits& limits, const kinematics::MeshParser& parse)
+      : limits_(limits), turns_(std::max(limits.max_children, 1)) {
+    int sockets[2];
+    if (socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sockets) != 0) {
+      start_error_ = errno;
+      return;
+    }
+    pid_ = fork();
+    if (pid_ == 0) {
+      // Keep only the request socket (and stdio): not the server's
+      // listening sockets, files or another fork server's socket.
+      if (dup2(sockets[1], 3) != 3 || close_range(4, ~0U, 0) != 0) _exit(8);
+      ServeForks(3, limits, parse);
+    }
+    start_error_ = pid_ < 0 ? errno : 0;
+    close(sockets[1]);
+    socket_ = pid_ < 0 ? -1 : sockets[0];
+    if (pid_ < 0) close(sockets[0]);
+  }
+  ~ForkServer() {
+    if (pid_ <= 0) return;
+    close(socket_);  // the fork server kills its children and exits
+    while (waitpid(pid_, nullptr, 0) < 0 && errno == EINTR) {
+    }
+  }
+  ForkServer(const ForkServer&) = delete;
+  ForkServer& operator=(const ForkServer&) = delete;
+
+  StatusOr<TriangleMesh> Parse(std::string_view bytes, std::string_view uri,
+                               const Eigen::Vector3d& scale) {
+    turns_.acquire();
+    auto parsed = ParseInChild(bytes, uri, scale);
+    turns_.release();
+    return parsed;
+  }
+
+ private:
+  StatusOr<TriangleMesh> ParseInChild(std::string_view bytes, std::string_view uri,
+                                      const Eigen::Vector3d& scale) {
+    if (socket_ < 0) return ParserUnavailable(uri, start_error_);
+    const int memfd = memfd_create("trajopt-mesh", MFD_CLOEXEC);
+    if (memfd < 0) return ParserUnavailable(uri, errno);
+    int answer[2] = {-1, -1}, report[2] = {-1, -1};
+    auto close_all = [&] {
+      for (const int fd : {memfd, answer[0], answer[1], report[0], report[1]}) {
+        if (fd >= 0) close(fd);
+      }
+    };
+    bool sent = WriteAll(memfd, bytes) && WriteAll(memfd, uri) && pipe2(answer, O_CLOEXEC) == 0 &&
+                pipe2(report, O_CLOEXEC) == 0;
+    if (sent) {
+      RequestHeader header{{scale.x(), scale.y(), scale.z()}, bytes.size(), uri.size()};
+      iovec io{&header, sizeof(header)};
+      alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int) * kRequestFds)] = {};
+      msghdr message{};
+      message.msg_iov = &io;
+      message.msg_iovlen = 1;
+      message.msg_control = control;
+      message.msg_controllen = sizeof(control);
+      cmsghdr* fds = CMSG_FIRSTHDR(&message);
+      fds->cmsg_level = SOL_SOCKET;
+      fds->cmsg_type = SCM_RIGHTS;
+      fds->cmsg_len = CMSG_LEN(sizeof(int) * kRequestFds);
+      const int passed[kRequestFds] = {memfd, answer[1], report[1]};
+      std::memcpy(CMSG_DATA(fds), passed, sizeof(passed));
+      ssize_t n;
+      while ((n = sendmsg(socket_, &message, MSG_NOSIGNAL)) < 0 && errno == EINTR) {
+      }
+      sent = n == static_cast<ssize_t>(sizeof(header));
+    }
+    if (!sent) {
+      const int error = errno;
+      close_all();
+      return ParserUnavailable(uri, error);
+    }
+    close(answer[1]);
+    close(report[1]);
+    answer[1] = report[1] = -1;
+    // The fork server kills the child at the timeout; the margin covers a
+    // fork server that is itself gone or stuck.
+    const auto deadline = Clock::now() + limits_.timeout + std::chrono::seconds(5);
+    std::string answer_bytes, report_bytes;
+    const bool in_time =
+        ReadAll(answer[0], deadline, &answer_bytes) && ReadAll(report[0], deadline, &report_bytes);
+    close_all();
+    ChildReport child;
+    if (!in_time || report_bytes.size() != sizeof(child)) {
+      return ParseError(uri, "the parser's fork server did not answer");
+    }
+    std::memcpy(&child, report_bytes.data(), sizeof(child));
+    if (child.fork_error != 0) return ParserUnavailable(uri, child.fork_error);
+    return Judge(child, answer_bytes, uri);
+  }
+
+  StatusOr<TriangleMesh> Judge(const ChildReport& child, std::string_view answer,
+                               std::string_view uri) const {
+    if (child.timed_out != 0) {
+      return ParseError(uri, fmt::format("the parser took longer than {} s and was stopped",
+                                         limits_.timeout.count()));
+    }
+    const int wait_status = child.wait_status;
+    if (WIFSIGNALED(wait_status)) {
+      const int signal = WTERMSIG(wait_status);
+      if (signal == SIGXCPU || signal == SIGKILL) {
+        return ParseError(uri, fmt::format("the parser exceeded its {} s of CPU time",
+                                           limits_.max_cpu_time.count()));
+      }
+      return ParseError(uri, fmt::format("the parser crashed ({})", strsignal(signal)));
+    }
+    if (!WIFEXITED(wait_status) || WEXITSTATUS(wait_status) != 0) {
+      return ParseError(uri, fmt::format("the parser failed (exit status {})",
+                                         WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : -1));
+    }
+    return Decode(answer, uri);
+  }
+
+  static bool WriteAll(int fd, std::string_view data) {
+    for (size_t done = 0; done < data.size();) {
+      const ssize_t n = write(fd, data.data() + done, data.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return false;
+      done += static_cast<size_t>(n);
+    }
+    return true;
+  }
+
+  MeshSandboxLimits limits_;
+  std::counting_semaphore<> turns_;
+  pid_t pid_ = -1;
+  int socket_ = -1;
+  int start_error_ = 0;
+};
 
 }  // namespace
 
 kinematics::MeshParser SandboxedMeshParser(MeshSandboxLimits limits,
                                            kinematics::MeshParser parse) {
-  auto children = std::make_shared<std::counting_semaphore<>>(std::max(limits.max_children, 1));
-  return [limits, parse = std::move(parse), children](
-             std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale) {
-    children->acquire();
-    auto parsed = ParseInChild(bytes, uri, scale, limits, parse);
-    children->release();
-    return parsed;
+  auto server = std::make_shared<ForkServer>(limits, parse);
+  return [server](std::string_view bytes, std::string_view uri, const Eigen::Vector3d& scale) {
+    return server->Parse(bytes, uri, scale);
   };
 }
 

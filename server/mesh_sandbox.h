@@ -5,17 +5,24 @@
 // files: a Collada <p> with a letter among its indices makes it allocate
 // without end, which in the server's own process ended in the OOM killer.
 //
-// The child is a fork() of the server that runs kinematics::ParseMeshFile on
-// the bytes it inherited, writes the triangles to a pipe and _exits; it
-// starts no threads, touches no gRPC state and dies with the server
-// (PR_SET_PDEATHSIG). Before parsing it closes every descriptor but the pipe
-// and confines itself with a seccomp filter under which opening, stat-ing or
-// listing a path, networking, starting a program and signalling fail with
-// EACCES: whatever the parser is made to do, it can read only the bytes it
-// was given (ParseMeshFile itself opens no file either). glibc keeps malloc usable
-// after fork in a threaded process. Running it as a separate executable
-// would add a binary to every deployment for no added isolation that the
-// limits below do not give.
+// The children come from a fork server: a process forked from the server
+// when the parser is made (the registry is made at start-up, while the
+// server has one thread) that does nothing but fork one child per request,
+// kill it at its wall time and report how it ended. Forking the threaded
+// server itself would copy locks other threads hold at that instant; glibc
+// resets malloc's, but a sanitizer's allocator and any library's are not,
+// and a child stuck on one never answers. The fork server holds no socket or
+// file of the server and ends when the server's end of its socket closes.
+//
+// A child reads its request (the bytes, passed in a memfd) and then, before
+// parsing, closes every descriptor but its answer pipe and confines itself
+// with a seccomp filter under which opening, stat-ing or listing a path,
+// networking, starting a program and signalling fail with EACCES: whatever
+// the parser is made to do, it can read only the bytes it was given
+// (ParseMeshFile itself opens no file either). It dies with the fork server
+// (PR_SET_PDEATHSIG). Running it as a separate executable would add a
+// binary to every deployment for no added isolation that the limits below
+// do not give.
 
 #include <chrono>
 #include <cstdint>
@@ -46,7 +53,7 @@ struct MeshSandboxLimits {
 // answer is MESH_PARSE_ERROR naming the cause ("the parser exceeded its 10 s
 // of CPU time"); a failed fork is UNAVAILABLE / MESH_PARSER_UNAVAILABLE.
 // `parse` is what runs confined in the child. Copies of the returned parser
-// share its max_children.
+// share its fork server and max_children; the last one stops the fork server.
 kinematics::MeshParser SandboxedMeshParser(
     MeshSandboxLimits limits = {}, kinematics::MeshParser parse = kinematics::ParseMeshFile);
 

@@ -11,12 +11,14 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -140,9 +142,10 @@ TEST(SandboxedMeshParser, AGltfBufferNamingAServerFileIsNotRead) {
   EXPECT_EQ(embedded->triangles.size(), 4u);
 }
 
-// This process's children alive now (from /proc/*/stat).
-int LiveChildren() {
-  int count = 0;
+// The parsing children alive now: the children of this process's children
+// (its fork servers), from /proc/*/stat.
+int LiveParsers() {
+  std::vector<std::pair<int, int>> parents;  // (pid, ppid) of live processes
   for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
     std::ifstream stat(entry.path() / "stat");
     std::string line;
@@ -153,7 +156,16 @@ int LiveChildren() {
     std::istringstream rest(line.substr(close + 1));
     char state = 0;
     int ppid = 0;
-    if ((rest >> state >> ppid) && ppid == getpid() && state != 'Z') ++count;
+    if ((rest >> state >> ppid) && state != 'Z') {
+      parents.emplace_back(std::atoi(line.c_str()), ppid);
+    }
+  }
+  int count = 0;
+  for (const auto& [pid, ppid] : parents) {
+    const int parent = ppid;
+    count += std::any_of(parents.begin(), parents.end(), [parent](const auto& p) {
+      return p.first == parent && p.second == getpid();
+    });
   }
   return count;
 }
@@ -173,7 +185,7 @@ TEST(SandboxedMeshParser, RunsAtMostMaxChildrenAtOnce) {
   int most = 0;
   std::thread watcher([&] {
     while (!done) {
-      most = std::max(most, LiveChildren());
+      most = std::max(most, LiveParsers());
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   });
