@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
                  "register every robot found here at start (repeatable; default: the demo "
                  "robot in ../share/trajopt/models beside the binary)")
       ->envname("TRAJOPT_MODEL_DIR");
+  app.add_option("--package-path", options.package_paths,
+                 "a folder below which the --model-dir robots' package:// URIs find their "
+                 "packages by package.xml name, as ROS_PACKAGE_PATH (repeatable)")
+      ->envname("TRAJOPT_PACKAGE_PATH");
   app.add_option("--etcd", options.etcd.endpoints,
                  "keep cells in etcd, shared by the replicas naming it (comma-separated "
                  "http://host:port); default: in this process only")

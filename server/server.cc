@@ -74,7 +74,8 @@ bool IsLoopback(const std::string& address) {
   return false;
 }
 
-Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
+Status LoadModelDir(const std::string& dir, const std::vector<std::string>& package_paths,
+                    RobotRegistry* robots) {
   std::error_code error;
   if (!fs::is_directory(dir, error)) {
     return NotFound("MODEL_DIR_NOT_FOUND", fmt::format("--model-dir '{}' is not a directory", dir));
@@ -95,7 +96,8 @@ Status LoadModelDir(const std::string& dir, RobotRegistry* robots) {
     srdf.replace_extension(".srdf");
     TRAJOPT_ASSIGN_OR_RETURN(
         kinematics::RobotSource source,
-        kinematics::RobotSourceFromFiles(urdf.string(), fs::exists(srdf) ? srdf.string() : ""));
+        kinematics::RobotSourceFromFiles(urdf.string(), fs::exists(srdf) ? srdf.string() : "",
+                                         package_paths));
     // In the scope "": every tenant's to read, no tenant's to delete.
     TRAJOPT_ASSIGN_OR_RETURN(auto registered,
                              robots->Register("", source, v1::BASE_JOINT_TYPE_UNSPECIFIED));
@@ -176,7 +178,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
   server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get(), options.scene_limits);
   for (const std::string& dir : options.model_dirs) {
-    TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, server->robots_.get()));
+    TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, options.package_paths, server->robots_.get()));
   }
   const auto restore_start = std::chrono::steady_clock::now();
   int restored_robots = 0, restored_scenes = 0, restored_cells = 0;

@@ -45,6 +45,9 @@ struct ServerOptions {
   // Every robot found here is registered at start: <dir>/*.urdf and
   // <dir>/*/*.urdf, each with the .srdf of the same name when present.
   std::vector<std::string> model_dirs;
+  // Where their package:// URIs find packages besides above each URDF (as
+  // ROS_PACKAGE_PATH; kinematics::RobotSourceFromFiles).
+  std::vector<std::string> package_paths;
   // SIGTERM lets running plans finish for this long, then cancels them.
   std::chrono::milliseconds drain_grace{10'000};
   RobotLimits robot_limits;

@@ -102,6 +102,39 @@ TEST_F(ServiceTest, LoadsTheDemoRobotAtStartAndRegistrationIsIdempotent) {
   EXPECT_GT(loaded->dof_count(), 0);
 }
 
+// A --model-dir robot whose meshes live in another ROS package, found below
+// --package-path by its package.xml name as ROS_PACKAGE_PATH finds it; without
+// the flag the start fails naming the mesh, instead of loading a robot without it.
+TEST_F(ServiceTest, ModelDirRobotsFindTheirPackagesBelowPackagePath) {
+  const std::filesystem::path root = std::filesystem::path(::testing::TempDir()) /
+                                     fmt::format("package_path_{}", getpid());
+  std::filesystem::create_directories(root / "models");
+  std::filesystem::create_directories(root / "opt" / "share" / "box_meshes" / "meshes");
+  std::ofstream(root / "opt" / "share" / "box_meshes" / "package.xml")
+      << "<package format=\"2\"><name>box_meshes</name></package>\n";
+  std::ofstream(root / "opt" / "share" / "box_meshes" / "meshes" / "box.stl") << CubeStl();
+  std::ofstream(root / "models" / "boxbot.urdf") << R"(<robot name="boxbot">
+  <link name="base"/>
+  <link name="arm"><collision><geometry>
+    <mesh filename="package://box_meshes/meshes/box.stl" scale="0.1 0.1 0.1"/>
+  </geometry></collision></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+)";
+  const std::string model_dir = "--model-dir=" + (root / "models").string();
+  Start({model_dir, "--package-path=" + (root / "opt").string()});
+  auto robots = client_->ListRobots();
+  ASSERT_TRUE(robots.ok()) << robots.status();
+  ASSERT_EQ(robots->size(), 1u);
+  EXPECT_EQ(robots->front().name(), "boxbot");
+
+  ServerProcess without_path({model_dir});
+  EXPECT_FALSE(without_path.ready());
+  EXPECT_THAT(without_path.logs(), HasSubstr("MESH_NOT_FOUND"));
+  EXPECT_THAT(without_path.logs(), HasSubstr("package://box_meshes/meshes/box.stl"));
+}
+
 TEST_F(ServiceTest, PlansTheDemoProblemCollisionFree) {
   Start({"--workers=1"});
   Problem problem = RegisterDemo(*client_);
