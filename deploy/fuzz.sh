@@ -3,6 +3,7 @@
 # UBSan) and runs each for a time budget, then prints the executions of each
 # and in total and every input that broke something.
 #   deploy/fuzz.sh [SECONDS_PER_FUZZER [FUZZER...]]   default 600 s, all six
+#   deploy/fuzz.sh --build-only [FUZZER...]           build, run nothing
 # Environment:
 #   TRAJOPT_FUZZ_DIR   where corpora and findings are kept (default
 #                      /tmp/trajopt-fuzz): corpus/<fuzzer>/ grows from run to
@@ -22,8 +23,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
 
-seconds=${1:-600}
-shift || true
+build_only=
+if [ "${1:-}" = --build-only ]; then
+  build_only=1
+  shift
+fi
+seconds=600
+if [ -z "$build_only" ]; then
+  seconds=${1:-600}
+  shift || true
+fi
 fuzzers=("$@")
 [ ${#fuzzers[@]} -gt 0 ] || fuzzers=(urdf_srdf_fuzzer mesh_fuzzer moveit_yaml_fuzzer
   trajopt_json_fuzzer cell_yaml_fuzzer wire_fuzzer)
@@ -39,6 +48,7 @@ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++-1
   -DTRAJOPT_FUZZ=ON -DTRAJOPT_BUILD_TESTS=OFF -DTRAJOPT_BUILD_BENCH=OFF >"$run/cmake.log"
 cmake --build build-fuzz -j"$(nproc)" --target "${fuzzers[@]}" >"$run/build.log" ||
   { tail -50 "$run/build.log"; exit 2; }
+[ -z "$build_only" ] || exit 0
 
 # Per fuzzer: the longest input (robot files and meshes are large, problem
 # files small) and the time one input may take (a RegisterRobot waits up to
