@@ -73,6 +73,7 @@ struct Outcome {
   double cpu_time_s = 0;
   int iterations = 0, qp_solves = 0, qp_iterations = 0;
   std::string termination;
+  std::string message;  // how the plan ended, in words (trajopt only)
   std::optional<std::string> error;
   double goal_error = 0;
   int inits_tried = 0;
@@ -163,6 +164,7 @@ json ToJson(const Outcome& o) {
             {"qp_solves", o.qp_solves},
             {"qp_iterations", o.qp_iterations},
             {"termination", o.termination},
+            {"message", o.message},
             {"goal_error", o.goal_error},
             {"inits_tried", o.inits_tried}};
   if (o.error) j["error"] = *o.error;
@@ -314,6 +316,7 @@ class Runner {
     Fill(r, o);
     o->timing_faults = TimingFaults(r, *model_, group_);
     o->termination = sco::ToString(r.termination);
+    o->message = r.message;
     return Status();
   }
 

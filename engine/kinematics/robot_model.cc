@@ -559,9 +559,12 @@ class RobotModelBuilder {
   }
 
   // Links a joint connects are adjacent, and, as MoveIt's setup assistant
-  // counts them, a link without geometry joins its neighbours: a sensor
-  // mount hung from a frame link touches the link the frame hangs from (the
-  // PR2's head_mount_link and head_tilt_link through head_plate_frame).
+  // counts them, a link without geometry joins its neighbours. Links joined
+  // through fixed joints only are parts of one rigid body: their distance is
+  // the model's, the same in every configuration, so no plan can change it
+  // and checking it only makes a permanent violation of a pair closer than
+  // the safety margin (the PR2's head_mount_link and head_tilt_link, through
+  // head_plate_frame, which has a box of its own).
   void DisableAdjacentPairs() {
     const size_t n = model_->links_.size();
     model_->self_collision_disabled_.assign(n, std::vector<bool>(n, false));
@@ -581,6 +584,19 @@ class RobotModelBuilder {
     }
     for (size_t a = 0; a < n; ++a) {
       for (int b : neighbours[a]) DisablePair(static_cast<int>(a), b);
+    }
+    // The first link up each link's chain whose parent joint moves (links
+    // come in topological order).
+    std::vector<int> body(n);
+    for (size_t l = 0; l < n; ++l) {
+      const int pj = model_->links_[l].parent_joint;
+      const bool fixed = pj >= 0 && model_->joints_[pj].dof < 0 && model_->joints_[pj].mimic_dof < 0;
+      body[l] = fixed ? body[model_->joints_[pj].parent_link] : static_cast<int>(l);
+    }
+    for (size_t a = 0; a < n; ++a) {
+      for (size_t b = a + 1; b < n; ++b) {
+        if (body[a] == body[b]) DisablePair(static_cast<int>(a), static_cast<int>(b));
+      }
     }
   }
 

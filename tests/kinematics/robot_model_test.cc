@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <string>
 #include <tuple>
 
 #include <fmt/format.h>
@@ -125,23 +126,52 @@ TEST(PandaModel, SrdfGroupsAndGroupStatesResolveToDofs) {
   EXPECT_EQ(model->group_states().size(), 5u);
 }
 
+constexpr const char* kBox =
+    R"(<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>)";
+
+// A revolute joint named `name` from `parent` to `child`.
+std::string Revolute(const char* name, const char* parent, const char* child) {
+  return fmt::format(R"(<joint name="{}" type="revolute"><parent link="{}"/><child link="{}"/>
+      <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>)",
+                     name, parent, child);
+}
+
 // As MoveIt's setup assistant counts adjacency: a link without geometry
-// joins its neighbours, so a mount hung from a frame link is adjacent to
-// what the frame hangs from (the PR2's head_mount_link and head_tilt_link).
+// joins its neighbours, so a link hung from a frame link is adjacent to what
+// the frame hangs from.
 TEST(RobotModel, LinksJoinedThroughALinkWithoutGeometryAreAdjacent) {
-  const char* box = R"(<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>)";
-  auto model = RobotModel::Load(testing::SourceFromStrings(testing::Urdf(fmt::format(R"(
-      <link name="tilt">{0}</link><link name="frame"/><link name="mount">{0}</link>
-      <link name="far">{0}</link>
-      <joint name="f" type="fixed"><parent link="tilt"/><child link="frame"/></joint>
-      <joint name="m" type="fixed"><parent link="frame"/><child link="mount"/></joint>
-      <joint name="j" type="fixed"><parent link="mount"/><child link="far"/></joint>)", box))));
+  auto model = RobotModel::Load(testing::SourceFromStrings(testing::Urdf(fmt::format(
+      R"(<link name="tilt">{0}</link><link name="frame"/><link name="mount">{0}</link>
+      <link name="far">{0}</link>{1}{2}{3})",
+      kBox, Revolute("f", "tilt", "frame"), Revolute("m", "frame", "mount"),
+      Revolute("j", "mount", "far")))));
   ASSERT_TRUE(model.ok()) << model.status();
   const RobotModel& m = **model;
   const int tilt = *m.FindLink("tilt"), mount = *m.FindLink("mount"), far = *m.FindLink("far");
   EXPECT_TRUE(m.SelfCollisionDisabled(tilt, mount));
   EXPECT_TRUE(m.SelfCollisionDisabled(mount, far));
   EXPECT_FALSE(m.SelfCollisionDisabled(tilt, far));
+}
+
+// Links joined by fixed joints only are one rigid body, whose parts keep
+// their distance in every configuration (the PR2's head_tilt_link,
+// head_plate_frame and head_mount_link); a link behind a moving joint is not.
+TEST(RobotModel, PartsOfOneRigidBodyAreNotChecked) {
+  auto model = RobotModel::Load(testing::SourceFromStrings(testing::Urdf(fmt::format(
+      R"(<link name="tilt">{0}</link><link name="plate">{0}</link><link name="mount">{0}</link>
+      <link name="arm">{0}</link><link name="hand">{0}</link>
+      <joint name="p" type="fixed"><parent link="tilt"/><child link="plate"/></joint>
+      <joint name="m" type="fixed"><parent link="plate"/><child link="mount"/></joint>{1}
+      <joint name="h" type="fixed"><parent link="arm"/><child link="hand"/></joint>)",
+      kBox, Revolute("a", "mount", "arm")))));
+  ASSERT_TRUE(model.ok()) << model.status();
+  const RobotModel& m = **model;
+  const int tilt = *m.FindLink("tilt"), mount = *m.FindLink("mount"), arm = *m.FindLink("arm"),
+            hand = *m.FindLink("hand");
+  EXPECT_TRUE(m.SelfCollisionDisabled(tilt, mount));
+  EXPECT_TRUE(m.SelfCollisionDisabled(arm, hand));
+  EXPECT_FALSE(m.SelfCollisionDisabled(tilt, arm));
+  EXPECT_FALSE(m.SelfCollisionDisabled(mount, hand));
 }
 
 TEST(Pr2Model, LoadsWithPlanarBaseMimicJointsAndStlDaeMeshes) {
