@@ -15,6 +15,7 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include "engine/kinematics/kinematics_state.h"
+#include "engine/planning/resolved_request.h"
 #include "engine/planning/trajectory.h"
 
 namespace trajopt::bench {
@@ -40,34 +41,17 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
                                                    const RrtConnectOptions& options) const {
   const Clock::time_point start_time = Clock::now();
   const kinematics::RobotModel& model = *robot_->model;
-  const kinematics::Group* group = model.FindGroup(request.group);
-  if (group == nullptr) {
-    return InvalidArgument("UNKNOWN_GROUP",
-                           fmt::format("PlanRequest.group: robot '{}' has no group '{}'",
-                                       model.name(), request.group));
-  }
-  const auto* joint_goal = std::get_if<planning::JointGoal>(&request.goal);
-  if (joint_goal == nullptr) {
+  // The request checked and its bounds resolved as TrajOpt's are (a base's
+  // x and y from the workspace), the goal of a continuous joint the turn
+  // nearest the start.
+  TRAJOPT_ASSIGN_OR_RETURN(const planning::Resolved r, planning::Resolve(model, request));
+  if (!r.goal) {
     return InvalidArgument("UNSUPPORTED_GOAL",
                            "PlanRequest.goal: RRTConnect plans to joint goals only");
   }
+  const kinematics::Group* group = r.group;
   const int K = static_cast<int>(group->dofs.size());
-  if (request.start.size() != K || joint_goal->positions.size() != K) {
-    return InvalidArgument(
-        "JOINT_COUNT_MISMATCH",
-        fmt::format("PlanRequest.start/goal: {} and {} values; group '{}' has {} joints",
-                    request.start.size(), joint_goal->positions.size(), group->name, K));
-  }
-  if (!request.start.allFinite() || !joint_goal->positions.allFinite()) {
-    return InvalidArgument("NON_FINITE_VALUE", "PlanRequest.start/goal: a non-finite value");
-  }
-  Eigen::VectorXd q =
-      request.fixed_positions.size() == 0 ? model.default_configuration() : request.fixed_positions;
-  if (q.size() != model.num_dofs()) {
-    return InvalidArgument("JOINT_COUNT_MISMATCH",
-                           fmt::format("PlanRequest.fixed_positions: {} values for {} DOFs",
-                                       q.size(), model.num_dofs()));
-  }
+  Eigen::VectorXd q = r.fixed_q;
 
   // The bounded joints as one box (its L2 metric, as for an arm), then a
   // circle (SO(2), angles in [-pi, pi)) per continuous joint.
@@ -77,10 +61,11 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
     const int dof = group->dofs[k];
     continuous[k] = model.joints()[model.dof_joint(dof)].type == kinematics::JointType::kContinuous;
     if (continuous[k]) continue;
-    if (!std::isfinite(model.lower_limits()[dof]) || !std::isfinite(model.upper_limits()[dof])) {
-      return InvalidArgument(
-          "UNBOUNDED_JOINT",
-          fmt::format("joint '{}' has no limits to sample within", model.dof_name(dof)));
+    if (!std::isfinite(r.lower(k)) || !std::isfinite(r.upper(k))) {
+      return InvalidArgument("UNBOUNDED_JOINT",
+                             fmt::format("joint '{}' has no limits to sample within (a base's x "
+                                         "and y take them from PlanRequest.workspace)",
+                                         model.dof_name(dof)));
     }
     bounded.push_back(k);
   }
@@ -90,9 +75,8 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
     auto box = std::make_shared<ob::RealVectorStateSpace>(static_cast<unsigned>(bounded.size()));
     ob::RealVectorBounds bounds(static_cast<unsigned>(bounded.size()));
     for (size_t i = 0; i < bounded.size(); ++i) {
-      const int dof = group->dofs[bounded[i]];
-      bounds.setLow(static_cast<unsigned>(i), model.lower_limits()[dof]);
-      bounds.setHigh(static_cast<unsigned>(i), model.upper_limits()[dof]);
+      bounds.setLow(static_cast<unsigned>(i), r.lower(bounded[i]));
+      bounds.setHigh(static_cast<unsigned>(i), r.upper(bounded[i]));
       where[bounded[i]] = {0, static_cast<int>(i)};
     }
     box->setBounds(bounds);
@@ -143,7 +127,7 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   ob::ScopedState<> start(space), goal(space);
   for (int k = 0; k < K; ++k) {
     set_value(start.get(), k, request.start[k]);
-    set_value(goal.get(), k, joint_goal->positions[k]);
+    set_value(goal.get(), k, (*r.goal)[k]);
   }
   setup.setStartAndGoalStates(start, goal);
   setup.setPlanner(std::make_shared<og::RRTConnect>(si));
@@ -200,7 +184,7 @@ StatusOr<RrtConnectResult> RrtConnectPlanner::Plan(const collision::Scene& scene
   }
   plan.goal_error = 0;
   for (int k = 0; k < K; ++k) {
-    const double error = plan.trajectory(plan.trajectory.rows() - 1, k) - joint_goal->positions[k];
+    const double error = plan.trajectory(plan.trajectory.rows() - 1, k) - (*r.goal)[k];
     plan.goal_error = std::max(plan.goal_error,
                                std::abs(continuous[k] ? std::remainder(error, 2 * M_PI) : error));
   }

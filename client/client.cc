@@ -274,6 +274,10 @@ void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel&
       out->set_init_strategy(v1::INIT_STRATEGY_MULTI_INIT);
       break;
   }
+  if (request.workspace) {
+    ToProto(request.workspace->min(), out->mutable_workspace()->mutable_min_corner());
+    ToProto(request.workspace->max(), out->mutable_workspace()->mutable_max_corner());
+  }
   v1::TimingOptions* timing = out->mutable_timing();
   timing->set_max_velocity_scaling_factor(request.timing.velocity_scaling);
   timing->set_max_acceleration_scaling_factor(request.timing.acceleration_scaling);

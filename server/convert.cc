@@ -579,6 +579,15 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
   TRAJOPT_RETURN_IF_ERROR(ApplyCollisionOptions(request.collision(), &out.collision));
   TRAJOPT_RETURN_IF_ERROR(
       ApplyTimingOptions(request.timing(), *group, model, max_acceleration, &out.timing));
+  if (request.has_workspace()) {
+    TRAJOPT_ASSIGN_OR_RETURN(
+        const Eigen::Vector3d min_corner,
+        VectorFromProto(request.workspace().min_corner(), "workspace.min_corner"));
+    TRAJOPT_ASSIGN_OR_RETURN(
+        const Eigen::Vector3d max_corner,
+        VectorFromProto(request.workspace().max_corner(), "workspace.max_corner"));
+    out.workspace = Eigen::AlignedBox3d(min_corner, max_corner);
+  }
 
   switch (request.init_strategy()) {
     case v1::INIT_STRATEGY_STATIONARY:

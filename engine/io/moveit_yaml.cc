@@ -462,6 +462,16 @@ StatusOr<MotionPlanRequest> ParseMotionPlanRequestYaml(std::string_view yaml,
         return name_field.Error(fmt::format("joint '{}' constrained twice", name));
       }
     }
+    if (Field workspace = root.Child("workspace_parameters"); !workspace.EmptyOrAbsent()) {
+      TRAJOPT_RETURN_IF_ERROR(workspace.CheckKeys({"header", "min_corner", "max_corner"}));
+      TRAJOPT_ASSIGN_OR_RETURN(Field min_field, workspace.Required("min_corner"));
+      TRAJOPT_ASSIGN_OR_RETURN(Field max_field, workspace.Required("max_corner"));
+      TRAJOPT_ASSIGN_OR_RETURN(std::vector<double> lo, min_field.Numbers(3));
+      TRAJOPT_ASSIGN_OR_RETURN(std::vector<double> hi, max_field.Numbers(3));
+      const Eigen::AlignedBox3d box(Eigen::Vector3d(lo[0], lo[1], lo[2]),
+                                    Eigen::Vector3d(hi[0], hi[1], hi[2]));
+      if (box.min() != box.max()) request.workspace = box;
+    }
     for (const auto& [key, target] :
          {std::pair{"max_velocity_scaling_factor", &request.velocity_scaling},
           std::pair{"max_acceleration_scaling_factor", &request.acceleration_scaling}}) {
@@ -590,6 +600,7 @@ StatusOr<planning::PlanRequest> ToPlanRequest(const MotionPlanRequest& request,
   }
   plan.fixed_positions = q;
   plan.goal = planning::JointGoal{goal};
+  plan.workspace = request.workspace;
   plan.timing.velocity_scaling = request.velocity_scaling;
   plan.timing.acceleration_scaling = request.acceleration_scaling;
   return plan;

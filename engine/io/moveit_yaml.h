@@ -9,10 +9,13 @@
 //    expected 3 numbers"
 
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "engine/collision/scene.h"
 #include "engine/common/status.h"
@@ -48,6 +51,9 @@ struct MotionPlanRequest {
   std::vector<std::pair<std::string, Eigen::Isometry3d>> start_multi_dof = {};
   // goal_constraints[0].joint_constraints[] joint_name -> position.
   std::map<std::string, double> goal;
+  // workspace_parameters min_corner / max_corner ([x, y, z]); absent when
+  // not given or of no volume (all zero, MoveIt's default message).
+  std::optional<Eigen::AlignedBox3d> workspace = {};
   // max_velocity_scaling_factor, max_acceleration_scaling_factor; 0 or
   // absent means 1, as in MoveIt.
   double velocity_scaling = 1.0;

@@ -42,15 +42,15 @@ std::vector<Eigen::VectorXd> SampleWaypoints(
   }
   // A fixed seed: the same problem always gets the same portfolio.
   std::mt19937_64 rng(0x7261'6a6f'7074ULL);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::vector<Eigen::VectorXd> waypoints;
   constexpr int kTriesPerRadius = 12;
   for (double radius : {0.25, 0.5, 0.75, 1.0}) {
     for (int i = 0; i < kTriesPerRadius && static_cast<int>(waypoints.size()) < count; ++i) {
       Eigen::VectorXd w(K);
       for (int k = 0; k < K; ++k) {
-        const double half_range = 0.5 * (hi(k) - lo(k));
-        w(k) = std::clamp(mid(k) + radius * half_range * unit(rng), lo(k), hi(k));
+        const double sample = lo(k) + (hi(k) - lo(k)) * unit(rng);
+        w(k) = std::clamp(mid(k) + radius * (sample - mid(k)), lo(k), hi(k));
       }
       if (collision_free(w)) waypoints.push_back(std::move(w));
     }

@@ -25,7 +25,10 @@ Eigen::MatrixXd WaypointTrajectory(const Eigen::VectorXd& start, const Eigen::Ve
 // hand (the paper fixed four per robot; a service cannot): deterministic
 // samples around the start-goal midpoint at growing radii, within the limits,
 // kept when `collision_free(waypoint)` holds, at most `count` of them, in the
-// order tried. `lower`/`upper` are the group's limits (infinite ones are
+// order tried. A sample at radius r is the midpoint moved r of the way to a
+// uniform sample of the limits, so the last radius (1) reaches every corner
+// of the box, however far off its centre the midpoint lies (a base's x and y
+// in a workspace). `lower`/`upper` are the group's limits (infinite ones are
 // treated as +-pi around the midpoint).
 std::vector<Eigen::VectorXd> SampleWaypoints(
     const Eigen::VectorXd& start, const Eigen::VectorXd& goal, const Eigen::VectorXd& lower,

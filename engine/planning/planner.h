@@ -165,6 +165,10 @@ struct PlanRequest {
   Eigen::VectorXd start;
   Eigen::VectorXd fixed_positions;
   Goal goal;
+  // MoveIt's workspace_parameters: the world box that a planar or floating
+  // base's translation stays in (its x and y have no joint limits). Robots
+  // without such a base ignore it, as MoveIt does.
+  std::optional<Eigen::AlignedBox3d> workspace;
   // Number of waypoints T including start and goal. 11 is the paper's arm
   // setting (Sec. VI-A); swept collision keeps the segments between them
   // safe, so more waypoints buy flexibility, not safety.

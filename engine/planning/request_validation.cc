@@ -86,6 +86,27 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     r.lower(k) = model.lower_limits()(r.group->dofs[k]);
     r.upper(k) = model.upper_limits()(r.group->dofs[k]);
   }
+  if (request.workspace) {
+    const Eigen::AlignedBox3d& box = *request.workspace;
+    if (!box.min().allFinite() || !box.max().allFinite() ||
+        (box.min().array() > box.max().array()).any()) {
+      return BadField("workspace", "INVALID_WORKSPACE",
+                      fmt::format("[{}, {}, {}] to [{}, {}, {}]: corners must be finite, min <= "
+                                  "max",
+                                  box.min().x(), box.min().y(), box.min().z(), box.max().x(),
+                                  box.max().y(), box.max().z()));
+    }
+    // The base's translation DOFs come first: x, y (planar), x, y, z (floating).
+    const int translations = model.base_joint() == kinematics::BaseJoint::kPlanar     ? 2
+                             : model.base_joint() == kinematics::BaseJoint::kFloating ? 3
+                                                                                     : 0;
+    for (int k = 0; k < K; ++k) {
+      const int axis = r.group->dofs[k];
+      if (axis >= translations) continue;
+      r.lower(k) = std::max(r.lower(k), box.min()(axis));
+      r.upper(k) = std::min(r.upper(k), box.max()(axis));
+    }
+  }
   if (request.fixed_positions.size() == 0) {
     r.fixed_q = model.default_configuration();
   } else {

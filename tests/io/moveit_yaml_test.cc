@@ -207,6 +207,37 @@ TEST(MotionPlanRequestYaml, ReadsTheScalingFactors) {
               ::testing::HasSubstr("max_velocity_scaling_factor: must be in [0, 1]"));
 }
 
+// workspace_parameters bound a planar base's x and y; MoveIt's default
+// message (all zero) bounds nothing.
+TEST(MotionPlanRequestYaml, ReadsTheWorkspace) {
+  auto model = testing::TestRobot();
+  ASSERT_NE(model, nullptr);
+  auto request = ParseMotionPlanRequestYaml(
+      std::string(kRequest) +
+          "workspace_parameters:\n  header: {frame_id: odom_combined}\n"
+          "  min_corner: [-1.5, -2, -1]\n  max_corner: [1.5, 2, 2.5]\n",
+      "request.yaml");
+  ASSERT_TRUE(request.ok()) << request.status();
+  auto plan = ToPlanRequest(*request, *model, "request.yaml");
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_TRUE(plan->workspace.has_value());
+  EXPECT_EQ(plan->workspace->min(), Eigen::Vector3d(-1.5, -2, -1));
+  EXPECT_EQ(plan->workspace->max(), Eigen::Vector3d(1.5, 2, 2.5));
+  auto unset = ParseMotionPlanRequestYaml(
+      std::string(kRequest) +
+          "workspace_parameters: {min_corner: [0, 0, 0], max_corner: [0, 0, 0]}\n",
+      "request.yaml");
+  ASSERT_TRUE(unset.ok()) << unset.status();
+  EXPECT_FALSE(unset->workspace.has_value());
+  auto short_corner = ParseMotionPlanRequestYaml(
+      std::string(kRequest) + "workspace_parameters: {min_corner: [0, 0], max_corner: [1, 1, 1]}\n",
+      "request.yaml");
+  ASSERT_FALSE(short_corner.ok());
+  EXPECT_EQ(ReasonOf(short_corner.status()), "MOVEIT_YAML_INVALID_FIELD");
+  EXPECT_THAT(std::string(short_corner.status().message()),
+              HasSubstr("workspace_parameters.min_corner"));
+}
+
 TEST(JointLimitsYaml, ReadsAccelerationLimitsPerDof) {
   auto model = testing::TestRobot();
   ASSERT_NE(model, nullptr);

@@ -349,6 +349,51 @@ TEST(Planner, ContinuousJointsReachTheirGoalByTheShorterTurn) {
   EXPECT_LT(result->path_length_rad, 0.3);
 }
 
+// A planar base keeps to the workspace: the short way around the wall
+// (above it) leaves the box, so the plan goes the long way below, and a start
+// outside the box or a box inside out is refused naming the field.
+TEST(Planner, APlanarBaseStaysInTheWorkspace) {
+  kinematics::RobotSource source;
+  source.name = "rover.urdf";
+  source.urdf_xml = R"(<robot name="rover"><link name="body">
+      <collision><geometry><box size="0.2 0.2 0.2"/></geometry></collision></link></robot>)";
+  source.srdf_xml = R"(<robot name="rover">
+      <virtual_joint name="world_joint" type="planar" parent_frame="world" child_link="body"/>
+      <group name="base"><joint name="world_joint"/></group></robot>)";
+  auto model = kinematics::RobotModel::Load(source);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const Planner planner = PlannerFor(*model);
+  collision::SceneObject wall;
+  wall.id = "wall";
+  wall.shape = Box{Eigen::Vector3d(0.2, 1.0, 0.5)};  // y in [-0.7, 0.3]
+  wall.X_WO.translation() = Eigen::Vector3d(0, -0.2, 0);
+  collision::Scene scene;
+  scene.objects.push_back(wall);
+  PlanRequest request;
+  request.group = "base";
+  request.start = Eigen::Vector3d(-1.5, 0, 0);
+  request.goal = JointGoal{Eigen::Vector3d(1.5, 0, 0)};
+  request.num_steps = 21;
+  request.workspace = Eigen::AlignedBox3d(Eigen::Vector3d(-2, -2, -1), Eigen::Vector3d(2, 0.35, 1));
+  auto result = planner.Plan(scene, request);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->success) << result->message;
+  EXPECT_GE(result->trajectory.col(0).minCoeff(), -2 - 1e-9);
+  EXPECT_LE(result->trajectory.col(1).maxCoeff(), 0.35 + 1e-9);
+  EXPECT_LT(result->trajectory.col(1).minCoeff(), -0.8);
+
+  PlanRequest outside = request;
+  outside.start = Eigen::Vector3d(-1.5, 0.5, 0);
+  const Status start_status = planner.Plan(scene, outside).status();
+  EXPECT_EQ(ReasonOf(start_status), "OUTSIDE_JOINT_LIMITS");
+  EXPECT_EQ(FieldOf(start_status), "start");
+  PlanRequest inside_out = request;
+  inside_out.workspace = Eigen::AlignedBox3d(Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(-1, -1, -1));
+  const Status box_status = planner.Plan(scene, inside_out).status();
+  EXPECT_EQ(ReasonOf(box_status), "INVALID_WORKSPACE");
+  EXPECT_EQ(FieldOf(box_status), "workspace");
+}
+
 // Problem `id` of a MotionBenchMaker scene folder, for the Panda of
 // `panda_dir`: the robot, the scene and the request.
 struct MbmCase {
