@@ -32,3 +32,9 @@ trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib t
 # It plans the demo robot, which building trajopt-server copies beside the binaries.
 add_dependencies(server_bench trajopt-server)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
+# The needle benchmark (engine/needle) and its OMPL control-RRT baseline.
+add_executable(trajopt-needle-bench needle_bench.cc ompl_needle_rrt.cc)
+target_include_directories(trajopt-needle-bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(trajopt-needle-bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(trajopt-needle-bench PRIVATE trajopt_needle ${pkgcfg_lib_OMPL_ompl}
+                      CLI11::CLI11 trajopt_executable)

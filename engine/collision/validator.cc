@@ -314,6 +314,25 @@ StatusOr<std::shared_ptr<const ValidatorScene>> ValidatorScene::Build(const Scen
   return std::shared_ptr<const ValidatorScene>(std::move(built));
 }
 
+double BallDistance(const ValidatorScene& scene, const Eigen::Vector3d& p_W, double radius_m,
+                    std::string* nearest) {
+  const ValidatorScene::Impl& impl = scene.impl();
+  const fcl::CollisionObjectd ball(std::make_shared<fcl::Sphered>(radius_m),
+                                   Eigen::Isometry3d(Eigen::Translation3d(p_W)));
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < impl.obstacles.size(); ++i) {
+    // The gap to the obstacle's AABB bounds its distance from below.
+    const fcl::AABBd& box = impl.obstacles[i]->getAABB();
+    if ((p_W.cwiseMax(box.min_).cwiseMin(box.max_) - p_W).norm() - radius_m >= best) continue;
+    const double d = FclDistance(&ball, impl.DistanceObject(i));
+    if (d < best) {
+      best = d;
+      if (nearest != nullptr) *nearest = impl.ids[i];
+    }
+  }
+  return best;
+}
+
 namespace {
 
 // One validation's own FCL objects for a robot's geometry, posed state by

@@ -128,6 +128,15 @@ class ValidatorScene {
   std::unique_ptr<const Impl> impl_;
 };
 
+// The distance (m) from the ball of radius_m (> 0) centred at p_W to the
+// nearest obstacle of `scene`, measured as the validator measures (mesh
+// triangles, solid primitives and convex hulls); negative or 0 when they
+// touch, infinity for an empty scene. For callers that advance their own
+// curves through a scene (engine/needle); `nearest`, when given, gets the
+// obstacle's id.
+double BallDistance(const ValidatorScene& scene, const Eigen::Vector3d& p_W, double radius_m,
+                    std::string* nearest = nullptr);
+
 // Validates a trajectory of full configurations (each model.num_dofs() long)
 // in `scene`. Bad input (wrong sizes, non-finite values, a non-positive
 // contact_distance_m) is an error status; a colliding or out-of-limits trajectory is
