@@ -174,7 +174,8 @@ fuzz() {
   local merged="$dir/corpus/$fuzzer.merged"
   rm -rf "$merged" && mkdir -p "$merged"
   if "build-fuzz/bin/$fuzzer" -merge=1 -max_len="$(max_len "$fuzzer")" \
-      -timeout="$(timeout_s "$fuzzer")" -rss_limit_mb=2560 "$merged" "$corpus" \
+      -timeout="$(timeout_s "$fuzzer")" -rss_limit_mb=2560 -artifact_prefix="$run/merge-" \
+      "$merged" "$corpus" \
       >"$run/logs/$fuzzer.merge.log" 2>&1; then
     rm -rf "$corpus" && mv "$merged" "$corpus"
   else
