@@ -32,6 +32,14 @@ trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib t
 # It plans the demo robot, which building trajopt-server copies beside the binaries.
 add_dependencies(server_bench trajopt-server)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
+# The Atlas walks of the humanoid planner (paper Sec. VII-A) and their runner.
+add_library(trajopt_atlas_walks STATIC atlas_walks.cc)
+target_include_directories(trajopt_atlas_walks PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajopt_atlas_walks PUBLIC trajopt_planning PRIVATE trajopt_warnings)
+add_executable(trajopt-humanoid-bench humanoid_bench.cc)
+target_compile_definitions(trajopt-humanoid-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(trajopt-humanoid-bench PRIVATE trajopt_atlas_walks CLI11::CLI11
+                      nlohmann_json::nlohmann_json trajopt_executable)
 # The needle benchmark (engine/needle) and its OMPL control-RRT baseline.
 add_executable(trajopt-needle-bench needle_bench.cc ompl_needle_rrt.cc)
 target_include_directories(trajopt-needle-bench PRIVATE ${PROJECT_SOURCE_DIR})

@@ -149,7 +149,10 @@ class RobotModelBuilder {
                       file_, name));
     }
     const int index = static_cast<int>(model_->links_.size());
-    model_->links_.push_back(Link{name, parent_joint, {}});
+    Link link;
+    link.name = name;
+    link.parent_joint = parent_joint;
+    model_->links_.push_back(std::move(link));
     link_index_[name] = index;
     return index;
   }
@@ -498,6 +501,7 @@ class RobotModelBuilder {
                            fmt::format("{}: {}: unknown geometry type", file_, element));
   }
 
+  // Each URDF link's inertial, collision geometry and contact points.
   Status AddCollisionGeometry() {
     std::map<std::string_view, int> collision_counts;
     for (size_t l = 0; l < tree_.links.size(); ++l) {
@@ -506,6 +510,17 @@ class RobotModelBuilder {
     for (Link& link : model_->links_) {
       const urdf::LinkConstSharedPtr u = urdf_->getLink(link.name);
       if (u == nullptr) continue;  // a virtual link
+      if (u->inertial != nullptr) {
+        if (u->inertial->mass < 0) {
+          return InvalidArgument("INVALID_INERTIAL",
+                                 fmt::format("{}: link '{}': mass {} is negative", file_, link.name,
+                                             u->inertial->mass));
+        }
+        const Eigen::Isometry3d X_LI = ToIsometry(u->inertial->origin);
+        TRAJOPT_RETURN_IF_ERROR(CheckOrigin(X_LI, fmt::format("link '{}' inertial", link.name)));
+        link.mass_kg = u->inertial->mass;
+        link.p_LCm = X_LI.translation();
+      }
       // Fail closed: urdf_structure::Check has read every element, and a
       // shape urdfdom still left out would be one that plans pass through.
       if (static_cast<int>(u->collision_array.size()) != collision_counts[link.name]) {
@@ -527,7 +542,8 @@ class RobotModelBuilder {
         TRAJOPT_ASSIGN_OR_RETURN(geometry.shape, ToShape(*c.geometry, element));
         if (const auto* sphere = std::get_if<Sphere>(&geometry.shape);
             sphere != nullptr && sphere->radius_m == 0) {
-          continue;  // a contact point marker
+          link.contact_points_L.push_back(geometry.X_LG.translation());
+          continue;
         }
         TRAJOPT_RETURN_IF_ERROR(
             ValidateShape(geometry.shape, fmt::format("{}: {}", file_, element)));
@@ -811,7 +827,7 @@ StatusOr<std::shared_ptr<const RobotModel>> RobotModel::Compose(
     const std::vector<std::string>& joined_groups) {
   std::shared_ptr<RobotModel> m(new RobotModel());
   m->name_ = std::move(name);
-  m->links_.push_back(Link{"world", -1, {}});
+  m->links_.emplace_back().name = "world";
   int num_dofs = 0;
   for (const Part& part : parts) {
     if (part.model == nullptr || part.prefix.empty() ||

@@ -55,11 +55,18 @@ struct CollisionGeometry {
 };
 
 // Drake-style URDFs mark contact points with spheres of radius 0; those are
-// not collision volumes and are left out of `collision`.
+// not collision volumes: they are left out of `collision` and kept, as
+// points, in `contact_points_L` (the Atlas's sole corners).
 struct Link {
   std::string name;
   int parent_joint = -1;  // -1 for the root
   std::vector<CollisionGeometry> collision;
+  // The URDF <inertial>: mass (kg; 0 without one) and the centre of mass in
+  // the link frame (the inertial origin), for the whole-body centre of mass.
+  double mass_kg = 0.0;
+  Eigen::Vector3d p_LCm = Eigen::Vector3d::Zero();
+  // Contact points in the link frame, in document order.
+  std::vector<Eigen::Vector3d> contact_points_L;
 };
 
 // A planning group from the SRDF: the DOFs it moves, in SRDF order.
@@ -173,7 +180,7 @@ class RobotModel {
   // UNKNOWN_JOINT, UNKNOWN_GROUP, JOINT_CYCLE, MULTIPLE_ROOTS, GROUP_CYCLE,
   // INVALID_CHAIN, JOINT_NOT_IN_GROUP, INVALID_AXIS, INVALID_LIMITS,
   // INVALID_MIMIC, NON_FINITE_VALUE, INVALID_SHAPE_SIZE, INVALID_GEOMETRY,
-  // INVALID_OPTIONS, and
+  // INVALID_INERTIAL (a negative mass), INVALID_OPTIONS, and
   // for meshes MESH_NOT_FOUND, MESH_OUTSIDE_ROOT, MESH_PARSE_ERROR,
   // EMPTY_MESH, DEGENERATE_MESH, INVALID_SCALE.
   // SRDF groups list DOFs only: fixed and mimic joints contribute none; a

@@ -65,21 +65,27 @@ class KinematicConstraint : public sco::ConstraintTerm {
 class PoseConstraint final : public KinematicConstraint {
  public:
   PoseConstraint(const kinematics::RobotModel& model, const TrajectoryLayout& layout, int link,
-                 const PoseGoal& goal, int step)
-      : KinematicConstraint("pose_goal", sco::ConstraintType::kEquality, model, layout, link),
+                 const PoseGoal& goal, int first_step, int last_step, std::string name)
+      : KinematicConstraint(std::move(name), sco::ConstraintType::kEquality, model, layout, link),
         goal_(goal),
-        step_(step) {}
+        first_step_(first_step),
+        last_step_(last_step) {}
 
  private:
   void Evaluate(std::vector<sco::ConstraintValue>* values,
                 std::vector<sco::ConstraintPiece>* pieces) override {
-    const Eigen::Isometry3d& X_WL = this->X_WL(step_);
+    for (int step = first_step_; step <= last_step_; ++step) EvaluateAt(step, values, pieces);
+  }
+
+  void EvaluateAt(int step, std::vector<sco::ConstraintValue>* values,
+                  std::vector<sco::ConstraintPiece>* pieces) {
+    const Eigen::Isometry3d& X_WL = this->X_WL(step);
     const Eigen::Matrix3d R_TW = goal_.X_WT.linear().transpose();
     const Eigen::Vector3d e_p = R_TW * (X_WL.translation() - goal_.X_WT.translation());
     const Eigen::Vector3d e_r = So3Log(R_TW * X_WL.linear());
     Eigen::Matrix<double, 6, Eigen::Dynamic> de;
     if (pieces != nullptr) {
-      const Eigen::MatrixXd& J = Jacobian(step_);
+      const Eigen::MatrixXd& J = Jacobian(step);
       de.resize(6, J.cols());
       // d e_p = R_TW v;  d e_r = Jr^-1(e_r) R_LW w (a body-frame perturbation).
       de.topRows<3>() = R_TW * J.bottomRows<3>();
@@ -91,13 +97,13 @@ class PoseConstraint final : public KinematicConstraint {
       if (w == 0.0) continue;
       const double e = i < 3 ? e_p(i) : e_r(i - 3);
       sco::AffExpr expr;
-      if (pieces != nullptr) layout().AddGradient(step_, w * de.row(i), &expr);
+      if (pieces != nullptr) layout().AddGradient(step, w * de.row(i), &expr);
       Emit(w * e, std::move(expr), values, pieces);
     }
   }
 
   PoseGoal goal_;
-  int step_;
+  int first_step_, last_step_;
 };
 
 class OrientationTerm final : public KinematicConstraint {
@@ -169,7 +175,15 @@ class CartesianVelocityTerm final : public KinematicConstraint {
 std::unique_ptr<sco::ConstraintTerm> MakePoseConstraint(const kinematics::RobotModel& model,
                                                         const TrajectoryLayout& layout, int link,
                                                         const PoseGoal& goal, int step) {
-  return std::make_unique<PoseConstraint>(model, layout, link, goal, step);
+  return MakePoseConstraint(model, layout, link, goal, step, step, "pose_goal");
+}
+
+std::unique_ptr<sco::ConstraintTerm> MakePoseConstraint(const kinematics::RobotModel& model,
+                                                        const TrajectoryLayout& layout, int link,
+                                                        const PoseGoal& goal, int first_step,
+                                                        int last_step, std::string name) {
+  return std::make_unique<PoseConstraint>(model, layout, link, goal, first_step, last_step,
+                                          std::move(name));
 }
 
 std::unique_ptr<sco::ConstraintTerm> MakeOrientationConstraint(

@@ -19,6 +19,12 @@ namespace trajopt::planning {
 std::unique_ptr<sco::ConstraintTerm> MakePoseConstraint(const kinematics::RobotModel& model,
                                                         const TrajectoryLayout& layout, int link,
                                                         const PoseGoal& goal, int step);
+// The same at every waypoint of [first_step, last_step], reported as `name`
+// (a humanoid's planted foot held at its pose: humanoid_terms.h).
+std::unique_ptr<sco::ConstraintTerm> MakePoseConstraint(const kinematics::RobotModel& model,
+                                                        const TrajectoryLayout& layout, int link,
+                                                        const PoseGoal& goal, int first_step,
+                                                        int last_step, std::string name);
 
 // cos(tolerance) - (R_WL axis_L) . direction_W <= 0 at every waypoint after the start.
 std::unique_ptr<sco::ConstraintTerm> MakeOrientationConstraint(
