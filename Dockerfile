@@ -44,6 +44,7 @@ RUN apt-get update \
       libassimp5 \
       libbrotli1 \
       libbullet3.24 \
+      libbullet-extras3.24 \
       libc-ares2 \
       libc6 \
       libccd2 \

@@ -32,6 +32,8 @@ trajopt_benchmark(server_bench SOURCES server_bench.cc DEPS trajopt_server_lib t
 # It plans the demo robot, which building trajopt-server copies beside the binaries.
 add_dependencies(server_bench trajopt-server)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
+trajopt_benchmark(decomposition_bench SOURCES decomposition_bench.cc ../tests/collision/shelf_mesh.cc
+                  DEPS trajopt_collision trajopt_kinematics)
 # The Atlas walks of the humanoid planner (paper Sec. VII-A) and their runner.
 add_library(trajopt_atlas_walks STATIC atlas_walks.cc)
 target_include_directories(trajopt_atlas_walks PUBLIC ${PROJECT_SOURCE_DIR})

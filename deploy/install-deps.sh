@@ -10,6 +10,8 @@
 #                    libFuzzer, and clang-14 only recommends the runtimes,
 #                    which --no-install-recommends would leave out)
 #   engine           libeigen3-dev libbullet-dev (GJK/EPA signed distance)
+#                    libbullet-extras-dev (HACD: convex decomposition of
+#                    concave meshes, libHACD-float64)
 #                    liburdfdom-dev libtinyxml2-dev (URDF/SRDF) libassimp-dev
 #                    (OBJ/STL/DAE meshes) libqhull-dev (convex hulls)
 #                    libfcl-dev (independent collision validator)
@@ -42,7 +44,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config ccache clang-14 libclang-rt-14-dev
-  libeigen3-dev libbullet-dev liburdfdom-dev libtinyxml2-dev libassimp-dev
+  libeigen3-dev libbullet-dev libbullet-extras-dev liburdfdom-dev libtinyxml2-dev libassimp-dev
   libqhull-dev libfcl-dev libompl-dev libyaml-cpp-dev nlohmann-json3-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libspdlog-dev libcli11-dev libcpp-httplib-dev libseccomp-dev

@@ -124,7 +124,7 @@ Status CollisionWorld::Impl::Stage(const SceneObject& object) {
   }
   TRAJOPT_RETURN_IF_ERROR(ValidatePose(object.X_WO, what));
   TRAJOPT_ASSIGN_OR_RETURN(std::vector<ConvexShapePtr> shapes,
-                           MakeConvexPieces(object.shape, MeshUse::kTriangles, what));
+                           MakeConvexPieces(object.shape, MeshUse::kTriangles, what, object.mesh_model));
   const int index = static_cast<int>(objects.size());
   Object& added = objects.emplace_back();
   added.id = object.id;

@@ -51,7 +51,8 @@ SweptWitness SweptSide(const btConvexShape& shape, const Eigen::Isometry3d& X_W0
 }  // namespace
 
 StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshUse mesh_use,
-                                                       std::string_view what) {
+                                                       std::string_view what,
+                                                       MeshModel mesh_model) {
   TRAJOPT_RETURN_IF_ERROR(ValidateShape(shape, what));
   std::vector<ConvexShapePtr> pieces;
   if (const auto* box = std::get_if<Box>(&shape)) {
@@ -68,7 +69,12 @@ StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshU
   } else if (const auto* cap = std::get_if<Capsule>(&shape)) {
     pieces.push_back(std::make_shared<btCapsuleShapeZ>(cap->radius_m, cap->length_m));
   } else if (const auto* mesh = std::get_if<Mesh>(&shape)) {
-    if (mesh_use == MeshUse::kHull) {
+    if (mesh_model == MeshModel::kDecomposition ||
+        (mesh_model == MeshModel::kAuto && DecomposesByDefault(*mesh))) {
+      TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<const ConvexDecomposition> decomposition,
+                               DecomposeMesh(*mesh, DecompositionOptions{}, what));
+      for (const ConvexHull& piece : decomposition->pieces) pieces.push_back(MakeHull(piece));
+    } else if (mesh_model == MeshModel::kHull || mesh_use == MeshUse::kHull) {
       pieces.push_back(MakeHull(*mesh->hull));
     } else {
       // ValidateShape has refused meshes of zero-area triangles only; a

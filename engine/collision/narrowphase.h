@@ -16,15 +16,17 @@
 
 #include <Eigen/Geometry>
 
+#include "engine/collision/convex_decomposition.h"
 #include "engine/collision/support_shape.h"
 #include "engine/common/geometry.h"
 #include "engine/common/status.h"
 
 namespace trajopt::collision {
 
-// How a Mesh becomes convex pieces: robot links use the convex hull (what the
-// optimizer linearizes), triangle-mesh obstacles one piece per triangle (as
-// the paper does for meshes, Sec. VI-A).
+// How a Mesh becomes convex pieces unless its MeshModel says otherwise:
+// robot links use the convex hull (what the optimizer linearizes),
+// triangle-mesh obstacles one piece per triangle (as the paper does for
+// meshes, Sec. VI-A).
 enum class MeshUse { kHull, kTriangles };
 
 using ConvexShapePtr = std::shared_ptr<const btConvexShape>;
@@ -37,10 +39,14 @@ inline btTransform ToBt(const Eigen::Isometry3d& X) {
   return t;
 }
 
-// Bullet shapes for `shape` in its own frame (one piece except for a Mesh with
-// kTriangles). Validates the shape first; `what` names it in errors.
+// Bullet shapes for `shape` in its own frame (one piece except for a Mesh
+// modelled by its triangles or its convex decomposition). A Mesh is modelled
+// as `mesh_model` says (convex_decomposition.h), `mesh_use` being what kAuto
+// keeps for a mesh it does not decompose. Validates the shape first; `what`
+// names it in errors, which include DecomposeMesh's for kDecomposition.
 StatusOr<std::vector<ConvexShapePtr>> MakeConvexPieces(const Shape& shape, MeshUse mesh_use,
-                                                       std::string_view what);
+                                                       std::string_view what,
+                                                       MeshModel mesh_model = MeshModel::kAuto);
 
 // The largest distance of a point of `shape` from its frame's origin: the r of
 // the arc correction d_arc = r phi^2 / 8 (Eq. 27) is bounded by it.

@@ -24,7 +24,7 @@ double ArcCorrection(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, d
 }  // namespace
 
 StatusOr<std::shared_ptr<const RobotCollisionModel>> RobotCollisionModel::Build(
-    std::shared_ptr<const kinematics::RobotModel> model) {
+    std::shared_ptr<const kinematics::RobotModel> model, MeshModel link_meshes) {
   std::shared_ptr<RobotCollisionModel> robot(new RobotCollisionModel());
   const auto& links = model->links();
   for (int l = 0; l < static_cast<int>(links.size()); ++l) {
@@ -33,12 +33,14 @@ StatusOr<std::shared_ptr<const RobotCollisionModel>> RobotCollisionModel::Build(
       const std::string what = fmt::format("link '{}' collision #{}", links[l].name, i);
       TRAJOPT_RETURN_IF_ERROR(ValidatePose(source.X_LG, what));
       TRAJOPT_ASSIGN_OR_RETURN(std::vector<ConvexShapePtr> pieces,
-                               MakeConvexPieces(source.shape, MeshUse::kHull, what));
-      robot->geometries_.push_back(Geometry{.link = l,
-                                            .index = i,
-                                            .shape = std::move(pieces.front()),
-                                            .X_LG = source.X_LG,
-                                            .bounding_radius_m = BoundingRadius(source.shape)});
+                               MakeConvexPieces(source.shape, MeshUse::kHull, what, link_meshes));
+      for (ConvexShapePtr& piece : pieces) {
+        robot->geometries_.push_back(Geometry{.link = l,
+                                              .index = i,
+                                              .shape = std::move(piece),
+                                              .X_LG = source.X_LG,
+                                              .bounding_radius_m = BoundingRadius(source.shape)});
+      }
     }
   }
   const int n = static_cast<int>(robot->geometries_.size());

@@ -36,9 +36,13 @@ class RobotCollisionModel {
     double bounding_radius_m = 0;  // about the geometry's origin (for d_arc)
   };
 
-  // Fails (naming the link) on a degenerate link geometry.
+  // Fails (naming the link) on a degenerate link geometry. Link meshes are
+  // modelled as `link_meshes` says (kAuto: the hull, or convex pieces when
+  // far from convex); each piece is a Geometry of its own, with the link and
+  // collision index of the mesh it belongs to.
   static StatusOr<std::shared_ptr<const RobotCollisionModel>> Build(
-      std::shared_ptr<const kinematics::RobotModel> model);
+      std::shared_ptr<const kinematics::RobotModel> model,
+      MeshModel link_meshes = MeshModel::kAuto);
 
   const kinematics::RobotModel& model() const { return *model_; }
   const std::vector<Geometry>& geometries() const { return geometries_; }

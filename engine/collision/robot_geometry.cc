@@ -19,7 +19,7 @@ StatusOr<std::shared_ptr<const RobotGeometry>> RobotGeometry::Build(
                     model->name()));
   }
   auto geometry = std::make_shared<RobotGeometry>();
-  TRAJOPT_ASSIGN_OR_RETURN(geometry->collision, RobotCollisionModel::Build(model));
+  TRAJOPT_ASSIGN_OR_RETURN(geometry->collision, RobotCollisionModel::Build(model, options.link_meshes));
   TRAJOPT_ASSIGN_OR_RETURN(geometry->validator, ValidatorRobot::Build(model));
   geometry->model = std::move(model);
   return std::shared_ptr<const RobotGeometry>(std::move(geometry));

@@ -19,6 +19,9 @@ struct RobotGeometryOptions {
   // this is true: nothing would keep its plans off obstacles, yet each would
   // be reported collision-free.
   bool allow_no_collision_geometry = false;
+  // How the optimizer models link meshes (RobotCollisionModel::Build); the
+  // validator checks their triangles whatever this says.
+  MeshModel link_meshes = MeshModel::kAuto;
 };
 
 struct RobotGeometry {

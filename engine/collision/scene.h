@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "engine/collision/convex_decomposition.h"
 #include "engine/common/geometry.h"
 #include "engine/common/status.h"
 
@@ -23,6 +24,10 @@ struct SceneObject {
   std::string id;  // unique within the scene
   Shape shape;
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();  // object pose in the robot's world frame
+  // How the optimizer models a Mesh shape (kAuto: its triangles, or its
+  // convex pieces when it is far from convex); the validator checks its
+  // triangles whatever this says.
+  MeshModel mesh_model = MeshModel::kAuto;
 };
 
 struct Scene {

@@ -3,3 +3,6 @@ trajopt_test(collision_test
           validator_in_time_test.cc
           fcl_agreement_test.cc convex_hull_shape_test.cc mbm_scene.cc terrain.cc
   DEPS trajopt_collision trajopt_io PkgConfig::FCL)
+trajopt_test(convex_decomposition_test
+  SOURCES convex_decomposition_test.cc shelf_mesh.cc
+  DEPS trajopt_collision)
