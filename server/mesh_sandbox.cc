@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <new>
 #include <semaphore>
@@ -378,12 +379,29 @@ void WriteReport(int fd, const ChildReport& report) {
   }
 }
 
+// The threads of this process (/proc/self/task); 1 when it cannot be read.
+int ThreadsRunning() {
+  std::error_code error;
+  int threads = 0;
+  for (std::filesystem::directory_iterator it("/proc/self/task", error), end; !error && it != end;
+       it.increment(error)) {
+    ++threads;
+  }
+  return error || threads == 0 ? 1 : threads;
+}
+
 // The server's handle on its fork server: started once, while the process
 // has one thread (see the header), and stopped with the last parser copy.
+// Started from a threaded process it would copy locks other threads hold;
+// then every parse is MESH_PARSER_UNAVAILABLE (EDEADLK) instead.
 class ForkServer {
  public:
   ForkServer(const MeshSandboxLimits& limits, const kinematics::MeshParser& parse)
       : limits_(limits), turns_(std::max(limits.max_children, 1)) {
+    if (ThreadsRunning() > 1) {
+      start_error_ = EDEADLK;  // the children would inherit the other threads' locks
+      return;
+    }
     int sockets[2];
     if (socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, sockets) != 0) {
       start_error_ = errno;

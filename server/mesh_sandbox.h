@@ -11,7 +11,10 @@
 // kill it at its wall time and report how it ended. Forking the threaded
 // server itself would copy locks other threads hold at that instant; glibc
 // resets malloc's, but a sanitizer's allocator and any library's are not,
-// and a child stuck on one never answers. The fork server holds no socket or
+// and a child stuck on one never answers. A parser made while other threads
+// run starts no fork server and answers every parse UNAVAILABLE /
+// MESH_PARSER_UNAVAILABLE, so a misordered start fails at once and always,
+// never now and then. The fork server holds no socket or
 // file of the server and ends when the server's end of its socket closes.
 //
 // A child reads its request (the bytes, passed in a memfd) and then, before

@@ -166,16 +166,18 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
                     "on a loopback address",
                     options.listen));
   }
-  // The files first: a bad one stops the start before any model loads.
+  std::unique_ptr<Server> server(new Server(options));
+  // First, while the process has one thread (gRPC's credentials start its
+  // executors): the registry's mesh parser forks its fork server now.
+  server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
+  // The files next: a bad one stops the start before any model loads.
   TRAJOPT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
                            ServerCredentialsFor(options.tls));
-  std::unique_ptr<Server> server(new Server(options));
   if (!options.tokens_file.empty()) {
     TRAJOPT_ASSIGN_OR_RETURN(TenantTokens tokens, TenantTokens::Load(options.tokens_file));
     server->tokens_ = std::make_unique<TenantTokens>(std::move(tokens));
     server->tenant_plans_ = std::make_unique<TenantPlanLimit>(options.tenant_max_plans);
   }
-  server->robots_ = std::make_unique<RobotRegistry>(options.robot_limits);
   server->scenes_ = std::make_unique<SceneRegistry>(server->robots_.get(), options.scene_limits);
   for (const std::string& dir : options.model_dirs) {
     TRAJOPT_RETURN_IF_ERROR(LoadModelDir(dir, options.package_paths, server->robots_.get()));

@@ -178,6 +178,14 @@ bool Parse(const uint8_t* data, size_t size, Message* message) {
 }  // namespace
 }  // namespace trajopt::fuzz
 
+// The registry starts its mesh parser's fork server while the process has
+// one thread (server/mesh_sandbox.h): here, before libFuzzer starts its
+// memory-watching thread.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  trajopt::fuzz::TheService();
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace trajopt;
   using namespace trajopt::fuzz;

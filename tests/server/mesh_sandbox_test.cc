@@ -142,6 +142,22 @@ TEST(SandboxedMeshParser, AGltfBufferNamingAServerFileIsNotRead) {
   EXPECT_EQ(embedded->triangles.size(), 4u);
 }
 
+// Forked from a threaded process, the children could inherit a lock another
+// thread holds and never answer: such a parser refuses every parse instead.
+TEST(SandboxedMeshParser, RefusesToStartBesideOtherThreads) {
+  std::atomic<bool> done{false};
+  std::thread busy([&] {
+    while (!done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  });
+  const kinematics::MeshParser parser = SandboxedMeshParser();
+  done = true;
+  busy.join();
+  auto parsed = parser(testing::CubeStl(), "cube.stl", Eigen::Vector3d::Ones());
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_EQ(ReasonOf(parsed.status()), "MESH_PARSER_UNAVAILABLE");
+  EXPECT_EQ(parsed.status().code(), absl::StatusCode::kUnavailable);
+}
+
 // The parsing children alive now: the children of this process's children
 // (its fork servers), from /proc/*/stat.
 int LiveParsers() {
