@@ -74,7 +74,13 @@ void EtcdProcess::Kill() {
   pid_ = -1;
 }
 
-void EtcdProcess::Signal(int signal) { kill(pid_, signal); }
+void EtcdProcess::Signal(int signal) {
+  kill(pid_, signal);
+  // A stop or continue takes effect a moment after kill() returns: a request
+  // sent at once could still be answered by a stopping etcd.
+  if (signal == SIGSTOP) waitpid(pid_, nullptr, WUNTRACED);
+  if (signal == SIGCONT) waitpid(pid_, nullptr, WCONTINUED);
+}
 
 std::string EtcdProcess::address() const { return "127.0.0.1:" + std::to_string(client_port_); }
 

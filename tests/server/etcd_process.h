@@ -24,6 +24,8 @@ class EtcdProcess {
   // Starts etcd and waits (bounded) until it answers a read.
   bool Start(std::chrono::milliseconds timeout = std::chrono::seconds(20));
   void Kill();
+  // Sends `signal`; for SIGSTOP and SIGCONT, returns once etcd has stopped
+  // or runs again.
   void Signal(int signal);
 
   std::string address() const;   // 127.0.0.1:PORT
