@@ -8,7 +8,7 @@ trajopt_library(trajopt_client
        OpenSSL::Crypto)
 
 # html_export.cc writes the viewer's page (server/viewer.h) for `plan --html`.
-add_executable(trajopt main.cc html_export.cc)
+add_executable(trajopt main.cc html_export.cc needle_command.cc)
 target_link_libraries(trajopt PRIVATE trajopt_client trajopt_server_lib CLI11::CLI11
                       nlohmann_json::nlohmann_json trajopt_executable)
 install(TARGETS trajopt RUNTIME DESTINATION bin)

@@ -331,7 +331,8 @@ Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> chan
       robots_(v1::RobotService::NewStub(channel_)),
       scenes_(v1::SceneService::NewStub(channel_)),
       planner_(v1::PlannerService::NewStub(channel_)),
-      cells_(v1::CellService::NewStub(channel_)) {
+      cells_(v1::CellService::NewStub(channel_)),
+      needles_(v1::NeedlePlanner::NewStub(channel_)) {
   for (const auto& replica : replicas) {
     replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica),
                          v1::PlannerService::NewStub(replica)});
@@ -671,6 +672,13 @@ StatusOr<v1::CommitMotionResponse> Client::CommitMotion(const v1::CommitMotionRe
 StatusOr<v1::PlanInCellResponse> Client::PlanInCell(const v1::PlanInCellRequest& request) {
   v1::PlanInCellResponse response;
   TRAJOPT_RETURN_IF_ERROR(FromGrpc(cells_->PlanInCell(NewContext().get(), request, &response)));
+  return response;
+}
+
+StatusOr<v1::PlanNeedlesResponse> Client::PlanNeedles(const v1::PlanNeedlesRequest& request) {
+  v1::PlanNeedlesResponse response;
+  TRAJOPT_RETURN_IF_ERROR(
+      FromGrpc(needles_->PlanNeedles(NewContext().get(), request, &response)));
   return response;
 }
 

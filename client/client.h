@@ -49,6 +49,7 @@
 #include "engine/io/cell_file.h"
 #include "engine/kinematics/robot_model.h"
 #include "engine/planning/planner.h"
+#include "trajopt/v1/needle.grpc.pb.h"
 #include "trajopt/v1/trajopt.grpc.pb.h"
 
 namespace trajopt::client {
@@ -155,6 +156,10 @@ class Client {
   StatusOr<v1::CommitMotionResponse> CommitMotion(const v1::CommitMotionRequest& request);
   StatusOr<v1::PlanInCellResponse> PlanInCell(const v1::PlanInCellRequest& request);
 
+  // Needles and channel layouts (NeedlePlanner). A stored scene the plan
+  // names is not re-registered.
+  StatusOr<v1::PlanNeedlesResponse> PlanNeedles(const v1::PlanNeedlesRequest& request);
+
   // True when the server reports SERVING for `service` ("" = the server).
   StatusOr<bool> Health(const std::string& service = "");
 
@@ -180,6 +185,7 @@ class Client {
   std::unique_ptr<v1::SceneService::Stub> scenes_;
   std::unique_ptr<v1::PlannerService::Stub> planner_;
   std::unique_ptr<v1::CellService::Stub> cells_;
+  std::unique_ptr<v1::NeedlePlanner::Stub> needles_;
   struct Replica {
     std::unique_ptr<v1::RobotService::Stub> robots;
     std::unique_ptr<v1::SceneService::Stub> scenes;

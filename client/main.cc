@@ -9,6 +9,7 @@
 //           [--planner trajopt|trajopt-multi] [--joint-limits joint_limits.yaml] [--json]
 //           [--package-path DIR ...] [--html FILE]
 //   trajopt [--server ADDR] cell plan CELL.yaml [--json]
+//   trajopt [--server ADDR] needle --target X,Y,Z ... [--kind ...] [--json] (needle_command.h)
 //   trajopt --server ADDR health
 //
 // Without --server, `plan` runs the engine in-process. With it, `plan`
@@ -38,6 +39,7 @@
 
 #include "client/client.h"
 #include "client/html_export.h"
+#include "client/needle_command.h"
 #include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/io/text_file.h"
@@ -343,6 +345,21 @@ int PrintJson(const google::protobuf::Message& message) {
   return 0;
 }
 
+// `needle`: on the server when `client` is set, else in process.
+int Needle(const trajopt::client::NeedleFlags& flags, trajopt::client::Client* client) {
+  auto request = trajopt::client::NeedleRequestOf(flags);
+  if (!request.ok()) return Fail(request.status());
+  auto response = client != nullptr ? client->PlanNeedles(*request)
+                                    : trajopt::client::PlanNeedlesInProcess(*request);
+  if (!response.ok()) return Fail(response.status());
+  if (flags.json) {
+    if (int printed = PrintJson(*response); printed != 0) return printed;
+  } else {
+    std::cout << trajopt::client::NeedleSummary(*response);
+  }
+  return response->success() ? 0 : 3;
+}
+
 // `robots list`: one line per robot (id, name, DOFs, meshes, bytes), or the
 // summaries as one JSON array.
 int ListRobots(trajopt::client::Client& client, bool json) {
@@ -497,11 +514,15 @@ int main(int argc, char** argv) {
   cell_plan->add_option("CELL", cell_yaml, "cell.yaml")->required()->check(CLI::ExistingFile);
   cell_plan->add_flag("--json", cell_json, "print {\"tasks\": [...]} as one JSON object");
 
+  trajopt::client::NeedleFlags needle_flags;
+  auto* needle = trajopt::client::AddNeedleCommand(app, &needle_flags);
+
   auto* health = app.add_subcommand("health", "ask the server's gRPC health service");
   CLI11_PARSE(app, argc, argv);
 
   if (plan->parsed() && servers.empty()) return PlanInProcess(flags);
   if (cell_plan->parsed() && servers.empty()) return CellPlanInProcess(cell_yaml, cell_json);
+  if (needle->parsed() && servers.empty()) return Needle(needle_flags, nullptr);
   if (servers.empty()) {
     std::cerr << "trajopt: this command needs --server ADDR\n";
     return 2;
@@ -552,6 +573,7 @@ int main(int argc, char** argv) {
   }
   if (plan->parsed()) return PlanRemote(**client, flags);
   if (cell_plan->parsed()) return CellPlanRemote(**client, cell_yaml, cell_json);
+  if (needle->parsed()) return Needle(needle_flags, client->get());
   if (health->parsed()) {
     auto serving = (*client)->Health();
     if (!serving.ok()) return Fail(serving.status());

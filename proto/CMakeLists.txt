@@ -5,8 +5,10 @@ set(TRAJOPT_PROTO_FILES
   google/rpc/status.proto
   google/rpc/error_details.proto
   grpc/health/v1/health.proto
-  trajopt/v1/trajopt.proto)
-set(TRAJOPT_PROTO_GRPC_FILES trajopt/v1/trajopt.proto grpc/health/v1/health.proto)
+  trajopt/v1/trajopt.proto
+  trajopt/v1/needle.proto)
+set(TRAJOPT_PROTO_GRPC_FILES trajopt/v1/trajopt.proto trajopt/v1/needle.proto
+    grpc/health/v1/health.proto)
 
 set(out ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${out})

@@ -249,6 +249,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   server->scene_service_ = std::make_unique<SceneServiceImpl>(context);
   server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
   server->cell_service_ = std::make_unique<CellServiceImpl>(context);
+  server->needle_service_ = std::make_unique<NeedlePlannerServiceImpl>(context);
 
   grpc::EnableDefaultHealthCheckService(true);
   const bool reflection = options.reflection.value_or(IsLoopback(options.listen));
@@ -276,6 +277,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   builder.RegisterService(server->scene_service_.get());
   builder.RegisterService(server->planner_service_.get());
   builder.RegisterService(server->cell_service_.get());
+  builder.RegisterService(server->needle_service_.get());
   server->grpc_ = builder.BuildAndStart();
   if (server->grpc_ == nullptr || server->grpc_port_ == 0) {
     return WithReason(

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/common/status.h"
+#include "server/needle_service.h"
 #include "server/registry.h"
 #include "server/services.h"
 #include "server/tenants.h"
@@ -120,6 +121,7 @@ class Server {
   std::unique_ptr<SceneServiceImpl> scene_service_;
   std::unique_ptr<PlannerServiceImpl> planner_service_;
   std::unique_ptr<CellServiceImpl> cell_service_;
+  std::unique_ptr<NeedlePlannerServiceImpl> needle_service_;
   std::unique_ptr<grpc::Server> grpc_;
   std::unique_ptr<httplib::Server> http_;
   std::thread http_thread_;

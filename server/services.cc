@@ -10,6 +10,7 @@
 #include <random>
 
 #include "absl/strings/escaping.h"
+#include "server/call_support.h"
 #include "server/convert.h"
 #include "server/logging.h"
 #include "server/status_mapping.h"
@@ -19,25 +20,6 @@ namespace trajopt::server {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-std::string NewRequestId() {
-  static std::atomic<uint64_t> counter{0};
-  static const uint64_t prefix = std::random_device{}();
-  return fmt::format("req-{:08x}-{:06d}", static_cast<uint32_t>(prefix), ++counter);
-}
-
-// The request's id, else the x-request-id metadata, else a new one. An id
-// longer than collision::kMaxIdBytes is not used (Submit refuses a plan
-// that names one), so that it does not reach the logs.
-std::string RequestIdOf(const grpc::ServerContextBase& ctx, const std::string& from_request) {
-  if (!from_request.empty() && from_request.size() <= collision::kMaxIdBytes) return from_request;
-  const auto& metadata = ctx.client_metadata();
-  auto it = metadata.find("x-request-id");
-  if (from_request.empty() && it != metadata.end() && it->second.size() <= collision::kMaxIdBytes) {
-    return std::string(it->second.data(), it->second.size());
-  }
-  return NewRequestId();
-}
 
 // The caller's tenant: "" on a server without --tokens, else the one its
 // bearer token names (UNAUTHENTICATED otherwise).
@@ -64,16 +46,6 @@ grpc::Status Finish(const ServiceContext& context, const char* method,
   LogRequest(entry);
   context.metrics->CountRequest(method, entry.code);
   return ToGrpcStatus(status);
-}
-
-Status CheckSize(const ServiceContext& context, const google::protobuf::Message& message) {
-  const auto size = static_cast<int64_t>(message.ByteSizeLong());
-  if (size <= context.max_message_bytes) return absl::OkStatus();
-  return WithReason(
-      absl::ResourceExhaustedError(fmt::format("request is {} bytes; the server accepts at most {} "
-                                               "(--max-message-bytes)",
-                                               size, context.max_message_bytes)),
-      "MESSAGE_TOO_LARGE");
 }
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -368,23 +340,6 @@ Status CheckPlan(const ServiceContext& context, const kinematics::RobotModel& mo
   return absl::OkStatus();
 }
 
-Status DeadlineExceeded() {
-  return WithReason(absl::DeadlineExceededError("the call's deadline passed before the plan "
-                                                "finished"),
-                    "DEADLINE_EXCEEDED");
-}
-
-Status ShuttingDown() {
-  return WithReason(absl::UnavailableError("the server is shutting down"), "SHUTTING_DOWN");
-}
-
-// The part of a call's time left that the solve leaves for the answer: the
-// last iteration past the limit, the stopped plan's validation and timing,
-// and the reply. A quarter of it, in [20 ms, 2 s].
-std::chrono::milliseconds AnswerMargin(std::chrono::milliseconds left) {
-  return std::clamp(left / 4, std::chrono::milliseconds(20), std::chrono::milliseconds(2000));
-}
-
 // A plan through the worker pool, as Plan, PlanStream and PlanInCell run
 // one: admission, the call's deadline as the solve's time limit,
 // cancellation, logs and metrics. A subclass prepares and solves its
@@ -493,29 +448,17 @@ class PlanCall {
       in_flight_->Add(tenant_, request_id_, &stop_requested_);
       cancellable_ = true;
     }
-    switch (context_.pool->Submit([this](bool run) {
+    return SubmitToPool(context_, [this](bool run) {
       if (run) return Run();
       Complete(ShuttingDown(), nullptr);
-    })) {
-      case WorkerPool::SubmitResult::kAccepted:
-        return absl::OkStatus();
-      case WorkerPool::SubmitResult::kQueueFull:
-        return ResourceExhausted(
-            "QUEUE_FULL",
-            fmt::format("all {} workers are busy and {} requests are queued; retry later",
-                        context_.pool->workers(), context_.pool->queue_capacity()),
-            context_.metrics->RetryDelay());
-      case WorkerPool::SubmitResult::kStopped:
-        break;
-    }
-    return ShuttingDown();
+    });
   }
 
   // On a worker: plan and complete the call.
   void Run() {
     const auto dequeued = Clock::now();
     context_.metrics->ObserveQueueWait(Seconds(dequeued - received_));
-    if (cancelled_) return Complete(StoppedStatus(), nullptr);
+    if (cancelled_) return Complete(StoppedStatus(deadline_), nullptr);
     if (stop_requested_) {
       return Complete(WithReason(absl::CancelledError("CancelPlan stopped the plan before a "
                                                       "worker took it up"),
@@ -546,7 +489,9 @@ class PlanCall {
     if (!result.ok()) return Complete(result.status(), nullptr);
     // Nobody reads an answer once the client cancelled or its deadline
     // passed (a solve can overrun its time limit by one QP solve).
-    if (cancelled_ || DeadlinePassed()) return Complete(StoppedStatus(), nullptr);
+    if (cancelled_ || DeadlinePassed(deadline_)) {
+      return Complete(StoppedStatus(deadline_), nullptr);
+    }
     if (Status accepted = Accept(); !accepted.ok()) return Complete(accepted, nullptr);
     v1::PlanResult wire;
     ToProto(*result, &wire);
@@ -557,20 +502,6 @@ class PlanCall {
     queue_time->set_seconds(queued_ns / 1'000'000'000);
     queue_time->set_nanos(static_cast<int>(queued_ns % 1'000'000'000));
     Complete(absl::OkStatus(), &wire);
-  }
-
-  // gRPC keeps deadlines to the millisecond: its deadline cancel (OnCancel)
-  // came up to 0.6 ms before ctx->deadline() here, and the client, whose own
-  // timer had not fired yet, took the server's CANCELLED for the answer. A
-  // stop within a millisecond of the deadline is the deadline's.
-  bool DeadlinePassed() const {
-    return std::chrono::system_clock::now() + std::chrono::milliseconds(1) >= deadline_;
-  }
-
-  // Why a plan that stopped early stopped: the deadline, or the client.
-  Status StoppedStatus() const {
-    if (DeadlinePassed()) return DeadlineExceeded();
-    return WithReason(absl::CancelledError("the client cancelled the call"), "CANCELLED");
   }
 
   const char* method_;

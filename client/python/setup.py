@@ -1,6 +1,6 @@
 """The build step of trajopt-client: the gRPC stubs are generated from the
-checkout's proto/ (trajopt/v1/trajopt.proto and the google/rpc protos the
-server's errors carry) by grpc_tools.protoc into the built package, as
+checkout's proto/ (trajopt/v1/trajopt.proto, trajopt/v1/needle.proto and the
+google/rpc protos the server's errors carry) by grpc_tools.protoc into the built package, as
 trajopt_client._proto. They are never committed, so they always match the
 proto of the checkout they are built from.
 
@@ -21,8 +21,9 @@ from setuptools.command.build_py import build_py
 HERE = Path(__file__).resolve().parent
 # client/python/ sits two levels below the checkout's root.
 PROTO_ROOT = HERE.parent.parent / "proto"
-PROTOS = ("trajopt/v1/trajopt.proto", "google/rpc/status.proto", "google/rpc/error_details.proto")
-SERVICE_PROTOS = ("trajopt/v1/trajopt.proto",)
+PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto", "google/rpc/status.proto",
+          "google/rpc/error_details.proto")
+SERVICE_PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto")
 STUB_PACKAGE = "trajopt_client._proto"
 
 
@@ -46,13 +47,14 @@ def generate_stubs(out_dir: Path) -> None:
         if protoc.main(command) != 0:
             sys.exit(f"trajopt-client: protoc failed: {' '.join(command)}")
     # protoc writes absolute imports of the proto's own package
-    # ("from trajopt.v1 import trajopt_pb2"); inside trajopt_client they
+    # ("from trajopt.v1 import trajopt_pb2", in the services' modules and in
+    # needle_pb2, which imports trajopt.proto); inside trajopt_client they
     # must name the stub package instead.
     own = re.compile(r"^from (trajopt\.v1) import", re.MULTILINE)
     for root, _, files in os.walk(out_dir):
         Path(root, "__init__.py").touch()
         for name in files:
-            if name.endswith("_pb2_grpc.py"):
+            if name.endswith(".py"):
                 path = Path(root, name)
                 path.write_text(own.sub(rf"from {STUB_PACKAGE}.\1 import", path.read_text()))
 

@@ -15,12 +15,15 @@ trajopt_test(metrics_test SOURCES metrics_test.cc
              DEPS trajopt_server_test_support nlohmann_json::nlohmann_json fmt::fmt)
 trajopt_test(cell_service_test SOURCES cell_service_test.cc
              DEPS trajopt_server_test_support fmt::fmt nlohmann_json::nlohmann_json)
+trajopt_test(needle_service_test SOURCES needle_service_test.cc
+             DEPS trajopt_server_test_support fmt::fmt)
 # The tests start the binaries; build them with the tests.
 add_dependencies(service_test trajopt-server trajopt)
 add_dependencies(metrics_test trajopt-server)
 add_dependencies(hostile_input_test trajopt-server)
 add_dependencies(concurrency_test trajopt-server)
 add_dependencies(cell_service_test trajopt-server trajopt)
+add_dependencies(needle_service_test trajopt-server trajopt)
 
 # Debian's python3 (python3-grpcio, python3-grpc-tools), not whatever python3
 # comes first on PATH.

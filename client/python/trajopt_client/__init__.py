@@ -17,11 +17,14 @@ from trajopt_client.client import (CellPlan, CellRef, CellRobot, Client, JointVa
                                    PoseGoal, plan_request)
 from trajopt_client.errors import TrajoptError
 from trajopt_client.meshes import bundle_meshes
+from trajopt_client.needles import (EntryBox, NeedleCurve, NeedleOptions, NeedlePlan,
+                                    NeedleTarget, needle_request)
 from trajopt_client.results import Contact, PlanResult, Progress, Robot, Timings
 from trajopt_client.scene import Box, Capsule, Cylinder, Mesh, Pose, Scene, SceneRef, Shape, Sphere
 
 __all__ = [
-    "Box", "Capsule", "CellPlan", "CellRef", "CellRobot", "Client", "Contact", "Cylinder", "JointValues", "Mesh", "PlanOptions",
+    "Box", "Capsule", "CellPlan", "CellRef", "CellRobot", "Client", "Contact", "Cylinder", "EntryBox", "JointValues", "Mesh",
+    "NeedleCurve", "NeedleOptions", "NeedlePlan", "NeedleTarget", "PlanOptions",
     "PlanResult", "Pose", "PoseGoal", "Progress", "Robot", "Scene", "SceneRef", "Shape",
-    "Sphere", "Timings", "TrajoptError", "bundle_meshes", "pb", "plan_request",
+    "Sphere", "Timings", "TrajoptError", "bundle_meshes", "needle_request", "pb", "plan_request",
 ]

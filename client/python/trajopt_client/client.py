@@ -10,10 +10,14 @@ import grpc
 import numpy as np
 
 from trajopt_client._files import PathLike, decode_text, read_file
+from trajopt_client._stubs import needle_pb2 as npb
+from trajopt_client._stubs import needle_pb2_grpc as needle_rpc
 from trajopt_client._stubs import trajopt_pb2 as pb
 from trajopt_client._stubs import trajopt_pb2_grpc as rpc
 from trajopt_client.errors import TrajoptError
 from trajopt_client.meshes import bundle_meshes
+from trajopt_client.needles import EntryBox, NeedleOptions, NeedlePlan, NeedleTarget, Vector
+from trajopt_client.needles import needle_request
 from trajopt_client.results import PlanResult, Progress, Robot
 from trajopt_client.scene import Pose, Scene, SceneRef
 
@@ -172,6 +176,7 @@ class Client:
         self._scenes = rpc.SceneServiceStub(self._channel)
         self._planner = rpc.PlannerServiceStub(self._channel)
         self._cells = rpc.CellServiceStub(self._channel)
+        self._needles = needle_rpc.NeedlePlannerStub(self._channel)
 
     def close(self) -> None:
         """Closes the channel; calls in flight are cancelled."""
@@ -481,6 +486,41 @@ class Client:
         return CellPlan(PlanResult.from_proto(response.result, response.request_id),
                         _duration_s(response.start_time), response.revision,
                         response.committed_revision)
+
+    def plan_needles(self, targets: Sequence[NeedleTarget | Vector], *, kind: str = "single",
+                     method: str = "shooting", scene: SceneRef | Scene | str | None = None,
+                     entry: EntryBox | None = None, options: NeedleOptions | None = None,
+                     seed: int = 0, request_id: str = "") -> NeedlePlan:
+        """Plans steerable needles or a brachytherapy channel layout (the
+        paper's Sec. VIII) by sequential convex optimization over SE(3).
+
+        Args:
+            targets: a NeedleTarget, or a centre (m), per needle or channel.
+            kind: "single" (one needle, one target), "sequential" (one needle
+                per target, each avoiding those before it) or "channels"
+                (planned jointly, each from its target to the entry box).
+            method: "shooting" or "collocation".
+            scene: "pelvis" or "implant" (the built-in scenes, whose entry
+                box is the default `entry`), a stored scene, a Scene sent
+                with this request only, or None for no obstacles.
+            entry: where needles enter, or channels end; None: the built-in
+                scene's.
+            options: NeedleOptions; None: the paper's values for the kind.
+            seed: seeds the perturbed re-initializations (0: 1).
+            request_id: echoed in logs and the result; "": the server makes one.
+
+        Returns:
+            The curves (numpy arrays) with their metrics and the independent
+            check's collision_free, also when the plan did not succeed
+            (NeedlePlan.success).
+        """
+        return self.plan_needles_proto(needle_request(
+            targets, kind=kind, method=method, scene=scene, entry=entry, options=options,
+            seed=seed, request_id=request_id))
+
+    def plan_needles_proto(self, request: npb.PlanNeedlesRequest) -> NeedlePlan:
+        """plan_needles() for a trajopt.v1.PlanNeedlesRequest built by hand."""
+        return NeedlePlan.from_proto(self._call(self._needles.PlanNeedles, request))
 
 
 def _progress_bar(total: int | None) -> Any:
