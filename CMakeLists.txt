@@ -27,9 +27,42 @@ if(CCACHE_PROGRAM)
 endif()
 
 set(TRAJOPT_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
+# UBSan's vptr, alignment and null checks instrument every member call and
+# every pointer dereference, which makes them most of the sanitizers' compile
+# time (GCC 12, engine/kinematics/robot_model.cc: none 9 s, address 15 s,
+# address,undefined 35 s, and 15 s without these three). ASan already reports
+# a null dereference (SEGV on address 0), x86-64 and arm64 load unaligned
+# scalars, and the code's few downcasts follow a type tag (urdf::Geometry's
+# type). So they are off unless this is emptied.
+set(TRAJOPT_NO_SANITIZE "vptr,alignment,null" CACHE STRING
+    "UBSan checks left out of sanitizer and fuzzing builds")
+set(ubsan_omitted "")
+if(TRAJOPT_NO_SANITIZE)
+  set(ubsan_omitted -fno-sanitize=${TRAJOPT_NO_SANITIZE})
+endif()
 if(TRAJOPT_SANITIZE)
   add_compile_options(-fsanitize=${TRAJOPT_SANITIZE} -fno-omit-frame-pointer)
+  if(TRAJOPT_SANITIZE MATCHES "undefined")
+    add_compile_options(${ubsan_omitted})
+  endif()
   add_link_options(-fsanitize=${TRAJOPT_SANITIZE})
+endif()
+
+# Options for code protoc generates (proto/): under ASan and UBSan it is not
+# instrumented, as libprotobuf and libgrpc++ themselves are not; that took
+# trajopt.pb.cc from 45 to 7 CPU-seconds. ThreadSanitizer and fuzzing builds
+# keep instrumenting it: a race or a coverage edge may be in it.
+set(TRAJOPT_GENERATED_CODE_OPTIONS "")
+if(TRAJOPT_SANITIZE AND NOT TRAJOPT_SANITIZE MATCHES "thread")
+  set(TRAJOPT_GENERATED_CODE_OPTIONS -fno-sanitize=all $<$<CONFIG:Debug>:-O0> $<$<CONFIG:Debug>:-g0>)
+endif()
+
+# mold links the 70-odd executables (every test binary carries the engine
+# and the gRPC stack) about four times as fast as ld.bfd; without it the
+# default linker is used.
+find_program(TRAJOPT_MOLD mold)
+if(TRAJOPT_MOLD)
+  add_link_options(-fuse-ld=mold)
 endif()
 
 # The libFuzzer targets of tests/fuzz (deploy/fuzz.sh builds and runs them in
@@ -45,6 +78,7 @@ if(TRAJOPT_FUZZ)
     message(FATAL_ERROR "TRAJOPT_FUZZ sets its own sanitizers; leave TRAJOPT_SANITIZE empty")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      ${ubsan_omitted}
                       -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -4,7 +4,8 @@
 # (well under a second) and installs nothing.
 #
 # Why each group is here:
-#   toolchain        build-essential cmake pkg-config ccache
+#   toolchain        build-essential cmake pkg-config ccache mold (links the
+#                    test binaries about four times as fast as ld.bfd)
 #                    clang-14 libclang-rt-14-dev (libFuzzer and clang's
 #                    sanitizer runtimes, for deploy/fuzz.sh: GCC has no
 #                    libFuzzer, and clang-14 only recommends the runtimes,
@@ -43,7 +44,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config ccache clang-14 libclang-rt-14-dev
+  build-essential cmake pkg-config ccache mold clang-14 libclang-rt-14-dev
   libeigen3-dev libbullet-dev libbullet-extras-dev liburdfdom-dev libtinyxml2-dev libassimp-dev
   libqhull-dev libfcl-dev libompl-dev libyaml-cpp-dev nlohmann-json3-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc

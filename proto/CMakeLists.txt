@@ -31,10 +31,12 @@ foreach(proto IN LISTS TRAJOPT_PROTO_FILES)
   list(APPEND generated ${outputs})
 endforeach()
 
-# Generated code is not held to the project's warning flags.
+# Generated code is not held to the project's warning flags, nor
+# instrumented under ASan and UBSan (TRAJOPT_GENERATED_CODE_OPTIONS).
 add_library(trajopt_proto STATIC ${generated})
 target_include_directories(trajopt_proto SYSTEM PUBLIC ${out})
 target_link_libraries(trajopt_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_compile_options(trajopt_proto PRIVATE ${TRAJOPT_GENERATED_CODE_OPTIONS})
 # Where the .proto files live, for tests that generate other languages' stubs.
 set(TRAJOPT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
 

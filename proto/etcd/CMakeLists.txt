@@ -62,7 +62,9 @@ add_custom_command(
   COMMENT "protoc etcd v3 API (${TRAJOPT_ETCD_PROTO_ROOT})"
   VERBATIM)
 
-# Generated code is not held to the project's warning flags.
+# Generated code is not held to the project's warning flags, nor
+# instrumented under ASan and UBSan (TRAJOPT_GENERATED_CODE_OPTIONS).
 add_library(trajopt_etcd_proto STATIC ${outputs})
 target_include_directories(trajopt_etcd_proto SYSTEM PUBLIC ${out})
 target_link_libraries(trajopt_etcd_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_compile_options(trajopt_etcd_proto PRIVATE ${TRAJOPT_GENERATED_CODE_OPTIONS})
