@@ -226,63 +226,14 @@ say "HEALTHCHECK: $health"
 took "HEALTHCHECK $health"
 
 # The image's CLI in the host's network namespace: it reaches the server only
-# through the port published on the host's 127.0.0.1.
+# through the port published on the host's 127.0.0.1. /mesh holds
+# models/mesh_bot, a robot whose base collides as an STL mesh, which the server
+# parses in its sandbox (a forked child under seccomp and rlimits).
 cli() {
   podman run --rm --name "$container-cli" --network host --no-healthcheck \
-    -v "$repo/models/demo_arm:/demo:ro" -v "$state/mesh_bot:/mesh:ro" \
+    -v "$repo/models/demo_arm:/demo:ro" -v "$repo/models/mesh_bot:/mesh:ro" \
     --entrypoint /opt/trajopt/bin/trajopt "$image" --server "127.0.0.1:$port" "$@"
 }
-# A robot whose base collides as an STL mesh (a tetrahedron), which the
-# server parses in its sandbox (a forked child under seccomp and rlimits).
-mkdir -p "$state/mesh_bot"
-cat >"$state/mesh_bot/tetra.stl" <<'EOF'
-solid tetra
-facet normal 0 0 -1
- outer loop
-  vertex 0 0 0
-  vertex 0 0.1 0
-  vertex 0.1 0 0
- endloop
-endfacet
-facet normal 0 -1 0
- outer loop
-  vertex 0 0 0
-  vertex 0.1 0 0
-  vertex 0 0 0.1
- endloop
-endfacet
-facet normal -1 0 0
- outer loop
-  vertex 0 0 0
-  vertex 0 0 0.1
-  vertex 0 0.1 0
- endloop
-endfacet
-facet normal 0.577 0.577 0.577
- outer loop
-  vertex 0.1 0 0
-  vertex 0 0.1 0
-  vertex 0 0 0.1
- endloop
-endfacet
-endsolid tetra
-EOF
-cat >"$state/mesh_bot/mesh_bot.urdf" <<'EOF'
-<?xml version="1.0"?>
-<robot name="mesh_bot">
-  <link name="base">
-    <collision><geometry><mesh filename="tetra.stl"/></geometry></collision>
-  </link>
-  <joint name="swivel" type="revolute">
-    <parent link="base"/><child link="tip"/>
-    <origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/>
-  </joint>
-  <link name="tip">
-    <collision><geometry><box size="0.05 0.05 0.05"/></geometry></collision>
-  </link>
-</robot>
-EOF
 
 begin "health through the port"
 reply=$(cli --timeout-s 5 health) || fail "trajopt health through 127.0.0.1:$port: $reply"

@@ -10,38 +10,10 @@ import pytest
 
 from trajopt_client import Client, TrajoptError, bundle_meshes
 
+from support import SOURCE_DIR
+
 # A closed tetrahedron, 10 cm on a side.
-TETRAHEDRON_STL = """solid tetra
-facet normal 0 0 -1
- outer loop
-  vertex 0 0 0
-  vertex 0 0.1 0
-  vertex 0.1 0 0
- endloop
-endfacet
-facet normal 0 -1 0
- outer loop
-  vertex 0 0 0
-  vertex 0.1 0 0
-  vertex 0 0 0.1
- endloop
-endfacet
-facet normal -1 0 0
- outer loop
-  vertex 0 0 0
-  vertex 0 0 0.1
-  vertex 0 0.1 0
- endloop
-endfacet
-facet normal 0.577 0.577 0.577
- outer loop
-  vertex 0.1 0 0
-  vertex 0 0.1 0
-  vertex 0 0 0.1
- endloop
-endfacet
-endsolid tetra
-"""
+TETRAHEDRON_STL = (SOURCE_DIR / "models" / "mesh_bot" / "tetra.stl").read_text()
 
 
 def urdf(mesh_uri: str) -> str:
