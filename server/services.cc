@@ -60,12 +60,11 @@ std::string PageToken(std::string_view list, v1::ListView view, std::string_view
   return absl::WebSafeBase64Escape(fmt::format("{}/{}/{}", list, static_cast<int>(view), last_id));
 }
 
-// The items of `sorted` (ascending ids) on the page `page_token` names, at
+// The items in ascending id_of order on the page `page_token` names, at
 // most `page_size` of them, and the token of the next page ("" after the
-// last). INVALID_PAGE_SIZE, INVALID_PAGE_TOKEN.
-template <typename T>
-StatusOr<std::vector<T>> Page(std::string_view list, const std::vector<T>& sorted,
-                              const std::function<const std::string&(const T&)>& id_of,
+// last). INVALID_VIEW, INVALID_PAGE_SIZE, INVALID_PAGE_TOKEN.
+template <typename T, typename IdOf>
+StatusOr<std::vector<T>> Page(std::string_view list, std::vector<T> items, const IdOf& id_of,
                               int page_size, const std::string& page_token,
                               v1::ListView requested_view, std::string* next_page_token) {
   if (!v1::ListView_IsValid(requested_view)) {
@@ -81,6 +80,9 @@ StatusOr<std::vector<T>> Page(std::string_view list, const std::vector<T>& sorte
         fmt::format("page_size = {}; must be >= 0 (0: {})", page_size, kDefaultPageSize));
   }
   const size_t size = page_size == 0 ? kDefaultPageSize : std::min(page_size, kMaxPageSize);
+  std::sort(items.begin(), items.end(),
+            [&](const T& a, const T& b) { return id_of(a) < id_of(b); });
+  const std::vector<T>& sorted = items;
   auto first = sorted.begin();
   if (!page_token.empty()) {
     std::string decoded;
@@ -170,13 +172,11 @@ grpc::Status RobotServiceImpl::ListRobots(grpc::ServerContext* ctx,
   Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) {
     using Robot = std::shared_ptr<const RegisteredRobot>;
-    std::vector<Robot> robots = context_.robots->List(tenant);
-    const std::function<const std::string&(const Robot&)> id_of =
-        [](const Robot& robot) -> const std::string& { return robot->info.robot_id(); };
-    std::sort(robots.begin(), robots.end(),
-              [&](const Robot& a, const Robot& b) { return id_of(a) < id_of(b); });
-    auto page = Page("robots", robots, id_of, request->page_size(), request->page_token(),
-                     request->view(), response->mutable_next_page_token());
+    const auto id_of = [](const Robot& robot) -> const std::string& {
+      return robot->info.robot_id();
+    };
+    auto page = Page("robots", context_.robots->List(tenant), id_of, request->page_size(),
+                     request->page_token(), request->view(), response->mutable_next_page_token());
     if (page.ok()) {
       for (const Robot& robot : *page) {
         v1::Robot* out = response->add_robots();
@@ -248,13 +248,11 @@ grpc::Status SceneServiceImpl::ListScenes(grpc::ServerContext* ctx,
   Status status = Authenticate(context_, *ctx, &tenant);
   if (status.ok()) {
     using Stored = std::shared_ptr<const StoredScene>;
-    std::vector<Stored> scenes = context_.scenes->List(tenant);
-    const std::function<const std::string&(const Stored&)> id_of =
-        [](const Stored& stored) -> const std::string& { return stored->scene.scene_id(); };
-    std::sort(scenes.begin(), scenes.end(),
-              [&](const Stored& a, const Stored& b) { return id_of(a) < id_of(b); });
-    auto page = Page("scenes", scenes, id_of, request->page_size(), request->page_token(),
-                     request->view(), response->mutable_next_page_token());
+    const auto id_of = [](const Stored& stored) -> const std::string& {
+      return stored->scene.scene_id();
+    };
+    auto page = Page("scenes", context_.scenes->List(tenant), id_of, request->page_size(),
+                     request->page_token(), request->view(), response->mutable_next_page_token());
     if (page.ok()) {
       for (const Stored& stored : *page) {
         v1::Scene* out = response->add_scenes();
