@@ -182,9 +182,12 @@ class Importer {
     }
     TRAJOPT_ASSIGN_OR_RETURN(Field n_steps, info.Required("n_steps"));
     TRAJOPT_ASSIGN_OR_RETURN(request_.num_steps, n_steps.Integer());
-    if (request_.num_steps < 2) {
-      return n_steps.Unsupported(fmt::format(
-          "{} steps; a trajectory needs at least 2 (start and goal)", request_.num_steps));
+    // Refused before any per-step work: a longer trajectory would be
+    // interpolated, written and read again before the plan's check refused it.
+    if (request_.num_steps < 2 || request_.num_steps > planning::kMaxNumSteps) {
+      return n_steps.Unsupported(
+          fmt::format("{} steps; a trajectory has from 2 (start and goal) to {}",
+                      request_.num_steps, planning::kMaxNumSteps));
     }
     TRAJOPT_ASSIGN_OR_RETURN(Field manip, info.Required("manip"));
     TRAJOPT_ASSIGN_OR_RETURN(std::string manip_name, manip.String());

@@ -180,6 +180,11 @@ TEST_F(TrajOptJson, RejectsWhatThePlanRequestCannotHoldNamingTheField) {
       {R"({"basic_info": {"n_steps": 3, "manip": "arm"}})",
        "p.json: basic_info.manip: robot 'io_test_robot' has no group 'arm'"},
       {R"({"basic_info": {"n_steps": 3}})", "p.json: basic_info.manip: missing"},
+      // Found by trajopt_json_fuzzer: 72342 steps took seconds to interpolate.
+      {R"({"basic_info": {"n_steps": 72342, "manip": "active"}})",
+       "p.json: basic_info.n_steps: 72342 steps; a trajectory has from 2 (start and goal) to 1000"},
+      {R"({"basic_info": {"n_steps": 1, "manip": "active"}})",
+       "p.json: basic_info.n_steps: 1 steps; a trajectory has from 2"},
       {R"({"basic_info": {"n_steps": 3, "manip": "active", "num_timesteps": 3, "interpolation": 1}})",
        "p.json: basic_info: unknown fields 'interpolation', 'num_timesteps'"},
       {R"({"basic_info": {"n_steps": 3, "manip": "active"}, "extra": 1})",
