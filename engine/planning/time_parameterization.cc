@@ -266,8 +266,7 @@ class PhasePlane {
   void AddPoint(const Eigen::VectorXd& fp, const Eigen::VectorXd& fpp, bool curved);
   double AccelerationLimit(int e) const;
   bool SddotRange(int e, double x, double* lo, double* hi) const;
-  bool ArcForward(int m, double x0, double* x1) const;
-  bool ArcBackward(int m, double x1, double* x0) const;
+  bool Arc(int m, double x, bool forward, double* other) const;
   bool StepOk(int m, double x, bool forward) const;
   bool Forward(int g, int* fail_g);
   double LimitAt(int e);
@@ -500,22 +499,28 @@ bool PhasePlane::SddotRange(int e, double x, double* lo, double* hi) const {
   return l <= h + kRelativeSlack * (std::abs(l) + std::abs(h));
 }
 
-// One step on blend interval m from x0 at its start: the largest x1 (up to
-// the velocity limit curve) such that the constant sddot = (x1 - x0) / (2 ds)
-// meets the acceleration limits at both ends. False when none does: the
-// profile has run into a limit curve.
-bool PhasePlane::ArcForward(int m, double x0, double* x1) const {
+// One step on blend interval m, from x at its start (forward) or at its end
+// (backward): the largest x' at the other end (up to the velocity limit
+// curve) such that the constant sddot = +-(x' - x) / (2 ds) meets the
+// acceleration limits at both ends. False when none does: the profile has run
+// into a limit curve.
+bool PhasePlane::Arc(int m, double x, bool forward, double* other) const {
   const double ds = s_[m + 1] - s_[m];
+  const int known = forward ? Start(m) : End(m);
+  const int unknown = forward ? End(m) : Start(m);
   double u_lo, u_hi;
-  if (!SddotRange(Start(m), x0, &u_lo, &u_hi)) return false;
-  double lo = std::max(0.0, x0 + 2 * ds * u_lo);
-  double hi = std::min(xv_[End(m)], x0 + 2 * ds * u_hi);
-  const double* f1 = fp(End(m));
-  const double* ff1 = fpp(End(m));
+  if (!SddotRange(known, x, &u_lo, &u_hi)) return false;
+  // x' = x + sign 2 ds sddot.
+  const double sign = forward ? 1 : -1;
+  double lo = std::max(0.0, x + 2 * ds * std::min(sign * u_lo, sign * u_hi));
+  double hi = std::min(xv_[unknown], x + 2 * ds * std::max(sign * u_lo, sign * u_hi));
+  const double* f = fp(unknown);
+  const double* ff = fpp(unknown);
   for (int k = 0; k < K_; ++k) {
-    // f'_k (x1 - x0) + 2 ds f''_k x1 in [-2 ds a_k, 2 ds a_k].
-    const double c = f1[k] + 2 * ds * ff1[k];
-    const double b = f1[k] * x0;
+    // At the unknown end, f'_k sddot + f''_k x' in [-a_k, a_k], times 2 ds:
+    // (f'_k + sign 2 ds f''_k) x' - f'_k x in [-2 ds a_k, 2 ds a_k].
+    const double c = f[k] + sign * 2 * ds * ff[k];
+    const double b = f[k] * x;
     const double w = 2 * ds * a_(k);
     if (std::abs(c) < 1e-14) {
       if (std::abs(b) > w * (1 + kRelativeSlack)) return false;
@@ -529,45 +534,14 @@ bool PhasePlane::ArcForward(int m, double x0, double* x1) const {
   }
   if (!std::isfinite(hi) || !(lo <= hi + kRelativeSlack * (std::abs(lo) + std::abs(hi))))
     return false;
-  *x1 = std::max(hi, 0.0);
-  return true;
-}
-
-// The mirror image: the largest x0 at the start of interval m from which x1
-// at its end is reached with a constant sddot meeting the limits at both ends.
-bool PhasePlane::ArcBackward(int m, double x1, double* x0) const {
-  const double ds = s_[m + 1] - s_[m];
-  double u_lo, u_hi;
-  if (!SddotRange(End(m), x1, &u_lo, &u_hi)) return false;
-  double lo = std::max(0.0, x1 - 2 * ds * u_hi);
-  double hi = std::min(xv_[Start(m)], x1 - 2 * ds * u_lo);
-  const double* f0 = fp(Start(m));
-  const double* ff0 = fpp(Start(m));
-  for (int k = 0; k < K_; ++k) {
-    // f'_k (x1 - x0) + 2 ds f''_k x0 in [-2 ds a_k, 2 ds a_k].
-    const double c = f0[k] - 2 * ds * ff0[k];
-    const double b = f0[k] * x1;
-    const double w = 2 * ds * a_(k);
-    if (std::abs(c) < 1e-14) {
-      if (std::abs(b) > w * (1 + kRelativeSlack)) return false;
-      continue;
-    }
-    const double inv = 1 / c;
-    double l = (b - w) * inv, h = (b + w) * inv;
-    if (c < 0) std::swap(l, h);
-    lo = std::max(lo, l);
-    hi = std::min(hi, h);
-  }
-  if (!std::isfinite(hi) || !(lo <= hi + kRelativeSlack * (std::abs(lo) + std::abs(hi))))
-    return false;
-  *x0 = std::max(hi, 0.0);
+  *other = std::max(hi, 0.0);
   return true;
 }
 
 bool PhasePlane::StepOk(int m, double x, bool forward) const {
   if (is_line_[m]) return x <= xv_[Start(m)] * (1 + kRelativeSlack);
   double other;
-  return forward ? ArcForward(m, x, &other) : ArcBackward(m, x, &other);
+  return Arc(m, x, forward, &other);
 }
 
 void PhasePlane::Push(double s, double x) {
@@ -600,7 +574,7 @@ bool PhasePlane::Forward(int g, int* fail_g) {
       Push(sb, std::min(v2, x0 + 2 * accel * (sb - sa)));
     } else {
       double x1;
-      if (!ArcForward(m, x0, &x1)) return false;
+      if (!Arc(m, x0, /*forward=*/true, &x1)) return false;
       Push(s_[m + 1], x1);
     }
   }
@@ -747,7 +721,7 @@ bool PhasePlane::Backward(int j, double x) {
       }
     } else {
       double x0;
-      if (!ArcBackward(m, xb, &x0)) return false;
+      if (!Arc(m, xb, /*forward=*/false, &x0)) return false;
       pieces[num_pieces++] = {sa, x0};
     }
     for (int p = 0; p < num_pieces; ++p) {
