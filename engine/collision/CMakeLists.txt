@@ -3,6 +3,6 @@
 find_library(HACD64_LIBRARY HACD-float64 REQUIRED)
 trajopt_library(trajopt_collision
   SOURCES scene.cc narrowphase.cc convex_hull_shape.cc collision_world.cc robot_checker.cc validator.cc
-          motion_bound.cc robot_geometry.cc convex_decomposition.cc
+          validator_cover.cc motion_bound.cc robot_geometry.cc convex_decomposition.cc
   DEPS trajopt_common trajopt_kinematics PkgConfig::BULLET64 PkgConfig::FCL
        ${HACD64_LIBRARY} Eigen3::Eigen fmt::fmt)

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "engine/collision/motion_bound.h"
+#include "engine/collision/validator_cover.h"
 #include "engine/kinematics/kinematics_state.h"
 
 namespace trajopt::collision {
@@ -224,6 +225,7 @@ struct ValidatorRobot::Impl {
     // touches, to `exact` (a mesh's triangles; null for the others).
     std::unique_ptr<const fcl::CollisionObjectd> prototype, hull, exact;
     Eigen::Isometry3d X_LG = Eigen::Isometry3d::Identity();
+    std::vector<CoverSphere> cover;  // in the part's frame (validator_cover.h)
   };
   std::vector<Geometry> geometries;
   std::vector<std::pair<int, int>> self_pairs;  // geometry indices, links not disabled
@@ -251,7 +253,7 @@ StatusOr<std::shared_ptr<const ValidatorRobot>> ValidatorRobot::Build(
             {l, std::make_unique<const fcl::CollisionObjectd>(geometry),
              std::make_unique<const fcl::CollisionObjectd>(hull),
              mesh != nullptr ? std::make_unique<const fcl::CollisionObjectd>(exact) : nullptr,
-             part.X_LG});
+             part.X_LG, CoverShape(part.shape)});
         placements.push_back({l, part.X_LG, &part.shape});
       }
     }
@@ -278,6 +280,7 @@ struct ValidatorScene::Impl {
   // null when it is the obstacle itself.
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> distance_objects;
   std::vector<std::string> ids;  // per obstacle
+  std::vector<PointBound> bounds;  // per obstacle (validator_cover.h)
   fcl::DynamicAABBTreeCollisionManagerd manager;
 
   const fcl::CollisionObjectd* DistanceObject(size_t i) const {
@@ -302,6 +305,7 @@ StatusOr<std::shared_ptr<const ValidatorScene>> ValidatorScene::Build(const Scen
       impl->distance_objects.push_back(
           exact == geometry ? nullptr : std::make_unique<fcl::CollisionObjectd>(exact, object.X_WO));
       impl->ids.push_back(object.id);
+      impl->bounds.emplace_back(object.shape, object.X_WO);
       obstacle_ptrs.push_back(impl->obstacles.back().get());
     }
     impl->manager.registerObjects(obstacle_ptrs);
@@ -344,33 +348,60 @@ class PosedRobot {
       parts_.push_back(std::make_unique<fcl::CollisionObjectd>(*g.prototype));
       hulls_.push_back(std::make_unique<fcl::CollisionObjectd>(*g.hull));
       exacts_.push_back(g.exact ? std::make_unique<fcl::CollisionObjectd>(*g.exact) : nullptr);
+      cover_begin_.push_back(static_cast<int>(centers_W_.size()));
+      centers_W_.resize(centers_W_.size() + g.cover.size());
     }
+    cover_begin_.push_back(static_cast<int>(centers_W_.size()));
+    stale_.assign(parts_.size(), true);
   }
 
   // Poses the parts at configuration q with the root at *X_WB. nullptr poses
   // them in the robot's own frame with no product by an identity, which could
   // flip the sign of a zero. Does nothing when the robot is already posed at q.
+  // A part is posed (its FCL objects and cover) when first asked for at this
+  // state.
   void Pose(const Eigen::VectorXd& q, const Eigen::Isometry3d* X_WB) {
     if (posed_ && q == state_.q()) return;
     posed_ = true;
     kinematics::ForwardKinematics(robot_->model(), q, &state_);
-    const auto& geometries = robot_->impl().geometries;
-    for (size_t g = 0; g < parts_.size(); ++g) {
-      Eigen::Isometry3d X_WG = state_.X_WL(geometries[g].link) * geometries[g].X_LG;
-      if (X_WB != nullptr) X_WG = *X_WB * X_WG;
-      parts_[g]->setTransform(X_WG);
-      hulls_[g]->setTransform(X_WG);
-      hulls_[g]->computeAABB();
-      if (exacts_[g]) exacts_[g]->setTransform(X_WG);
+    X_WB_ = X_WB;
+    stale_.assign(parts_.size(), true);
+  }
+
+  // Lower bounds on distances from the parts' sphere covers
+  // (validator_cover.h): from part g to an obstacle, and from part a of
+  // `one` to part b of `other`.
+  double CoverDistance(int g, const PointBound& obstacle) const {
+    Posed(g);
+    const std::vector<CoverSphere>& cover = robot_->impl().geometries[g].cover;
+    double d = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < cover.size(); ++i) {
+      d = std::min(d, obstacle.Distance(centers_W_[cover_begin_[g] + i]) - cover[i].radius_m);
     }
+    return d;
+  }
+  static double CoverDistance(const PosedRobot& one, int a, const PosedRobot& other, int b) {
+    one.Posed(a);
+    other.Posed(b);
+    const std::vector<CoverSphere>& ca = one.robot_->impl().geometries[a].cover;
+    const std::vector<CoverSphere>& cb = other.robot_->impl().geometries[b].cover;
+    double d = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < ca.size(); ++i) {
+      const Eigen::Vector3d& pa = one.centers_W_[one.cover_begin_[a] + i];
+      for (size_t j = 0; j < cb.size(); ++j) {
+        d = std::min(d, (pa - other.centers_W_[other.cover_begin_[b] + j]).norm() -
+                            ca[i].radius_m - cb[j].radius_m);
+      }
+    }
+    return d;
   }
 
   const ValidatorRobot& robot() const { return *robot_; }
-  fcl::CollisionObjectd* part(int g) const { return parts_[g].get(); }
-  fcl::CollisionObjectd* hull(int g) const { return hulls_[g].get(); }
+  fcl::CollisionObjectd* part(int g) const { return Posed(g).parts_[g].get(); }
+  fcl::CollisionObjectd* hull(int g) const { return Posed(g).hulls_[g].get(); }
   // The mesh's triangles, or the hull when the part is no mesh.
   fcl::CollisionObjectd* exact(int g) const {
-    return exacts_[g] ? exacts_[g].get() : hulls_[g].get();
+    return exacts_[g] ? Posed(g).exacts_[g].get() : hull(g);
   }
   bool has_exact(int g) const { return exacts_[g] != nullptr; }
   const std::string& link_name(int g) const {
@@ -378,8 +409,31 @@ class PosedRobot {
   }
 
  private:
+  const PosedRobot& Posed(int g) const {
+    if (stale_[g]) {
+      stale_[g] = false;
+      const ValidatorRobot::Impl::Geometry& geometry = robot_->impl().geometries[g];
+      Eigen::Isometry3d X_WG = state_.X_WL(geometry.link) * geometry.X_LG;
+      if (X_WB_ != nullptr) X_WG = *X_WB_ * X_WG;
+      parts_[g]->setTransform(X_WG);
+      hulls_[g]->setTransform(X_WG);
+      hulls_[g]->computeAABB();
+      if (exacts_[g]) exacts_[g]->setTransform(X_WG);
+      for (size_t i = 0; i < geometry.cover.size(); ++i) {
+        centers_W_[cover_begin_[g] + i] = X_WG * geometry.cover[i].center;
+      }
+    }
+    return *this;
+  }
+
   const ValidatorRobot* robot_;
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> parts_, hulls_, exacts_;
+  // The cover spheres' centres in the world, part g's from cover_begin_[g].
+  mutable std::vector<Eigen::Vector3d> centers_W_;
+  std::vector<int> cover_begin_;
+  // Per part: not yet posed at state_ (Posed poses it).
+  mutable std::vector<bool> stale_;
+  const Eigen::Isometry3d* X_WB_ = nullptr;
   kinematics::KinematicsState state_;
   bool posed_ = false;
 };
@@ -402,15 +456,31 @@ double PairDistance(const PosedRobot& robot, int a, const PosedRobot& other, int
   return FclDistance(robot.exact(a), other.exact(b));
 }
 
+// When a lower bound from the sphere covers (validator_cover.h) may stand in
+// for FCL's distance: it must be at least `contact` (a contact is only ever
+// found by FCL) and at least this many times what the cover fell short of
+// FCL's distance the last time the item measured both (`shortfall`, infinite
+// before that). Then the step it gives is about half FCL's or more, and the
+// cover costs a few dozen flops a sphere against a GJK on hundreds of hull
+// vertices (40-90 thousand instructions). On 28 MotionBenchMaker problems
+// under callgrind, 1 took 9% fewer instructions than 3 and the same as 1.5
+// within 3%; 16 spheres a part rather than 8 did no better.
+constexpr double kTrustCover = 1;
+
+bool CoverSuffices(double bound, double contact, double shortfall) {
+  return bound >= contact && bound >= kTrustCover * shortfall;
+}
+
 // A part's distance to the scene through the broadphase: obstacles whose
-// AABB is farther than the closest distance found so far (at first `cap`,
-// beyond which distances do not matter) are passed over.
+// AABB, or cover bound, is farther than the closest distance found so far
+// (at first `cap`, beyond which distances do not matter) are passed over.
 struct SceneDistance {
   const PosedRobot* robot = nullptr;
   int part = -1;
   const ValidatorScene::Impl* scene = nullptr;
   double contact = 0;
   double closest = 0;  // in: the cap; out: a lower bound, at most the cap
+  double* shortfall = nullptr;  // the part's, see kTrustCover
   const fcl::CollisionObjectd* touching = nullptr;  // out: an obstacle closer than `contact`
 };
 
@@ -420,14 +490,22 @@ bool NearestObstacle(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void*
   const fcl::CollisionObjectd* obstacle = o1 == query->robot->hull(query->part) ? o2 : o1;
   if (obstacle->getAABB().distance(query->robot->hull(query->part)->getAABB()) < query->closest) {
     const size_t i = reinterpret_cast<size_t>(obstacle->getUserData());
-    const double d =
-        PartDistance(*query->robot, query->part, query->scene->DistanceObject(i), query->contact);
-    if (d < query->contact) {
-      query->touching = obstacle;
-      query->closest = d;
-      return true;
+    const double bound = query->robot->CoverDistance(query->part, query->scene->bounds[i]);
+    if (bound < query->closest) {
+      if (CoverSuffices(bound, query->contact, *query->shortfall)) {
+        query->closest = bound;
+      } else {
+        const double d = PartDistance(*query->robot, query->part,
+                                      query->scene->DistanceObject(i), query->contact);
+        *query->shortfall = std::max(0.0, d - bound);
+        if (d < query->contact) {
+          query->touching = obstacle;
+          query->closest = d;
+          return true;
+        }
+        query->closest = std::min(query->closest, d);
+      }
     }
-    query->closest = std::min(query->closest, d);
   }
   dist = query->closest;
   return false;
@@ -477,17 +555,26 @@ class Advancement {
         for (int b = 0; b < others; ++b) items_.push_back({Item::Kind::kRobot, a, b, r});
       }
     }
+    shortfall_.assign(items_.size(), std::numeric_limits<double>::infinity());
     // closing_[i][k]: how much item i's bodies can close over interval k;
-    // after_[i][k]: the same summed over intervals k and after.
+    // after_[i][k]: the same summed over intervals k and after. Item g < the
+    // number of parts is part g against the scene: its row is the part's
+    // motion. A self pair's row is at first the sum of its two parts' rows,
+    // which bounds it too; Tighten replaces it by MotionBound::Pair's, which
+    // leaves out the joints moving both, once a check needs more (most pairs
+    // are certified for the whole trajectory by their first check).
     const size_t intervals = knots_.size() - 1;
     closing_.assign(items_.size(), std::vector<double>(intervals));
     after_.assign(items_.size(), std::vector<double>(intervals + 1, 0.0));
+    loose_.assign(items_.size(), false);
     std::vector<kinematics::KinematicsState> at;  // per robot, at the interval's start
     for (const PosedRobot& r : posed_) at.emplace_back(r.robot().model());
+    knot_states_.reserve(intervals);
     for (size_t k = 0; k < intervals; ++k) {
       for (size_t r = 0; r < posed_.size(); ++r) {
         kinematics::ForwardKinematics(posed_[r].robot().model(), q_[r][k], &at[r]);
       }
+      knot_states_.push_back(at[0]);
       const MotionBound& mine = me.robot().impl().motion;
       const Eigen::VectorXd& qb = q_[0][k + 1];
       for (size_t i = 0; i < items_.size(); ++i) {
@@ -497,19 +584,18 @@ class Advancement {
             closing_[i][k] = mine.Part(item.a, at[0], qb);
             break;
           case Item::Kind::kSelf:
-            closing_[i][k] = mine.Pair(item.a, item.b, at[0], qb);
+            closing_[i][k] = closing_[item.a][k] + closing_[item.b][k];
+            loose_[i] = true;
             break;
           case Item::Kind::kRobot:
-            closing_[i][k] = mine.Part(item.a, at[0], qb) +
+            closing_[i][k] = closing_[item.a][k] +
                              posed_[item.robot].robot().impl().motion.Part(
                                  item.b, at[item.robot], q_[item.robot][k + 1]);
             break;
         }
       }
     }
-    for (size_t i = 0; i < items_.size(); ++i) {
-      for (size_t k = intervals; k-- > 0;) after_[i][k] = after_[i][k + 1] + closing_[i][k];
-    }
+    for (size_t i = 0; i < items_.size(); ++i) Accumulate(i);
   }
 
   // Runs the advancement; returns the first contact (at time `u`, the
@@ -528,10 +614,10 @@ class Advancement {
       PoseAt(u);
       for (size_t i = 0; i < items_.size(); ++i) {
         if (due[i] > u) continue;
-        const double needed = Remaining(i, u) + contact_ / 2;
         const fcl::CollisionObjectd* obstacle = nullptr;
-        const double d = Distance(items_[i], std::max(needed, contact_), &obstacle);
+        const double d = Distance(i, u, &obstacle);
         if (!(d >= contact_)) return Touch{u, &items_[i], obstacle};
+        const double needed = Remaining(i, u) + contact_ / 2;  // Distance may tighten it
         due[i] = d >= needed ? kNever : Expiry(i, u, d - contact_ / 2);
       }
       u = *std::min_element(due.begin(), due.end());
@@ -541,6 +627,20 @@ class Advancement {
 
  private:
   static constexpr double kNever = std::numeric_limits<double>::infinity();
+
+  void Accumulate(size_t i) {
+    for (size_t k = closing_[i].size(); k-- > 0;) after_[i][k] = after_[i][k + 1] + closing_[i][k];
+  }
+
+  // Self pair i's rows from MotionBound::Pair.
+  void Tighten(size_t i) {
+    const MotionBound& mine = posed_[0].robot().impl().motion;
+    for (size_t k = 0; k < closing_[i].size(); ++k) {
+      closing_[i][k] = mine.Pair(items_[i].a, items_[i].b, knot_states_[k], q_[0][k + 1]);
+    }
+    Accumulate(i);
+    loose_[i] = false;
+  }
 
   // The interval u lies in (the last one at the end).
   size_t Interval(double u) const {
@@ -591,21 +691,35 @@ class Advancement {
     }
   }
 
-  // A lower bound on item's distance, at most `cap`: below `contact_`, they
-  // touch (and *obstacle is the obstacle for kScene).
-  double Distance(const Item& item, double cap, const fcl::CollisionObjectd** obstacle) const {
+  // A lower bound on item i's distance at u, capped where it certifies the
+  // item for the rest of the trajectory: below `contact_`, they touch (and
+  // *obstacle is the obstacle for kScene).
+  double Distance(size_t i, double u, const fcl::CollisionObjectd** obstacle) {
+    const Item& item = items_[i];
+    auto cap_at = [&] { return std::max(Remaining(i, u) + contact_ / 2, contact_); };
+    double cap = cap_at();
     const PosedRobot& me = posed_[0];
     if (item.kind == Item::Kind::kScene) {
-      SceneDistance query{&me, item.a, &scene_, contact_, cap};
+      SceneDistance query{&me, item.a, &scene_, contact_, cap, &shortfall_[i]};
       scene_.manager.distance(me.hull(item.a), &query, NearestObstacle);
       *obstacle = query.touching;
       return query.closest;
     }
     const PosedRobot& other = item.kind == Item::Kind::kSelf ? me : posed_[item.robot];
-    // AABBs are farther apart than the bodies in them.
+    // AABBs and covers are farther apart than the bodies in them.
     const double boxes = me.hull(item.a)->getAABB().distance(other.hull(item.b)->getAABB());
     if (boxes >= cap) return cap;
-    return std::min(cap, PairDistance(me, item.a, other, item.b, contact_));
+    const double bound = PosedRobot::CoverDistance(me, item.a, other, item.b);
+    if (bound >= cap) return cap;
+    if (loose_[i]) {
+      Tighten(i);
+      cap = cap_at();
+      if (bound >= cap) return cap;
+    }
+    if (CoverSuffices(bound, contact_, shortfall_[i])) return bound;
+    const double d = PairDistance(me, item.a, other, item.b, contact_);
+    shortfall_[i] = std::max(0.0, d - bound);
+    return std::min(cap, d);
   }
 
   const std::vector<double> knots_;
@@ -615,7 +729,10 @@ class Advancement {
   const ValidatorScene::Impl& scene_;
   const double contact_;
   std::vector<Item> items_;
+  std::vector<double> shortfall_;  // per item, see kTrustCover
   std::vector<std::vector<double>> closing_, after_;
+  std::vector<bool> loose_;  // per item: a self pair's rows are its parts' sums
+  std::vector<kinematics::KinematicsState> knot_states_;  // robot 0's, per interval's start
 };
 
 // The contact of `touch`, with FCL's penetration depth at that state.

@@ -18,8 +18,14 @@
 // touching. So a trajectory it accepts keeps every checked pair at least
 // contact_distance_m / 2 apart everywhere along it, as far as FCL's distances
 // are exact. d is the distance of the link's convex hull (GJK), or of its
-// triangles when the hull touches. Joint limits are checked at the waypoints
-// (the states between lie between them).
+// triangles when the hull touches; or, where that is cheaper and gives a
+// step at least about half as long, the distance of spheres that contain the
+// link (validator_cover.h), which is never more. The FK is the only work
+// done for every part at every state: a part is posed, and a pair measured,
+// only where its own certificate runs out, and a self pair's motion bound
+// is first taken as the sum of its two links' (MotionBound::Pair only for
+// the pairs that need it). Joint limits are checked at the waypoints (the
+// states between lie between them).
 //
 // In a cell (ValidateInTime), several robots move along timed motions; one
 // of them is checked the same way over time, and also against every link of

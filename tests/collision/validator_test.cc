@@ -1,6 +1,7 @@
 #include "engine/collision/validator.h"
 
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <thread>
 
@@ -9,6 +10,7 @@
 
 #include "engine/collision/motion_bound.h"
 #include "engine/collision/robot_checker.h"
+#include "engine/collision/validator_cover.h"
 #include "engine/kinematics/kinematics_state.h"
 #include "tests/collision/mbm_scene.h"
 #include "tests/support/shared_data.h"
@@ -390,6 +392,149 @@ TEST(ValidateTrajectory, RejectsMalformedInputWithReasons) {
   auto duplicate = ValidateTrajectory(**robot, twice, std::vector<Eigen::VectorXd>{q});
   EXPECT_EQ(ReasonOf(duplicate.status()), "DUPLICATE_OBJECT_ID");
   EXPECT_NE(duplicate.status().message().find("'wall'"), std::string::npos);
+}
+
+// Points of the solid `shape` in its frame: its extreme points (corners,
+// rims, poles, hull vertices) and random points inside it.
+std::vector<Eigen::Vector3d> PointsOf(const Shape& shape, std::mt19937* rng) {
+  std::uniform_real_distribution<double> unit(-1, 1), fraction(0, 1);
+  std::vector<Eigen::Vector3d> points;
+  auto rim = [&](double radius, double z) {
+    for (int i = 0; i < 64; ++i) {
+      const double a = 2 * std::numbers::pi * i / 64;
+      points.emplace_back(radius * std::cos(a), radius * std::sin(a), z);
+    }
+  };
+  if (const auto* box = std::get_if<Box>(&shape)) {
+    const Eigen::Vector3d h = box->size_m / 2;
+    for (int i = 0; i < 8; ++i) {
+      points.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
+    }
+    for (int i = 0; i < 500; ++i) {
+      points.push_back(h.cwiseProduct(Eigen::Vector3d(unit(*rng), unit(*rng), unit(*rng))));
+    }
+  } else if (const auto* cyl = std::get_if<Cylinder>(&shape)) {
+    rim(cyl->radius_m, cyl->length_m / 2);
+    rim(cyl->radius_m, -cyl->length_m / 2);
+    rim(cyl->radius_m, unit(*rng) * cyl->length_m / 2);
+  } else if (const auto* cap = std::get_if<Capsule>(&shape)) {
+    rim(cap->radius_m, cap->length_m / 2);
+    rim(cap->radius_m, -cap->length_m / 2);
+    for (double z : {-1.0, 1.0}) {
+      points.emplace_back(0, 0, z * (cap->length_m / 2 + cap->radius_m));
+      for (int i = 0; i < 200; ++i) {
+        const Eigen::Vector3d u = Eigen::Vector3d(unit(*rng), unit(*rng), unit(*rng)).normalized();
+        points.push_back(Eigen::Vector3d(0, 0, z * cap->length_m / 2) + cap->radius_m * u);
+      }
+    }
+  } else if (const auto* sphere = std::get_if<Sphere>(&shape)) {
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector3d u = Eigen::Vector3d(unit(*rng), unit(*rng), unit(*rng)).normalized();
+      points.push_back(sphere->radius_m * u);
+    }
+  } else {
+    const auto* mesh = std::get_if<Mesh>(&shape);
+    const ConvexHull& hull = mesh != nullptr ? *mesh->hull : *std::get<ConvexMesh>(shape).hull;
+    points = hull.vertices;
+    std::uniform_int_distribution<size_t> pick(0, hull.vertices.size() - 1);
+    for (int i = 0; i < 2000; ++i) {
+      // On a facet, and inside between four vertices.
+      const auto& t = hull.triangles[pick(*rng) % hull.triangles.size()];
+      double a = fraction(*rng), b = fraction(*rng);
+      if (a + b > 1) {
+        a = 1 - a;
+        b = 1 - b;
+      }
+      points.push_back(hull.vertices[t[0]] + a * (hull.vertices[t[1]] - hull.vertices[t[0]]) +
+                       b * (hull.vertices[t[2]] - hull.vertices[t[0]]));
+      Eigen::Vector4d w(fraction(*rng), fraction(*rng), fraction(*rng), fraction(*rng));
+      w /= w.sum();
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 4; ++k) p += w(k) * hull.vertices[pick(*rng)];
+      points.push_back(p);
+    }
+  }
+  return points;
+}
+
+// Every point of the shape lies in one of its cover's spheres, and the cover
+// is not one sphere around everything when the shape is long.
+void ExpectCovered(const Shape& shape, const std::string& what, std::mt19937* rng) {
+  const std::vector<CoverSphere> cover = CoverShape(shape);
+  ASSERT_FALSE(cover.empty()) << what;
+  EXPECT_LE(static_cast<int>(cover.size()), kMaxCoverSpheres) << what;
+  const std::vector<Eigen::Vector3d> points = PointsOf(shape, rng);
+  Eigen::Vector3d lo = points.front(), hi = lo;
+  for (const Eigen::Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    bool inside = false;
+    for (const CoverSphere& s : cover) inside = inside || (p - s.center).norm() <= s.radius_m;
+    if (!inside) {
+      ADD_FAILURE() << what << ": point " << p.transpose() << " outside its cover";
+      return;
+    }
+  }
+  double largest = 0;
+  for (const CoverSphere& s : cover) largest = std::max(largest, s.radius_m);
+  const Eigen::Vector3d extent = hi - lo;
+  if (extent.maxCoeff() > 3 * extent.minCoeff()) {
+    EXPECT_LT(largest, 0.45 * extent.norm()) << what << ": a cover no tighter than one sphere";
+  }
+}
+
+TEST(CoverShape, ContainsEveryPrimitiveAndEveryPandaLink) {
+  std::mt19937 rng(7);
+  ExpectCovered(Box{Eigen::Vector3d(0.8, 0.001, 0.05)}, "plate", &rng);
+  ExpectCovered(Box{Eigen::Vector3d(0.3, 0.2, 0.1)}, "box", &rng);
+  ExpectCovered(Sphere{0.05}, "sphere", &rng);
+  ExpectCovered(Cylinder{0.04, 0.5}, "cylinder", &rng);
+  ExpectCovered(Cylinder{0.3, 0.01}, "disc", &rng);
+  ExpectCovered(Capsule{0.03, 0.3}, "capsule", &rng);
+  TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
+  auto model = testing::LoadPanda(*testing::SharedDir());
+  ASSERT_TRUE(model.ok()) << model.status();
+  int meshes = 0;
+  for (const auto& link : (*model)->links()) {
+    for (const auto& part : link.collision) {
+      meshes += std::holds_alternative<Mesh>(part.shape);
+      ExpectCovered(part.shape, link.name, &rng);
+    }
+  }
+  EXPECT_GE(meshes, 10);
+}
+
+// PointBound never exceeds the distance to any point of the obstacle, and is
+// that distance along an axis for a primitive (its AABB's for a mesh).
+TEST(PointBound, IsALowerBoundOnThePointsDistance) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  ConvexHull tetra{{{0, 0, 0}, {0.2, 0, 0}, {0, 0.1, 0}, {0, 0, 0.3}},
+                   {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}}};
+  const auto hull = std::make_shared<const ConvexHull>(tetra);
+  // Each shape with a point `gap` beyond it along an axis of its frame.
+  const double gap = 0.07;
+  const std::vector<std::pair<Shape, Eigen::Vector3d>> cases = {
+      {Box{Eigen::Vector3d(0.3, 0.2, 0.1)}, {0.15 + gap, 0, 0}},
+      {Sphere{0.05}, {0, 0.05 + gap, 0}},
+      {Cylinder{0.04, 0.5}, {0.04 + gap, 0, 0}},
+      {Capsule{0.03, 0.3}, {0, 0, 0.15 + 0.03 + gap}},
+      {ConvexMesh{hull}, {0.2 + gap, 0.05, 0.15}}};
+  for (const auto& [shape, beyond] : cases) {
+    Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+    X_WO.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+    X_WO.translation() = Eigen::Vector3d(0.3, -0.2, 0.5);
+    if (std::holds_alternative<ConvexMesh>(shape)) X_WO.linear().setIdentity();
+    const PointBound bound(shape, X_WO);
+    EXPECT_NEAR(bound.Distance(X_WO * beyond), gap, 1e-8) << shape.index();
+    const std::vector<Eigen::Vector3d> points = PointsOf(shape, &rng);
+    for (int i = 0; i < 60; ++i) {
+      const Eigen::Vector3d p_W = X_WO * (0.4 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng)));
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const Eigen::Vector3d& x : points) nearest = std::min(nearest, (p_W - X_WO * x).norm());
+      ASSERT_LE(bound.Distance(p_W), nearest + 1e-12) << shape.index() << " at " << p_W.transpose();
+    }
+  }
 }
 
 }  // namespace
