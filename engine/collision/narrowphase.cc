@@ -1,8 +1,9 @@
 #include "engine/collision/narrowphase.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
+
+#include <Eigen/Cholesky>
 
 #include <BulletCollision/CollisionShapes/btBoxShape.h>
 #include <BulletCollision/CollisionShapes/btCapsuleShape.h>
@@ -29,6 +30,26 @@ double Separation(const btConvexShape& a, const Eigen::Isometry3d& X_WA, const b
   return n.dot(SupportPoint(a, X_WA, -n)) - n.dot(SupportPoint(b, X_WB, n));
 }
 
+// The largest Separation along the frame axes of A and B, both ways (a
+// box's face normals are among them), and that axis.
+double BestFrameAxis(const btConvexShape& a, const Eigen::Isometry3d& X_WA, const btConvexShape& b,
+                     const Eigen::Isometry3d& X_WB, Eigen::Vector3d* best_axis) {
+  double best = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) {
+    for (const Eigen::Vector3d& axis :
+         {Eigen::Vector3d(X_WA.linear().col(i)), Eigen::Vector3d(X_WB.linear().col(i))}) {
+      for (const Eigen::Vector3d& n : {axis, Eigen::Vector3d(-axis)}) {
+        const double s = Separation(a, X_WA, b, X_WB, n);
+        if (s > best) {
+          best = s;
+          *best_axis = n;
+        }
+      }
+    }
+  }
+  return best;
+}
+
 // Eq. 23: the weight of p0 in the convex combination that approximates p.
 double Alpha(const Eigen::Vector3d& p, const Eigen::Vector3d& p0, const Eigen::Vector3d& p1) {
   const double d0 = (p0 - p).norm();
@@ -37,16 +58,95 @@ double Alpha(const Eigen::Vector3d& p, const Eigen::Vector3d& p0, const Eigen::V
   return d0 + d1 > 1e-12 ? d1 / (d0 + d1) : 0.5;
 }
 
-SweptWitness SweptSide(const btConvexShape& shape, const Eigen::Isometry3d& X_W0,
-                       const Eigen::Isometry3d& X_W1, const Eigen::Vector3d& p_W,
-                       const Eigen::Vector3d& towards_other_W) {
+// Supports along the normal closer than this (m) count as equal.
+constexpr double kEqualSupportM = 1e-9;
+
+// The split of a swept side's witness p_W without a simplex (SweptWitness).
+SweptWitness SplitBySupports(const btConvexShape& shape, const Eigen::Isometry3d& X_W0,
+                             const Eigen::Isometry3d& X_W1, const Eigen::Vector3d& p_W,
+                             const Eigen::Vector3d& towards_other_W) {
   SweptWitness w;
   w.p_W = p_W;
+  if (X_W0.matrix() == X_W1.matrix()) {
+    w.p0_W = w.p1_W = p_W;
+    w.alpha = 0.5;
+    return w;
+  }
   w.p0_W = SupportPoint(shape, X_W0, towards_other_W);
   w.p1_W = SupportPoint(shape, X_W1, towards_other_W);
-  w.alpha = Alpha(p_W, w.p0_W, w.p1_W);
+  const double ahead = towards_other_W.dot(w.p0_W - w.p1_W);
+  if (ahead > kEqualSupportM) {
+    w.alpha = 1;
+    w.p0_W = p_W;
+  } else if (ahead < -kEqualSupportM) {
+    w.alpha = 0;
+    w.p1_W = p_W;
+  } else {
+    w.alpha = Alpha(p_W, w.p0_W, w.p1_W);
+  }
   return w;
 }
+
+// The weights lambda (summing to 1) of the point of the affine hull of the
+// simplex `w` (n <= 3 points) closest to the origin: GJK's closest point,
+// since its simplex keeps only the points whose weights are positive.
+// False for a degenerate simplex or weights outside [0, 1].
+bool SimplexWeights(const btVector3* w, int n, double* lambda) {
+  if (n < 1 || n > 3) return false;
+  lambda[0] = 1;
+  if (n > 1) {
+    // lambda_0 = 1 - sum mu, (lambda_1, lambda_2) = mu with E'E mu = -E' w_0.
+    const Eigen::Vector3d w0 = ToEigen(w[0]);
+    Eigen::Matrix<double, 3, 2> E = Eigen::Matrix<double, 3, 2>::Zero();
+    for (int i = 1; i < n; ++i) E.col(i - 1) = ToEigen(w[i]) - w0;
+    Eigen::Matrix2d G = E.transpose() * E;
+    if (n == 2) G(1, 1) = 1;  // the unused second column: mu_2 = 0
+    const Eigen::LDLT<Eigen::Matrix2d> ldlt(G);
+    if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return false;
+    const Eigen::Vector2d mu = ldlt.solve(-E.transpose() * w0);
+    for (int i = 1; i < n; ++i) {
+      lambda[i] = mu(i - 1);
+      lambda[0] -= mu(i - 1);
+    }
+  }
+  constexpr double kSlack = 1e-9;
+  for (int i = 0; i < n; ++i) {
+    if (!(lambda[i] >= -kSlack && lambda[i] <= 1 + kSlack)) return false;
+  }
+  return true;
+}
+
+// One swept side's split from GJK's simplex (SweptWitness): `points` are the
+// side's simplex points in GJK's frame (the world less `offset`), `lambda`
+// their weights, `towards_other_W` the unit normal towards the other body,
+// along which the margin (a sphere's or capsule's radius) is added. False
+// when a point is not one the shape remembers.
+bool SplitBySimplex(const SweptConvexShape& shape, const btVector3* points, const double* lambda,
+                    int n, const btVector3& offset, const Eigen::Vector3d& towards_other_W,
+                    SweptWitness* w) {
+  Eigen::Vector3d sum[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  double weight[2] = {0, 0};
+  for (int i = 0; i < n; ++i) {
+    const btVector3 p = points[i] + offset;
+    const int pose = shape.PoseOf(p, 1e-9 * (1 + p.length()));
+    if (pose < 0) return false;
+    sum[pose] += lambda[i] * ToEigen(p);
+    weight[pose] += lambda[i];
+  }
+  const Eigen::Vector3d margin_W = shape.getMargin() * towards_other_W;
+  w->alpha = std::clamp(weight[0] / (weight[0] + weight[1]), 0.0, 1.0);
+  // A pose without weight keeps the witness as its point (it adds nothing).
+  w->p0_W = weight[0] > 0 ? Eigen::Vector3d(sum[0] / weight[0] + margin_W) : w->p_W;
+  w->p1_W = weight[1] > 0 ? Eigen::Vector3d(sum[1] / weight[1] + margin_W) : w->p_W;
+  return true;
+}
+
+// SignedDistance, telling in *by_gjk whether the answer is GJK's (bodies
+// apart, below the bound): then `simplex` holds GJK's last simplex, whose
+// closest point to the origin is the witness pair's difference of cores.
+SignedDistanceResult Measure(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
+                             const btConvexShape& b, const Eigen::Isometry3d& X_WB,
+                             double max_distance_m, btVoronoiSimplexSolver* simplex, bool* by_gjk);
 
 }  // namespace
 
@@ -119,8 +219,71 @@ SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometr
                                     const btConvexShape& b, const Eigen::Isometry3d& X_WB,
                                     double max_distance_m) {
   btVoronoiSimplexSolver simplex;
+  bool by_gjk = false;
+  return Measure(a, X_WA, b, X_WB, max_distance_m, &simplex, &by_gjk);
+}
+
+namespace {
+
+// Below this distance (m) GJK's answer for bodies apart is unreliable:
+// Bullet's GJK stops on its progress, not its bounds, and at a touch its
+// normal is the direction of a vector of rounding errors. Measured on a box
+// corner touching a cube's face: at sd = 0 and 1e-9 m the normal was 1.48
+// rad off, at 8e-7 m 0.375 rad off with the distance 6.2e-8 m too large;
+// from 1e-5 m on exact.
+constexpr double kTouchBandM = 1e-5;
+// How far B moves away from A to re-measure a pair in that band: far enough
+// for GJK to be exact, near enough that the features that touch stay those
+// that face each other (a millimetre beside them along a wrong normal).
+constexpr double kTouchShiftM = 1e-3;
+
+// Measure without the touching band's re-measurement.
+SignedDistanceResult MeasureOnce(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
+                                 const btConvexShape& b, const Eigen::Isometry3d& X_WB,
+                                 double max_distance_m, btVoronoiSimplexSolver* simplex,
+                                 bool* by_gjk);
+
+SignedDistanceResult Measure(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
+                             const btConvexShape& b, const Eigen::Isometry3d& X_WB,
+                             double max_distance_m, btVoronoiSimplexSolver* simplex, bool* by_gjk) {
+  SignedDistanceResult result = MeasureOnce(a, X_WA, b, X_WB, max_distance_m, simplex, by_gjk);
+  if (!*by_gjk || result.distance >= kTouchBandM) return result;
+  // Touching or nearly: B moved away along GJK's doubtful normal, GJK finds
+  // the contact normal (a face's normal, or the cross product of two edges,
+  // does not change as B moves); moved away along that one, B's features
+  // face A's as they do here, so GJK's witness on A is that of the touch.
+  // The distance is the separation along it (Eq. 17), a lower bound of sd
+  // that is sd for the right normal, or along a frame axis (a box's face
+  // normal, exact where the away normal is a rounding off) that separates
+  // the bodies better. GJK's own normal is not a candidate.
+  *by_gjk = false;
+  Eigen::Vector3d n_W = result.n_W;
+  SignedDistanceResult away;
+  for (int i = 0; i < 2; ++i) {
+    Eigen::Isometry3d X_WB_away = X_WB;
+    X_WB_away.translation() -= kTouchShiftM * n_W;
+    bool away_by_gjk = false;
+    away = MeasureOnce(a, X_WA, b, X_WB_away, std::numeric_limits<double>::infinity(), simplex,
+                       &away_by_gjk);
+    n_W = away.n_W;
+  }
+  Eigen::Vector3d axis;
+  const double along_axis = BestFrameAxis(a, X_WA, b, X_WB, &axis);
+  const double along_normal = Separation(a, X_WA, b, X_WB, n_W);
+  result.distance = std::max(along_normal, along_axis);
+  result.n_W = along_normal >= along_axis ? n_W : axis;
+  result.p_WA = away.p_WA;
+  result.p_WB = away.p_WA - result.n_W * result.distance;
+  return result;
+}
+
+SignedDistanceResult MeasureOnce(const btConvexShape& a, const Eigen::Isometry3d& X_WA,
+                                 const btConvexShape& b, const Eigen::Isometry3d& X_WB,
+                                 double max_distance_m, btVoronoiSimplexSolver* simplex,
+                                 bool* by_gjk) {
+  *by_gjk = false;
   btGjkEpaPenetrationDepthSolver epa;
-  btGjkPairDetector gjk(&a, &b, &simplex, &epa);
+  btGjkPairDetector gjk(&a, &b, simplex, &epa);
   btDiscreteCollisionDetectorInterface::ClosestPointInput input;
   input.m_transformA = ToBt(X_WA);
   input.m_transformB = ToBt(X_WB);
@@ -154,27 +317,20 @@ SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometr
     result.p_WB = ToEigen(collector.m_pointInWorld);
     result.p_WA = result.p_WB + result.n_W * result.distance;
     have_result = result.n_W.allFinite();
-    if (have_result && result.distance >= 0) return result;  // GJK: exact
+    if (have_result && result.distance >= 0) {  // GJK: exact
+      *by_gjk = true;
+      return result;
+    }
   }
 
   // Overlap (or no answer): re-measure along the EPA normal and the frame axes.
-  std::array<Eigen::Vector3d, 13> axes;
-  int num_axes = 0;
-  if (have_result) axes[num_axes++] = result.n_W;
-  for (int i = 0; i < 3; ++i) {
-    for (const Eigen::Vector3d& axis :
-         {Eigen::Vector3d(X_WA.linear().col(i)), Eigen::Vector3d(X_WB.linear().col(i))}) {
-      axes[num_axes++] = axis;
-      axes[num_axes++] = -axis;
-    }
-  }
-  double best = -std::numeric_limits<double>::infinity();
-  int best_axis = 0;
-  for (int i = 0; i < num_axes; ++i) {
-    const double s = Separation(a, X_WA, b, X_WB, axes[i]);
-    if (s > best) {
-      best = s;
-      best_axis = i;
+  Eigen::Vector3d axis;
+  double best = BestFrameAxis(a, X_WA, b, X_WB, &axis);
+  if (have_result) {
+    const double along_epa = Separation(a, X_WA, b, X_WB, result.n_W);
+    if (along_epa >= best) {
+      best = along_epa;
+      axis = result.n_W;
     }
   }
   // EPA's own answer stands when its normal achieves its depth.
@@ -183,12 +339,14 @@ SignedDistanceResult SignedDistance(const btConvexShape& a, const Eigen::Isometr
       Separation(a, X_WA, b, X_WB, result.n_W) >= result.distance - kTolerance) {
     return result;
   }
-  result.n_W = axes[best_axis];
+  result.n_W = axis;
   result.distance = best;
   result.p_WA = SupportPoint(a, X_WA, -result.n_W);
   result.p_WB = result.p_WA - result.n_W * result.distance;
   return result;
 }
+
+}  // namespace
 
 SweptDistanceResult SweptSignedDistance(const btConvexShape& a, const Eigen::Isometry3d& X_WA0,
                                         const Eigen::Isometry3d& X_WA1, const btConvexShape& b,
@@ -196,18 +354,31 @@ SweptDistanceResult SweptSignedDistance(const btConvexShape& a, const Eigen::Iso
                                         const Eigen::Isometry3d& X_WB1, double max_distance_m) {
   const SweptConvexShape swept_a(a, X_WA0, X_WA1);
   const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
-  SignedDistanceResult sd;
-  if (X_WB0.matrix() == X_WB1.matrix()) {
-    sd = SignedDistance(swept_a, I, b, X_WB0, max_distance_m);
-  } else {
-    const SweptConvexShape swept_b(b, X_WB0, X_WB1);
-    sd = SignedDistance(swept_a, I, swept_b, I, max_distance_m);
-  }
+  const bool b_moves = X_WB0.matrix() != X_WB1.matrix();
+  // B's hull only when it moves: a static B costs one plain support call.
+  const SweptConvexShape swept_b(b, X_WB0, b_moves ? X_WB1 : X_WB0);
+  const btConvexShape& shape_b = b_moves ? static_cast<const btConvexShape&>(swept_b) : b;
+  const Eigen::Isometry3d& X_WB = b_moves ? I : X_WB0;
+  btVoronoiSimplexSolver simplex;
+  bool by_gjk = false;
+  const SignedDistanceResult sd =
+      Measure(swept_a, I, shape_b, X_WB, max_distance_m, &simplex, &by_gjk);
   SweptDistanceResult result;
   result.distance = sd.distance;
   result.n_W = sd.n_W;
-  result.a = SweptSide(a, X_WA0, X_WA1, sd.p_WA, -sd.n_W);
-  result.b = SweptSide(b, X_WB0, X_WB1, sd.p_WB, sd.n_W);
+  result.a.p_W = sd.p_WA;
+  result.b.p_W = sd.p_WB;
+  // GJK's frame: btGjkPairDetector moves both bodies by minus the midpoint
+  // of their origins before it runs.
+  const btVector3 offset = (ToBt(I).getOrigin() + ToBt(X_WB).getOrigin()) * btScalar(0.5);
+  btVector3 P[4], Q[4], W[4];
+  double lambda[4];
+  const int n = by_gjk ? simplex.getSimplex(P, Q, W) : 0;
+  const bool split = by_gjk && SimplexWeights(W, n, lambda) &&
+                     SplitBySimplex(swept_a, P, lambda, n, offset, -sd.n_W, &result.a) &&
+                     (!b_moves || SplitBySimplex(swept_b, Q, lambda, n, offset, sd.n_W, &result.b));
+  if (!split) result.a = SplitBySupports(a, X_WA0, X_WA1, sd.p_WA, -sd.n_W);
+  if (!split || !b_moves) result.b = SplitBySupports(b, X_WB0, X_WB1, sd.p_WB, sd.n_W);
   return result;
 }
 
@@ -218,7 +389,19 @@ SweptConvexShape::SweptConvexShape(const btConvexShape& base, const Eigen::Isome
 btVector3 SweptConvexShape::localGetSupportingVertexWithoutMargin(const btVector3& v) const {
   const btVector3 s0 = X_W0_ * base_->localGetSupportingVertexWithoutMargin(v * X_W0_.getBasis());
   const btVector3 s1 = X_W1_ * base_->localGetSupportingVertexWithoutMargin(v * X_W1_.getBasis());
-  return s0.dot(v) >= s1.dot(v) ? s0 : s1;  // Eq. 22
+  const int pose = s0.dot(v) >= s1.dot(v) ? 0 : 1;  // Eq. 22
+  const btVector3& s = pose == 0 ? s0 : s1;
+  supports_[num_supports_++ % kPosesKept] = {s, pose};
+  return s;
+}
+
+int SweptConvexShape::PoseOf(const btVector3& p, double tolerance) const {
+  const long long first = std::max(0LL, num_supports_ - kPosesKept);
+  for (long long i = num_supports_ - 1; i >= first; --i) {
+    const Support& s = supports_[i % kPosesKept];
+    if ((s.p - p).length2() <= tolerance * tolerance) return s.pose;
+  }
+  return -1;
 }
 
 void SweptConvexShape::getAabb(const btTransform& t, btVector3& aabb_min,

@@ -69,7 +69,9 @@ struct SignedDistanceResult {
 // mappings along the EPA normal and both bodies' frame axes, and the best
 // (largest) of these separations is reported. Each is a lower bound of the
 // true signed distance (Eq. 17 is a max over directions), so a residual EPA
-// error can only make the answer conservative.
+// error can only make the answer conservative. Bodies apart by less than
+// 1e-5 m (touching, or nearly) are re-measured with B moved a millimetre
+// away: there GJK's own normal can be off by more than a radian.
 //
 // `max_distance_m` lets GJK stop as soon as it proves the bodies farther
 // apart than that: the result then has distance > max_distance_m and is not
@@ -87,9 +89,16 @@ Eigen::Vector3d SupportPoint(const btConvexShape& shape, const Eigen::Isometry3d
 // frame (use it at the identity pose). Its support mapping is the better of
 // the two posed supports (Eq. 22), so GJK/EPA run on it without building the
 // hull. Holds a pointer to `base`, which must outlive it.
+//
+// It remembers which pose each of its last kPosesKept support points came
+// from (PoseOf), so that a GJK simplex of its points can be split by pose.
+// That makes one instance a single query's workspace: not for sharing
+// between threads.
 class SweptConvexShape final : public SupportShape {
  public:
   BT_DECLARE_ALIGNED_ALLOCATOR();
+
+  static constexpr int kPosesKept = 64;
 
   SweptConvexShape(const btConvexShape& base, const Eigen::Isometry3d& X_W0,
                    const Eigen::Isometry3d& X_W1);
@@ -98,15 +107,41 @@ class SweptConvexShape final : public SupportShape {
   void getAabb(const btTransform& t, btVector3& aabb_min, btVector3& aabb_max) const override;
   const char* getName() const override { return "SweptConvex"; }
 
+  // The pose (0 or 1) of the most recent support point (without margin)
+  // within `tolerance` of p; -1 when none of the last kPosesKept is.
+  int PoseOf(const btVector3& p, double tolerance) const;
+
  private:
   const btConvexShape* base_;
   btTransform X_W0_, X_W1_;
+  struct Support {
+    btVector3 p;
+    int pose;
+  };
+  mutable Support supports_[kPosesKept];  // a ring, the next at num_supports_ % kPosesKept
+  mutable long long num_supports_ = 0;
 };
 
 // One body's side of a swept contact (Eq. 23-24): the witness p_W on its swept
-// hull and the supporting points p0_W, p1_W of the body at the two poses along
-// the contact normal (towards the other body), with p_W ~ alpha p0_W +
-// (1 - alpha) p1_W.
+// hull as alpha p0_W + (1 - alpha) p1_W, with p0_W a point of the body at
+// pose 0 and p1_W one at pose 1, each on that pose's support along the
+// contact normal (towards the other body). For a body that does not move,
+// p0_W = p1_W = p_W and alpha = 0.5.
+//
+// Eq. 23 takes p0, p1 to be the poses' support points and alpha from the
+// distances to them, which is exact only when those are unique: where a pose
+// meets the other body with a face or an edge, its support is that whole
+// feature and the support point one arbitrary vertex of it. So when GJK
+// measured the distance, the split comes from its simplex instead: GJK's
+// witness is sum_i lambda_i P_i over the simplex's support points P_i of the
+// swept hull, each a point of one pose (SweptConvexShape::PoseOf); alpha is
+// the sum of pose 0's lambda_i and p0_W their lambda-weighted mean (a point
+// of the body at pose 0, and on its support face, since the witness is),
+// p1_W the same for pose 1. That is exact and costs a 3 x 3 solve. When
+// the hulls overlap (EPA, or the re-measured separation) there is no
+// simplex: a pose whose support along the normal is strictly farther than
+// the other's holds the whole supporting face, so alpha is 0 or 1 with the
+// witness as its point; only at equal supports does Eq. 23 decide.
 struct SweptWitness {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d p0_W = Eigen::Vector3d::Zero();

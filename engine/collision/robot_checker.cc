@@ -15,10 +15,19 @@ bool BoxesWithin(const Eigen::Vector3d& lo_a, const Eigen::Vector3d& hi_a,
          ((lo_b.array() - margin) <= hi_a.array()).all();
 }
 
-// Eq. 27 for one body: r phi^2 / 8, phi the angle between the two orientations.
-double ArcCorrection(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, double r) {
-  const double phi = Eigen::AngleAxisd(X0.linear().transpose() * X1.linear()).angle();
-  return r * phi * phi / 8;
+// Eq. 27 for one body: r phi^2 / 8, phi the angle between the two
+// orientations, and its gradient (SweptContactSide::arc_gradient_W). With
+// R0' R1 = exp(phi u), rotating pose 1 by w1 multiplies it by exp(R1' w1) on
+// the right, which changes phi by u . R1' w1 = (R0 u) . w1 (u is R0' R1's
+// own axis, so R1 u = R0 u); pose 0 by w0, by -(R0 u) . w0.
+struct Arc {
+  double correction_m = 0;
+  Eigen::Vector3d gradient_W = Eigen::Vector3d::Zero();
+};
+Arc ArcCorrection(const Eigen::Isometry3d& X0, const Eigen::Isometry3d& X1, double r) {
+  const Eigen::AngleAxisd rotation(X0.linear().transpose() * X1.linear());
+  const double phi = rotation.angle();
+  return {r * phi * phi / 8, (r * phi / 4) * (X0.linear() * rotation.axis())};
 }
 
 }  // namespace
@@ -203,16 +212,18 @@ void RobotCollisionChecker::SweptContacts(const kinematics::KinematicsState& sta
       X_WB1 = state1.X_WL(b.link);
       r = SweptSignedDistance(*a.shape, X_WG0_[g], X_WG1_[g], *b.shape, X_WG0_[h], X_WG1_[h],
                               query.check_distance_m);
-      c.arc_correction_m = ArcCorrection(X_WG0_[h], X_WG1_[h], b.bounding_radius_m);
     }
     if (r.distance < query.check_distance_m) {
       c.distance_m = r.distance;
       c.n_W = r.n_W;
-      c.arc_correction_m += ArcCorrection(X_WG0_[g], X_WG1_[g], a.bounding_radius_m);
+      const Arc arc_a = ArcCorrection(X_WG0_[g], X_WG1_[g], a.bounding_radius_m);
+      const Arc arc_b =
+          piece >= 0 ? Arc{} : ArcCorrection(X_WG0_[h], X_WG1_[h], geometries[h].bounding_radius_m);
+      c.arc_correction_m = arc_a.correction_m + arc_b.correction_m;
       const Eigen::Isometry3d& X_WA0 = state0.X_WL(a.link);
       const Eigen::Isometry3d& X_WA1 = state1.X_WL(a.link);
-      c.a = {r.a, X_WA0.inverse() * r.a.p0_W, X_WA1.inverse() * r.a.p1_W};
-      c.b = {r.b, X_WB0.inverse() * r.b.p0_W, X_WB1.inverse() * r.b.p1_W};
+      c.a = {r.a, X_WA0.inverse() * r.a.p0_W, X_WA1.inverse() * r.a.p1_W, arc_a.gradient_W};
+      c.b = {r.b, X_WB0.inverse() * r.b.p0_W, X_WB1.inverse() * r.b.p1_W, arc_b.gradient_W};
       contacts->push_back(c);
     }
     return true;
@@ -239,7 +250,8 @@ void RobotCollisionChecker::SweptContactsWithRobot(const kinematics::KinematicsS
     const Eigen::Isometry3d X_WH0 = X_WL0 * b.X_LG, X_WH1 = X_WL1 * b.X_LG;
     Eigen::Vector3d lo, hi;
     SweptBox(*b.shape, X_WH0, X_WH1, &lo, &hi);
-    const double arc_b = ArcCorrection(X_WH0, X_WH1, b.bounding_radius_m);
+    // The other robot's motion is not a variable: its d_arc has no gradient here.
+    const double arc_b = ArcCorrection(X_WH0, X_WH1, b.bounding_radius_m).correction_m;
     for (int g = 0; g < static_cast<int>(geometries.size()); ++g) {
       const auto& a = geometries[g];
       if (!active_link_[a.link] || !BoxesWithin(lo_[g], hi_[g], lo, hi, margin)) continue;
@@ -253,8 +265,10 @@ void RobotCollisionChecker::SweptContactsWithRobot(const kinematics::KinematicsS
       c.object = first_object + h;
       c.distance_m = r.distance;
       c.n_W = r.n_W;
-      c.arc_correction_m = arc_b + ArcCorrection(X_WG0_[g], X_WG1_[g], a.bounding_radius_m);
-      c.a = {r.a, state0.X_WL(a.link).inverse() * r.a.p0_W, state1.X_WL(a.link).inverse() * r.a.p1_W};
+      const Arc arc_a = ArcCorrection(X_WG0_[g], X_WG1_[g], a.bounding_radius_m);
+      c.arc_correction_m = arc_b + arc_a.correction_m;
+      c.a = {r.a, state0.X_WL(a.link).inverse() * r.a.p0_W,
+             state1.X_WL(a.link).inverse() * r.a.p1_W, arc_a.gradient_W};
       c.b = {r.b, X_WL0.inverse() * r.b.p0_W, X_WL1.inverse() * r.b.p1_W};
       contacts->push_back(c);
     }

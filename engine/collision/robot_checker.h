@@ -84,6 +84,12 @@ struct SweptContactSide {
   SweptWitness world;  // p_W on the swept hull ~ alpha p0_W + (1 - alpha) p1_W
   Eigen::Vector3d p0_L = Eigen::Vector3d::Zero();  // p0 in the body frame at state 0
   Eigen::Vector3d p1_L = Eigen::Vector3d::Zero();  // p1 in the body frame at state 1
+  // The gradient of this body's d_arc (Eq. 27) in its rotations: rotating
+  // the body by small world-frame angles w0 at state 0 and w1 at state 1
+  // changes d_arc by arc_gradient_W . (w1 - w0). It is r phi / 4 times the
+  // world axis of the rotation from state 0 to state 1, since phi changes
+  // by that axis . (w1 - w0). Zero for an obstacle.
+  Eigen::Vector3d arc_gradient_W = Eigen::Vector3d::Zero();
 };
 
 // A contact between the swept hull of a link geometry between two states (A)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <string>
+#include <utility>
 
 namespace trajopt::planning {
 namespace {
@@ -22,6 +23,7 @@ class CollisionConstraint final : public sco::ConstraintTerm {
         moving_(moving),
         rest_contacts_(rest_contacts),
         J_(3, model.num_dofs()),
+        J6_(6, model.num_dofs()),
         gradient_(model.num_dofs()),
         q_(model.num_dofs()) {
     const double max_margin = *std::max_element(margins_.begin(), margins_.end());
@@ -206,21 +208,39 @@ class CollisionConstraint final : public sco::ConstraintTerm {
     }
   }
 
-  // Adds -w n' J dq for the point p_W on `link` at sub-state `s`; the
-  // sub-state's configuration is (1 - f) q_t + f q_t+1, so the gradient splits
-  // between the two waypoints.
-  void AddPointGradient(const SubState& s, int link, const Eigen::Vector3d& p_W,
-                        const Eigen::Vector3d& n_W, double w, sco::AffExpr* expr) {
-    if (w == 0.0) return;
-    kinematics::PointJacobian(kin_.model(), *s.state, link, p_W, J_);
-    gradient_.noalias() = -w * n_W.transpose() * J_;
+  // Adds gradient_ . dq for the configuration of sub-state `s`, which is
+  // (1 - f) q_t + f q_t+1, so the gradient splits between the two waypoints.
+  void AddStateGradient(const SubState& s, sco::AffExpr* expr) {
     // The start is fixed (a bound), so its columns carry no information.
     if (s.f < 1.0 && s.t > 0) kin_.layout().AddGradient(s.t, (1.0 - s.f) * gradient_, expr);
     if (s.f > 0.0) kin_.layout().AddGradient(s.t + 1, s.f * gradient_, expr);
   }
 
+  // Adds -w n' J dq for the point p_W on `link` at sub-state `s`.
+  void AddPointGradient(const SubState& s, int link, const Eigen::Vector3d& p_W,
+                        const Eigen::Vector3d& n_W, double w, sco::AffExpr* expr) {
+    if (w == 0.0) return;
+    kinematics::PointJacobian(kin_.model(), *s.state, link, p_W, J_);
+    gradient_.noalias() = -w * n_W.transpose() * J_;
+    AddStateGradient(s, expr);
+  }
+
+  // Adds the gradient of one body's d_arc (Eq. 27), g_W . (w_to - w_from)
+  // with w the rotation of `link` at each end of the sample
+  // (collision::SweptContactSide::arc_gradient_W).
+  void AddArcGradient(const SweptSample& sample, int link, const Eigen::Vector3d& g_W,
+                      sco::AffExpr* expr) {
+    if (g_W.isZero()) return;  // no rotation, or an obstacle
+    for (const auto& [s, sign] : {std::pair{&sample.from, -1.0}, std::pair{&sample.to, 1.0}}) {
+      kinematics::FrameJacobian(kin_.model(), *s->state, link, J6_);
+      gradient_.noalias() = sign * g_W.transpose() * J6_.topRows<3>();
+      AddStateGradient(*s, expr);
+    }
+  }
+
   // Calls visit(violation, add_gradient) per contact, where violation is
-  // d_safe (+ d_arc) - sd and add_gradient(expr) appends its gradient in the step.
+  // d_safe (+ d_arc) - sd and add_gradient(expr) appends its gradient in the
+  // step (that of d_arc included).
   template <typename Visit>
   void ForEachContact(Visit&& visit) {
     const int T = kin_.layout().num_steps();
@@ -235,10 +255,12 @@ class CollisionConstraint final : public sco::ConstraintTerm {
             const double alpha = c.a.world.alpha;
             AddPointGradient(sample.from, c.link, c.a.world.p0_W, c.n_W, alpha, expr);
             AddPointGradient(sample.to, c.link, c.a.world.p1_W, c.n_W, 1 - alpha, expr);
+            AddArcGradient(sample, c.link, c.a.arc_gradient_W, expr);
             if (c.other_link >= 0) {
               const double beta = c.b.world.alpha;
               AddPointGradient(sample.from, c.other_link, c.b.world.p0_W, -c.n_W, beta, expr);
               AddPointGradient(sample.to, c.other_link, c.b.world.p1_W, -c.n_W, 1 - beta, expr);
+              AddArcGradient(sample, c.other_link, c.b.arc_gradient_W, expr);
             }
           });
         }
@@ -278,6 +300,7 @@ class CollisionConstraint final : public sco::ConstraintTerm {
   std::deque<kinematics::KinematicsState> inner_;
   int num_inner_ = 0;  // the first num_inner_ of inner_ are current
   Eigen::MatrixXd J_;
+  Eigen::MatrixXd J6_;  // FrameJacobian's: angular rows, then linear
   Eigen::RowVectorXd gradient_;
   Eigen::VectorXd q_;
 };

@@ -163,6 +163,38 @@ TEST(SignedDistance, CylinderAgainstBoxSideCapAndLyingDown) {
   ExpectConsistent(overlap);
 }
 
+// A tilted body's support point along +x `gap` from the -x face of a large
+// box: the signed distance is the gap and the normal the face's, exactly
+// (the support point is unique and well inside the face).
+struct FacingBox {
+  Eigen::Isometry3d X_WB;
+  double gap;
+};
+FacingBox BoxFacing(const btConvexShape& body, const Eigen::Isometry3d& X_WA, double gap) {
+  const Eigen::Vector3d p = SupportPoint(body, X_WA, Eigen::Vector3d::UnitX());
+  return {At(p.x() + gap + 0.5, p.y(), p.z()), gap};
+}
+
+TEST(SignedDistance, ATouchingOrNearlyTouchingBoxCornerHasTheFaceNormal) {
+  // GJK's own normal at such a touch was off by up to 1.48 rad.
+  auto small = Piece(Box{Eigen::Vector3d(0.03, 0.02, 0.05)});
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Isometry3d X_WA = At(0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng),
+                                      Rot(3 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng))));
+    for (double gap : {0.0, 1e-9, 8e-7, 5e-6, 2e-5}) {
+      SCOPED_TRACE(::testing::Message() << i << ", gap " << gap);
+      const FacingBox box = BoxFacing(*small, X_WA, gap);
+      const auto r = SignedDistance(*small, X_WA, *UnitBox(), box.X_WB);
+      EXPECT_NEAR(r.distance, gap, 1e-12);
+      EXPECT_LT((r.n_W - Eigen::Vector3d(-1, 0, 0)).norm(), 1e-9) << r.n_W.transpose();
+      EXPECT_LT((r.p_WA - SupportPoint(*small, X_WA, Eigen::Vector3d::UnitX())).norm(), 1e-9);
+      ExpectConsistent(r);
+    }
+  }
+}
+
 TEST(SignedDistance, CapsuleUsesItsRadiusExactly) {
   auto capsule = Piece(Capsule{0.1, 0.4});
   auto r = SignedDistance(*capsule, At(0, 0, 1), *UnitBox(), At(0, 0, 0));
@@ -306,6 +338,21 @@ TEST(SweptSignedDistance, WitnessPassingMidwayIsAnEvenMixOfTheSupports) {
   ExpectVectorNear(swept.a.alpha * swept.a.p0_W + (1 - swept.a.alpha) * swept.a.p1_W, swept.a.p_W);
 }
 
+TEST(SweptSignedDistance, AFaceSweptAwayPutsTheWitnessOnTheNearPose) {
+  // A box whose -x face is 0.1 from a sphere at pose 1 and retreats to 0.3
+  // at pose 0: the swept hull's closest point is on pose 1's face, facing
+  // the sphere (Eq. 23 from the support vertices gave any alpha).
+  auto box = Piece(Box{Eigen::Vector3d(0.2, 0.4, 0.4)});
+  auto sphere = Piece(Sphere{0.05});
+  const Eigen::Matrix3d R = Rot(0.2, Eigen::Vector3d::UnitZ());
+  const auto swept = SweptSignedDistance(*box, At(-0.4, 0.05, 0.02, R), At(-0.2, 0.03, -0.01),
+                                         *sphere, At(0.05, 0.07, 0.04), At(0.05, 0.07, 0.04));
+  EXPECT_NEAR(swept.distance, 0.1, kTol);
+  EXPECT_NEAR(swept.a.alpha, 0.0, 1e-9);
+  ExpectVectorNear(swept.a.p1_W, Eigen::Vector3d(-0.1, 0.07, 0.04));
+  ExpectVectorNear(swept.a.p_W, Eigen::Vector3d(-0.1, 0.07, 0.04));
+}
+
 TEST(SweptSignedDistance, RotationNeedsTheArcCorrectionToStayBelowSamples) {
   const Shape shape = Box{Eigen::Vector3d(0.6, 0.05, 0.05)};
   auto bar = Piece(shape);
@@ -352,8 +399,8 @@ TEST(SignedDistance, FlatHullsAreThinPlates) {
     EXPECT_NEAR(r.distance, std::abs(z) - 0.1, 1e-6) << z;
     EXPECT_NEAR(std::abs(r.n_W.z()), 1, 1e-6) << z;
   }
-  const auto into = SignedDistance(*ball->front(), At(0.1, 0.2, 0.05), *pieces->front(),
-                                   At(0, 0, 0));
+  const auto into =
+      SignedDistance(*ball->front(), At(0.1, 0.2, 0.05), *pieces->front(), At(0, 0, 0));
   EXPECT_LT(into.distance, 0);
   EXPECT_GT(into.distance, -0.15 - 1e-6);
 }

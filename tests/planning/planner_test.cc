@@ -475,9 +475,12 @@ StatusOr<MbmCase> LoadMbmCase(const std::string& panda_dir, const std::string& d
 
 // The Panda's L-shaped link5 hull overlaps link7's when the wrist bends, and
 // the swept hulls of two moving links overlap where they never meet at the
-// same time: swept self pairs left phantom violations that stalled this
-// straight-line plan in 'penalty limit'; self pairs at the waypoints do not.
-TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
+// same time. Swept self pairs left phantom violations that stalled this
+// straight-line plan in 'penalty limit' while the swept witness was split
+// between the two poses by their support points (arbitrary for a face
+// contact); split by the GJK simplex (narrowphase.h, SweptWitness) both modes
+// leave the shelf.
+TEST(Planner, StraightLineLeavesTheShelfWithSelfPairsAtTheWaypointsOrSwept) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
   auto problem = LoadMbmCase(panda, dir, "0002");
@@ -485,8 +488,7 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   PlanRequest* request = &problem->request;
   request->init = InitKind::kStraightLine;
   // 20 waypoints and the paper's 0.1 rad trust region, the settings under
-  // which this problem shows the phantom (with the planner's defaults both
-  // modes now solve it).
+  // which this problem showed the phantom.
   request->num_steps = 20;
   request->sco.initial_trust_region = 0.1;
   ASSERT_FALSE(request->collision.swept_self_collision);
@@ -498,8 +500,8 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
   request->collision.swept_self_collision = true;
   auto swept = planner.Plan(problem->scene, *request);
   ASSERT_TRUE(swept.ok()) << swept.status();
-  EXPECT_FALSE(swept->success);
-  EXPECT_GT(swept->violations.at("collision"), request->sco.constraint_tolerance);
+  EXPECT_TRUE(swept->success) << swept->message;
+  EXPECT_LE(swept->violations.at("collision"), request->sco.constraint_tolerance);
 }
 
 // A problem the straight line does not solve, so that inits run in
@@ -508,7 +510,7 @@ TEST(Planner, StraightLineLeavesTheShelfWhenSelfPairsAreCheckedAtTheWaypoints) {
 TEST(Planner, ParallelInitsGiveTheSameAnswerAsOneThread) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
-  auto problem = LoadMbmCase(panda, dir, "0019");
+  auto problem = LoadMbmCase(panda, dir, "0032");
   ASSERT_TRUE(problem.ok()) << problem.status();
   auto scene = PreparedScene::Build(problem->scene);
   ASSERT_TRUE(scene.ok()) << scene.status();
@@ -535,7 +537,7 @@ TEST(Planner, ParallelInitsGiveTheSameAnswerAsOneThread) {
 TEST(Planner, ACancelledPortfolioReturnsItsBestAttemptValidated) {
   TRAJOPT_REQUIRE_SHARED(panda, "robots/panda");
   TRAJOPT_REQUIRE_SHARED(dir, "benchmarks/mbm_panda/bookshelf_small_panda");
-  auto problem = LoadMbmCase(panda, dir, "0019");
+  auto problem = LoadMbmCase(panda, dir, "0032");
   ASSERT_TRUE(problem.ok()) << problem.status();
   auto scene = PreparedScene::Build(problem->scene);
   ASSERT_TRUE(scene.ok()) << scene.status();

@@ -35,14 +35,8 @@
 // ../shared is present, on the Panda. The cost checker is exercised on
 // hand-written terms so that it is ready for the first real CostTerm.
 //
-// Four checks fail on engine bugs and are skipped (TRAJOPT_RUN_KNOWN_BUGS=1
-// runs them); each test's comment has the numbers:
-// - SweptCollisionTerm.ArcCorrectionIsLinearizedToo: the swept pieces leave
-//   out the gradient of d_arc, which their values include.
-// - SweptCollisionTerm.AFaceContactPutsItsGradientOnTheWaypointOfTheFace:
-//   alpha (Eq. 23) is arbitrary when the link meets the obstacle with a face.
-// - DiscreteCollisionTerm.MatchesFiniteDifferencesWhenABoxTouches: GJK's
-//   normal is wrong for 0 <= sd < ~1e-6 m.
+// One check fails on an engine bug and is skipped (TRAJOPT_RUN_KNOWN_BUGS=1
+// runs it); the test's comment has the numbers:
 // - DiscreteCollisionTerm.MatchesFiniteDifferencesForCylinderLinks: GJK's
 //   distances and normals on cylinders are inexact.
 
@@ -701,8 +695,7 @@ TEST(KinematicTerms, MatchFiniteDifferencesOnThePanda) {
 // Cylinders are kept out of range on purpose (CylinderPairsInRange): Bullet's
 // GJK is not exact on them (DiscreteCollisionTerm.
 // MatchesFiniteDifferencesForCylinderLinks has the numbers), and a tolerance
-// loose enough for them would hide the errors this file is for. So are
-// exact touches of a box (MatchesFiniteDifferencesWhenABoxTouches).
+// loose enough for them would hide the errors this file is for.
 constexpr double kCollisionStep = 1e-6;
 constexpr double kCollisionTolerance = 1e-6;
 
@@ -968,23 +961,11 @@ TEST(DiscreteCollisionTerm, MatchesFiniteDifferencesWhenASphereTouches) {
 }
 
 TEST(DiscreteCollisionTerm, MatchesFiniteDifferencesWhenABoxTouches) {
-  // BUG (engine/collision/narrowphase.cc, SignedDistance): when two bodies
-  // touch or nearly touch (0 <= sd below about 1e-6 m), Bullet's GJK returns
-  // a normal that is not the contact normal, and SignedDistance returns it
-  // as exact ("GJK: exact"); the overlap branch's re-measurement would have
-  // caught it. Measured on the finger box against the cube face of seed 52
-  // (true normal (-0.375, 0.244, -0.895)): at sd = 0 and at sd = 1e-9 GJK's
-  // normal is (-0.188, -0.941, -0.282), 1.48 rad off; one microradian of
-  // joint_2 away (sd = 8.0e-7) it is 0.375 rad off and the distance 6.2e-8 m
-  // too large; from 1e-5 m on it is exact. So the term's linearization at a
-  // touching box is wrong: with the cube touching the finger at waypoint 3,
-  // d value[0] / d x[22] (joint_2) is 0.835 by finite differences and
-  // -0.333 linearized (seed 52), -0.194 vs 0.601 (seed 54), and d value[0] /
-  // d x[21] -0.516 vs -0.474 (seed 51). Spheres are unaffected (their GJK
-  // core is a point a radius away): MatchesFiniteDifferencesWhenASphereTouches.
-  TRAJOPT_SKIP_KNOWN_BUG(
-      "BUG: GJK's normal at 0 <= sd < ~1e-6 m is not the contact normal "
-      "(narrowphase.cc SignedDistance)");
+  // The finger box's corner touching a cube face (sd = 0), where Bullet's
+  // GJK alone returned a normal 1.48 rad off the face's (and 0.375 rad off
+  // at sd = 8e-7 m): SignedDistance re-measures that band (narrowphase.cc,
+  // kTouchBandM). Spheres never had the problem (their GJK core is a point
+  // a radius away): MatchesFiniteDifferencesWhenASphereTouches.
   const Arm& arm = DemoArm();
   TRAJOPT_REQUIRE_ARM(arm);
   const TrajectoryLayout layout = arm.Layout(4);
@@ -1014,8 +995,18 @@ TEST(DiscreteCollisionTerm, MatchesFiniteDifferencesForCylinderLinks) {
   // The term's linearization then misses its finite differences by 1e-4 to
   // 6e-2 m/rad: below, the bent-wrist self pairs (link_5 with link_7 and
   // the tool) d value[0] / d x[7] -3.5e-4 vs 0, and link_3's rim facing a
-  // box at 12 mm d value[2] / d x[10] 0.0619 vs 0.0000. Every other test
-  // here keeps cylinders out of range for this reason (CylinderPairsInRange).
+  // box at 12 mm d value[2] / d x[10] 0.0619 vs 0.0000 (unchanged by the
+  // touching-band re-measurement). The cause, measured on 20 random tilted
+  // cylinders (r 4 cm) 2.5 cm from a box face: GJK's tetrahedron test in
+  // btVoronoiSimplexSolver calls a tetrahedron degenerate below an absolute
+  // 6 x volume of 1e-8 m^3 (CATCH_DEGENERATE_TETRAHEDRON), and the nearly
+  // flat millimetre simplices a curved rim converges through fall below it:
+  // 12 of the 20 queries stopped there (m_degenerateSimplex 3), with
+  // distances up to 3.6e-9 m off; a cylinder's own support mapping is exact.
+  // A fix needs a GJK whose termination is relative (Bullet's simplex
+  // solver is not replaceable: btSimplexSolverInterface is a #define of it).
+  // Every other test here keeps cylinders out of range for this reason
+  // (CylinderPairsInRange).
   TRAJOPT_SKIP_KNOWN_BUG(
       "BUG: Bullet GJK distances and normals on cylinders are inexact "
       "(narrowphase.cc SignedDistance)");
@@ -1120,17 +1111,14 @@ TEST(DiscreteCollisionTerm, MatchesFiniteDifferencesOnThePanda) {
 // ---------------------------------------------------------------------------
 // Swept collision.
 
-// The collision term in continuous mode with each swept contact's arc
-// correction d_arc (Eq. 27) taken back out of its value and its piece's
-// constant, so that what is checked is d_safe - sd of the swept hulls and
-// its linearization, the alpha split of Eq. 26 (the term adds d_arc to the
-// value but not its gradient: SweptCollisionTerm.ArcCorrectionIsLinearizedToo).
-// It re-runs the term's swept queries on its own checker, in the term's order
-// (segments, sub-segments, pairs; world pairs only), and checks that every
-// value is exactly d_safe + d_arc - sd of the contact it pairs it with, so it
-// cannot drift out of step with the term unnoticed. It also keeps the
-// contacts, for the tests to see where their witnesses are.
-class WithoutArcCorrection final : public sco::ConstraintTerm {
+// The collision term in continuous mode, with the swept contacts its values
+// come from, for the tests to see where their witnesses are (the alpha split
+// of Eq. 26). It re-runs the term's swept queries on its own checker, in the
+// term's order (segments, sub-segments, pairs; world pairs only), and checks
+// that every value and piece constant is exactly d_safe + d_arc - sd of the
+// contact it pairs it with, so it cannot drift out of step with the term
+// unnoticed.
+class SweptTermWithContacts final : public sco::ConstraintTerm {
  public:
   // One swept contact and the sub-segment [f0, f1] of segment t it is for.
   struct Sample {
@@ -1139,8 +1127,8 @@ class WithoutArcCorrection final : public sco::ConstraintTerm {
     collision::SweptContact contact;
   };
 
-  WithoutArcCorrection(const Arm& arm, const TrajectoryLayout& layout, CollisionSetup& setup,
-                       const CollisionOptions& options, double max_substep)
+  SweptTermWithContacts(const Arm& arm, const TrajectoryLayout& layout, CollisionSetup& setup,
+                        const CollisionOptions& options, double max_substep)
       : term_(CollisionTerm(arm, layout, setup, options, max_substep)),
         arm_(arm),
         layout_(layout),
@@ -1160,9 +1148,7 @@ class WithoutArcCorrection final : public sco::ConstraintTerm {
     Query(x);
     if (!InStep(values->size() - first)) return;
     for (size_t k = 0; k < samples_.size(); ++k) {
-      sco::ConstraintValue& v = (*values)[first + k];
-      ExpectValueOf(v.value, samples_[k].contact);
-      v.value -= samples_[k].contact.arc_correction_m;
+      ExpectValueOf((*values)[first + k].value, samples_[k].contact);
     }
   }
   void Convexify(const Eigen::VectorXd& x, std::vector<sco::ConstraintPiece>* pieces) override {
@@ -1171,9 +1157,7 @@ class WithoutArcCorrection final : public sco::ConstraintTerm {
     Query(x);
     if (!InStep(pieces->size() - first)) return;
     for (size_t k = 0; k < samples_.size(); ++k) {
-      sco::AffExpr& e = (*pieces)[first + k].expr;
-      ExpectValueOf(e.constant, samples_[k].contact);
-      e.constant -= samples_[k].contact.arc_correction_m;
+      ExpectValueOf((*pieces)[first + k].expr.constant, samples_[k].contact);
     }
   }
 
@@ -1290,7 +1274,7 @@ TEST(SweptCollisionTerm, SignedDistancePartMatchesFiniteDifferencesWithInteriorA
       auto setup = MakeSetup(arm, {CornerBesideTheElbowSweep(arm, layout, x, 0.4, gap)});
       ASSERT_NE(setup, nullptr);
       ASSERT_EQ(CylinderPairsInRange(arm, *setup, layout, x, options), std::vector<std::string>{});
-      WithoutArcCorrection term(arm, layout, *setup, options, kNoSubsteps);
+      SweptTermWithContacts term(arm, layout, *setup, options, kNoSubsteps);
       const FdReport r = ExpectLinearizationMatchesFiniteDifferences(
           term, x, kCollisionStep, kCollisionTolerance, AllButStart(layout));
       EXPECT_GE(r.num_pieces, 1);
@@ -1326,7 +1310,7 @@ TEST(SweptCollisionTerm, SubSegmentsSplitTheGradientBetweenTheWaypoints) {
       auto setup = MakeSetup(arm, {CornerBesideTheElbowSweep(arm, layout, x, 0.45, gap)});
       ASSERT_NE(setup, nullptr);
       ASSERT_EQ(CylinderPairsInRange(arm, *setup, layout, x, options), std::vector<std::string>{});
-      WithoutArcCorrection term(arm, layout, *setup, options, kSubstep);
+      SweptTermWithContacts term(arm, layout, *setup, options, kSubstep);
       ExpectLinearizationMatchesFiniteDifferences(term, x, kCollisionStep, kCollisionTolerance,
                                                   AllButStart(layout));
       ValuesAt(term, x);
@@ -1339,19 +1323,12 @@ TEST(SweptCollisionTerm, SubSegmentsSplitTheGradientBetweenTheWaypoints) {
 }
 
 TEST(SweptCollisionTerm, ArcCorrectionIsLinearizedToo) {
-  // BUG (engine/planning/collision_term.cc, ForEachContact): a swept
-  // contact's value is d_safe + d_arc - sd, with d_arc = r phi^2 / 8 (Eq. 27)
-  // a function of the two waypoints, but its piece is d_safe + d_arc - sd
-  // - (d sd / dq) delta: the gradient of d_arc, r phi / 4 d phi / dq, is
-  // missing. Here (seed 61, gap 4 mm: the elbow sphere, r = 0.065 m, turns
-  // phi = 0.33 rad per segment, d_arc = 0.90 mm) d value[0] / d x[7]
-  // (segment 0, waypoint 1's joint_1) is 0.15836 by finite differences and
-  // 0.15312 linearized, d value[0] / d x[9] (joint_3) 0.00403 vs 0: errors up
-  // to 5.2e-3 m/rad, r phi / 4 = 5.4e-3. The other swept tests take d_arc out
-  // (WithoutArcCorrection) to check the rest.
-  TRAJOPT_SKIP_KNOWN_BUG(
-      "BUG: the swept collision pieces omit the gradient of d_arc "
-      "(collision_term.cc ForEachContact)");
+  // A swept contact's value is d_safe + d_arc - sd, with d_arc = r phi^2 / 8
+  // (Eq. 27) a function of the two waypoints, so its piece carries the
+  // gradient of d_arc, r phi / 4 d phi / dq, beside that of sd. Here (seed
+  // 61, gap 4 mm: the elbow sphere, r = 0.065 m, turns phi = 0.33 rad per
+  // segment, d_arc = 0.90 mm) that gradient is up to 5.4e-3 m/rad, which the
+  // tolerance would see if it were missing.
   const Arm& arm = DemoArm();
   TRAJOPT_REQUIRE_ARM(arm);
   const TrajectoryLayout layout = arm.Layout(3);
@@ -1367,25 +1344,17 @@ TEST(SweptCollisionTerm, ArcCorrectionIsLinearizedToo) {
 }
 
 TEST(SweptCollisionTerm, AFaceContactPutsItsGradientOnTheWaypointOfTheFace) {
-  // BUG (engine/collision/narrowphase.cc, SweptSide; Eq. 23): alpha =
-  // |p1 - p| / (|p0 - p| + |p1 - p|), from the supporting points p0, p1 of
-  // the two poses along the normal, is the witness's split only when those
-  // points are unique. When the link meets the obstacle with a face (a box,
-  // any facet of a mesh hull) the support is the whole face, Bullet returns
-  // one of its vertices, and alpha is arbitrary. Here the tool's end face is
-  // 4 mm from a cube's corner at waypoint 1 and retreats towards both
-  // neighbours, so sd depends on waypoint 1 alone (true alpha: 0 for segment
-  // 0 -> 1, 1 for 1 -> 2), but the term reports alphas 0.29 / 0.71 (seed
-  // 81) and 0.78 / 0.22 (seed 82): d value[0] / d x[7] is -0.7535 by finite
-  // differences and -0.5493 linearized (seed 81), -0.6896 vs -0.1465
-  // (seed 82), and waypoint 2's columns, 0 by finite differences, get the
-  // rest. With the Panda (every link a hull) every swept case tried had such
-  // errors (0.01 to 0.23 m/rad). The GJK simplex on the swept shape knows
-  // which pose each of its support points came from; splitting its
-  // barycentric weights by pose would give the exact alpha.
-  TRAJOPT_SKIP_KNOWN_BUG(
-      "BUG: the swept alpha (Eq. 23) is arbitrary for a face contact "
-      "(narrowphase.cc SweptSide)");
+  // Eq. 23's alpha = |p1 - p| / (|p0 - p| + |p1 - p|), from the supporting
+  // points p0, p1 of the two poses along the normal, is the witness's split
+  // only when those points are unique. When the link meets the obstacle with
+  // a face (a box, any facet of a mesh hull) the support is the whole face,
+  // of which Bullet returns one vertex, so the split comes from GJK's
+  // simplex instead (narrowphase.h, SweptWitness). Here the tool's end face
+  // is 4 mm from a cube's corner at waypoint 1 and retreats towards both
+  // neighbours, so sd depends on waypoint 1 alone: alpha is 0 for segment
+  // 0 -> 1 and 1 for 1 -> 2, and the gradient is that of the face's point
+  // facing the corner. (Eq. 23 gave alphas 0.29 / 0.71 for seed 81 and
+  // 0.78 / 0.22 for seed 82, and errors up to 0.54 m/rad.)
   const Arm& arm = DemoArm();
   TRAJOPT_REQUIRE_ARM(arm);
   const TrajectoryLayout layout = arm.Layout(3);
@@ -1417,10 +1386,15 @@ TEST(SweptCollisionTerm, AFaceContactPutsItsGradientOnTheWaypointOfTheFace) {
     auto setup = MakeSetup(arm, {CubeCornerAt("corner", p1 + 0.004 * n1, n1, 0.02, 0.3)});
     ASSERT_NE(setup, nullptr);
     ASSERT_EQ(CylinderPairsInRange(arm, *setup, layout, x, options), std::vector<std::string>{});
-    WithoutArcCorrection term(arm, layout, *setup, options, kNoSubsteps);
+    SweptTermWithContacts term(arm, layout, *setup, options, kNoSubsteps);
     const FdReport r = ExpectLinearizationMatchesFiniteDifferences(
         term, x, kCollisionStep, kCollisionTolerance, AllButStart(layout));
     EXPECT_EQ(r.num_pieces, 2);
+    ValuesAt(term, x);
+    for (const auto& sample : term.samples()) {
+      EXPECT_NEAR(sample.contact.a.world.alpha, sample.t == 0 ? 0.0 : 1.0, 1e-9)
+          << "segment " << sample.t;
+    }
   }
 }
 
