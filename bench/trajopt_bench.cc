@@ -38,6 +38,7 @@
 #include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/planning/planner.h"
+#include "engine/planning/trajectory.h"
 
 namespace trajopt::bench {
 namespace {
@@ -63,7 +64,10 @@ constexpr double kCheckedControlPeriod = 0.005;
 struct Outcome {
   std::string scene, problem, planner;
   bool success = false, collision_free = false;
-  double time_s = 0, validate_time_s = 0, path_length_rad = 0;
+  double time_s = 0, validate_time_s = 0;
+  // Every planner's path measured alike: over the rotational DOFs (rad) and
+  // the translations (m: a base's x, y, z, prismatic joints) apart.
+  double path_length_rad = 0, path_length_m = 0;
   // The motion's duration, every planner's path timed by the same
   // time-optimal parameterization (planning::TimeGroupPath).
   double duration_s = 0, timing_time_s = 0;
@@ -157,6 +161,7 @@ json ToJson(const Outcome& o) {
             {"cpu_time_s", o.cpu_time_s},
             {"validate_time_s", o.validate_time_s},
             {"path_length_rad", o.path_length_rad},
+            {"path_length_m", o.path_length_m},
             {"duration_s", o.duration_s},
             {"timing_time_s", o.timing_time_s},
             {"timing_faults", o.timing_faults},
@@ -192,7 +197,8 @@ json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::stri
   for (const std::string& scene : all_scenes) {
     for (const std::string& planner : planners) {
       int count = 0, successes = 0;
-      std::vector<double> times, cpu_times, lengths, normalized, durations, timing_shares;
+      std::vector<double> times, cpu_times, lengths, lengths_m, normalized, durations,
+          timing_shares;
       for (const Outcome& o : outcomes) {
         if (o.planner != planner || (scene != "all" && o.scene != scene)) continue;
         ++count;
@@ -204,6 +210,7 @@ json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::stri
         if (!o.success) continue;
         ++successes;
         lengths.push_back(o.path_length_rad);
+        lengths_m.push_back(o.path_length_m);
         durations.push_back(o.duration_s);
         const double best = shortest.at({o.scene, o.problem});
         normalized.push_back(best > 0 ? o.path_length_rad / best : 1.0);
@@ -213,6 +220,7 @@ json Summaries(const std::vector<Outcome>& outcomes, const std::vector<std::stri
                   {"count", count},
                   {"success_rate", count > 0 ? static_cast<double>(successes) / count : 0.0},
                   {"mean_path_length_rad", Mean(lengths)},
+                  {"mean_path_length_m", Mean(lengths_m)},
                   {"mean_duration_s", Mean(durations)},
                   {"mean_timing_share", Mean(timing_shares)},
                   {"mean_normalized_length", Mean(normalized)}};
@@ -252,10 +260,11 @@ class Runner {
  public:
   // Both planners share the robot's one geometry.
   Runner(const std::shared_ptr<const collision::RobotGeometry>& robot, std::string group,
-         int threads, const RrtConnectOptions& rrt_options)
+         int threads, std::optional<double> length_scale_m, const RrtConnectOptions& rrt_options)
       : model_(robot->model),
         group_(std::move(group)),
         threads_(threads),
+        length_scale_m_(length_scale_m),
         rrt_options_(rrt_options),
         trajopt_(robot),
         rrt_connect_(robot) {}
@@ -293,13 +302,13 @@ class Runner {
     TRAJOPT_ASSIGN_OR_RETURN(planning::PlanRequest request,
                              io::ToPlanRequest(mpr, *model_, p.request_file.filename().string()));
     request.threads = threads_;
+    request.length_scale_m = length_scale_m_;
     const std::clock_t cpu_start = std::clock();
     auto cpu_seconds = [&] {
       return static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     };
     if (planner == kRrtConnect) {
-      TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r,
-                               rrt_connect_.Plan(scene, request, rrt_options_));
+      TRAJOPT_ASSIGN_OR_RETURN(RrtConnectResult r, rrt_connect_.Plan(scene, request, rrt_options_));
       o->cpu_time_s = cpu_seconds();
       Fill(r.plan, o);
       o->termination = r.status;
@@ -366,12 +375,15 @@ class Runner {
     return faults;
   }
 
-  static void Fill(const planning::PlanResult& r, Outcome* o) {
+  void Fill(const planning::PlanResult& r, Outcome* o) const {
     o->success = r.success;
     o->collision_free = r.collision_free;
     o->time_s = r.total_time.count();
     o->validate_time_s = r.validate_time.count();
-    o->path_length_rad = r.path_length_rad;
+    const planning::PathLengths lengths = planning::SplitPathLength(
+        r.trajectory, planning::TranslationDofs(*model_, model_->FindGroup(group_)->dofs));
+    o->path_length_rad = lengths.rad;
+    o->path_length_m = lengths.m;
     o->duration_s = r.duration_s;
     o->timing_time_s = r.timing_time.count();
     o->iterations = r.iterations;
@@ -390,6 +402,7 @@ class Runner {
   std::shared_ptr<const kinematics::RobotModel> model_;
   std::string group_;
   int threads_;
+  std::optional<double> length_scale_m_;  // unset: the planner's default
   RrtConnectOptions rrt_options_;
   planning::Planner trajopt_;
   RrtConnectPlanner rrt_connect_;
@@ -411,8 +424,10 @@ int WriteResults(const json& results, const std::string& path) {
 struct CellOutcome {
   std::string layout, cell;
   int tasks = 0, successes = 0;
-  int goal_blocked = 0;  // failures where another robot passes the goal later: prioritized planning's
-  bool timeline_clear = true;  // every robot against every other over the whole timeline, afterwards
+  int goal_blocked =
+      0;  // failures where another robot passes the goal later: prioritized planning's
+  bool timeline_clear =
+      true;  // every robot against every other over the whole timeline, afterwards
   std::vector<double> task_times_s, task_cpu_times_s;
   std::vector<std::string> failures;  // "task i: why"
   std::optional<std::string> error;
@@ -445,13 +460,11 @@ CellOutcome RunCell(const fs::path& file) {
     o.successes += r.plan.success;
     o.goal_blocked += !r.plan.success && r.plan.message.starts_with("the goal is blocked");
     if (!r.plan.success) {
-      o.failures.push_back(fmt::format("task {}: {} ({}){}", i, r.plan.message,
-                                       sco::ToString(r.plan.termination),
-                                       r.plan.first_contact
-                                           ? fmt::format(", contact {} with {}",
-                                                         r.plan.first_contact->link,
-                                                         r.plan.first_contact->other)
-                                           : ""));
+      o.failures.push_back(fmt::format(
+          "task {}: {} ({}){}", i, r.plan.message, sco::ToString(r.plan.termination),
+          r.plan.first_contact ? fmt::format(", contact {} with {}", r.plan.first_contact->link,
+                                             r.plan.first_contact->other)
+                               : ""));
     }
   });
   if (!results.ok()) {
@@ -517,15 +530,20 @@ json RunCells(const std::vector<std::string>& dirs) {
   for (const CellOutcome& o : outcomes) {
     by_layout[o.layout].push_back(&o);
     every.push_back(&o);
-    json row = {{"layout", o.layout}, {"cell", o.cell},         {"tasks", o.tasks},
-                {"successes", o.successes}, {"goal_blocked", o.goal_blocked},
-                {"timeline_clear", o.timeline_clear}, {"task_times_s", o.task_times_s},
+    json row = {{"layout", o.layout},
+                {"cell", o.cell},
+                {"tasks", o.tasks},
+                {"successes", o.successes},
+                {"goal_blocked", o.goal_blocked},
+                {"timeline_clear", o.timeline_clear},
+                {"task_times_s", o.task_times_s},
                 {"failures", o.failures}};
     if (o.error) row["error"] = *o.error;
     out["cells"].push_back(row);
   }
   out["summary"] = json::array();
-  for (const auto& [layout, cells] : by_layout) out["summary"].push_back(CellSummary(cells, layout));
+  for (const auto& [layout, cells] : by_layout)
+    out["summary"].push_back(CellSummary(cells, layout));
   out["summary"].push_back(CellSummary(every, "all"));
   for (const json& row : out["summary"]) {
     std::cerr << fmt::format(
@@ -545,20 +563,20 @@ int Main(int argc, char** argv) {
   std::string urdf, srdf, group = "panda_arm", out_path, filter;
   std::vector<std::string> dirs, planners;
   int threads = 1, limit = 0;
+  double length_scale_m = 0;
   RrtConnectOptions rrt_options;
   std::vector<std::string> cell_dirs;
-  auto* robot_option =
-      app.add_option("--robot", urdf, "robot URDF")->check(CLI::ExistingFile);
+  auto* robot_option = app.add_option("--robot", urdf, "robot URDF")->check(CLI::ExistingFile);
   auto* srdf_option = app.add_option("--srdf", srdf, "robot SRDF")->check(CLI::ExistingFile);
   app.add_option("--group", group, "planning group")->capture_default_str();
   auto* problems_option = app.add_option("--problems", dirs, "an MBM problem folder (repeatable)")
                               ->check(CLI::ExistingDirectory);
-  auto* planner_option =
-      app.add_option("--planner", planners, "trajopt, trajopt-multi or ompl-rrtconnect (repeatable)")
-          ->check(CLI::IsMember({kTrajOpt, kTrajOptMulti, kRrtConnect}));
+  auto* planner_option = app.add_option("--planner", planners,
+                                        "trajopt, trajopt-multi or ompl-rrtconnect (repeatable)")
+                             ->check(CLI::IsMember({kTrajOpt, kTrajOptMulti, kRrtConnect}));
   app.add_option("--cells", cell_dirs,
-                     "a folder of multi-robot cells (cell.yaml below it; repeatable)")
-          ->check(CLI::ExistingDirectory);
+                 "a folder of multi-robot cells (cell.yaml below it; repeatable)")
+      ->check(CLI::ExistingDirectory);
   // MBM problems need a robot and planners; cells bring their own robots
   // (and run in the same process, for ratios between the two).
   problems_option->needs(robot_option, srdf_option, planner_option);
@@ -566,6 +584,11 @@ int Main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--limit", limit, "plan only the first N problems of each folder (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--length-scale-m", length_scale_m,
+                 "metres that count as one radian in TrajOpt's costs and trust region (0: the "
+                 "group's reach, planning::DefaultLengthScale)")
+      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   app.add_option("--filter", filter, "plan only problems whose '<scene>/<id>' matches this regex");
   app.add_option("--out", out_path, "results JSON")->required();
@@ -633,7 +656,9 @@ int Main(int argc, char** argv) {
     return 1;
   }
 
-  Runner runner(*robot, group, threads, rrt_options);
+  std::optional<double> requested_scale;
+  if (length_scale_m > 0) requested_scale = length_scale_m;
+  Runner runner(*robot, group, threads, requested_scale, rrt_options);
   if (Status status = runner.Init(); !status.ok()) {
     std::cerr << "trajopt-bench: " << status.message() << "\n";
     return 1;
@@ -646,9 +671,9 @@ int Main(int argc, char** argv) {
       Outcome o = runner.Run(problems[i], planner);
       successes[planner] += o.success;
       std::cerr << fmt::format(
-          "[{}/{}] {}/{} {:<15} {} {:8.4f} s {:7.3f} rad  {} (success so far {:.3f})\n", i + 1,
-          problems.size(), o.scene, o.problem, planner, o.success ? "ok  " : "FAIL", o.time_s,
-          o.path_length_rad, o.error ? *o.error : o.termination,
+          "[{}/{}] {}/{} {:<15} {} {:8.4f} s {:7.3f} rad {:6.3f} m  {} (success so far {:.3f})\n",
+          i + 1, problems.size(), o.scene, o.problem, planner, o.success ? "ok  " : "FAIL",
+          o.time_s, o.path_length_rad, o.path_length_m, o.error ? *o.error : o.termination,
           static_cast<double>(successes[planner]) / (i + 1));
       outcomes.push_back(std::move(o));
     }
@@ -657,6 +682,9 @@ int Main(int argc, char** argv) {
   results["robot"] = urdf;
   results["group"] = group;
   results["threads_per_plan"] = threads;
+  results["length_scale_m"] =
+      requested_scale ? *requested_scale
+                      : planning::DefaultLengthScale(**model, (*model)->FindGroup(group)->dofs);
   results["ompl"] = {{"time_limit_s", rrt_options.time_limit_s},
                      {"motion_resolution_rad", rrt_options.motion_resolution_rad}};
   results["problems"] = json::array();
@@ -667,12 +695,12 @@ int Main(int argc, char** argv) {
   for (const json& row : results["summary"]) {
     std::cerr << fmt::format(
         "{:<24} {:<15} n={:<4} success {:.3f}  median {:.4f} s  mean {:.4f} s  p95 {:.4f} s  "
-        "length {:.3f} rad  normalized {:.3f}  duration {:.3f} s\n",
+        "length {:.3f} rad {:.3f} m  normalized {:.3f}  duration {:.3f} s\n",
         row["scene"].get<std::string>(), row["planner"].get<std::string>(), row["count"].get<int>(),
         row["success_rate"].get<double>(), row["median_time_s"].get<double>(),
         row["mean_time_s"].get<double>(), row["p95_time_s"].get<double>(),
-        row["mean_path_length_rad"].get<double>(), row["mean_normalized_length"].get<double>(),
-        row["mean_duration_s"].get<double>());
+        row["mean_path_length_rad"].get<double>(), row["mean_path_length_m"].get<double>(),
+        row["mean_normalized_length"].get<double>(), row["mean_duration_s"].get<double>());
   }
   return 0;
 }

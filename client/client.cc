@@ -231,6 +231,9 @@ void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel&
     SetDuration(std::chrono::nanoseconds(static_cast<long long>(request.max_step_time_s * 1e9)),
                 out->mutable_costs()->mutable_max_step_time());
   }
+  if (request.length_scale_m) {
+    out->mutable_costs()->mutable_length_scale_m()->set_value(*request.length_scale_m);
+  }
   for (const planning::OrientationConstraint& c : request.orientation_constraints) {
     v1::OrientationConstraint* wire = out->add_orientation_constraints();
     wire->set_link(c.link);

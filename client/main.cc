@@ -97,6 +97,7 @@ nlohmann::json ToJson(const PlanFlags& flags, const v1::PlanResult& result) {
   const auto& total = result.timings().total_time();
   out["time_s"] = total.seconds() + total.nanos() * 1e-9;
   out["path_length_rad"] = result.path_length_rad();
+  out["path_length_m"] = result.path_length_m();
   out["iterations"] = result.iteration_count();
   out["termination"] = trajopt::sco::ToString(FromProto(result.termination()));
   out["joint_names"] = std::vector<std::string>(result.trajectory().joint_names().begin(),
@@ -145,8 +146,10 @@ int Report(const PlanFlags& flags, const v1::PlanResult& result) {
               << "  collision_free: " << (result.collision_free() ? "yes" : "no")
               << "  termination: " << json["termination"].get<std::string>()
               << "  iterations: " << result.iteration_count()
-              << "  path_length_rad: " << result.path_length_rad()
-              << "  duration_s: " << json["duration_s"].get<double>()
+              << "  path_length_rad: " << result.path_length_rad();
+    // Only groups that translate (a base, a prismatic joint) travel metres.
+    if (result.path_length_m() > 0) std::cout << "  path_length_m: " << result.path_length_m();
+    std::cout << "  duration_s: " << json["duration_s"].get<double>()
               << "  time_s: " << json["time_s"].get<double>() << "\n";
     if (!result.message().empty()) std::cout << result.message() << "\n";
   }

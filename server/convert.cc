@@ -310,8 +310,8 @@ Status ApplyTimingOptions(const v1::TimingOptions& wire, const kinematics::Group
   for (const auto& [value, field, target] :
        {std::tuple{wire.max_velocity_scaling_factor(), "timing.max_velocity_scaling_factor",
                    &timing->velocity_scaling},
-        std::tuple{wire.max_acceleration_scaling_factor(),
-                   "timing.max_acceleration_scaling_factor", &timing->acceleration_scaling}}) {
+        std::tuple{wire.max_acceleration_scaling_factor(), "timing.max_acceleration_scaling_factor",
+                   &timing->acceleration_scaling}}) {
     TRAJOPT_RETURN_IF_ERROR(CheckFinite(value, field));
     *target = value == 0 ? 1.0 : value;
   }
@@ -326,9 +326,9 @@ Status ApplyTimingOptions(const v1::TimingOptions& wire, const kinematics::Group
       if (model.dof_name(group.dofs[k]) == name) slot = k;
     }
     if (slot < 0) {
-      return InvalidField(field, "UNKNOWN_JOINT",
-                          fmt::format("{}: '{}' is not a joint of group '{}'", field, name,
-                                      group.name));
+      return InvalidField(
+          field, "UNKNOWN_JOINT",
+          fmt::format("{}: '{}' is not a joint of group '{}'", field, name, group.name));
     }
     timing->max_acceleration(slot) = value;
   }
@@ -557,6 +557,7 @@ StatusOr<planning::PlanRequest> FromProto(const v1::PlanRequest& request,
     TRAJOPT_ASSIGN_OR_RETURN(out.max_step_time_s,
                              Seconds(costs.max_step_time(), "costs.max_step_time"));
   }
+  if (costs.has_length_scale_m()) out.length_scale_m = costs.length_scale_m().value();
 
   for (int i = 0; i < request.orientation_constraints_size(); ++i) {
     const v1::OrientationConstraint& wire = request.orientation_constraints(i);
@@ -640,6 +641,7 @@ std::string WireField(const std::string& field, const v1::PlanRequest& request) 
       {"joint_velocity_coeff", "costs.joint_velocity_coeff"},
       {"joint_acceleration_coeff", "costs.joint_acceleration_coeff"},
       {"max_step_time_s", "costs.max_step_time"},
+      {"length_scale_m", "costs.length_scale_m"},
       {"initial_trajectory", "initial_trajectory.points"},
       {"timing.velocity_scaling", "timing.max_velocity_scaling_factor"},
       {"timing.acceleration_scaling", "timing.max_acceleration_scaling_factor"},
@@ -836,6 +838,7 @@ void ToProto(const planning::PlanResult& result, v1::PlanResult* out) {
   }
   out->set_goal_error(result.goal_error);
   out->set_path_length_rad(result.path_length_rad);
+  out->set_path_length_m(result.path_length_m);
   out->set_termination(ToProto(result.termination));
   out->set_message(result.message);
   out->set_iteration_count(result.iterations);

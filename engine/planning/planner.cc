@@ -277,7 +277,9 @@ StatusOr<PlanResult> Planner::Plan(const PreparedScene& scene, const PlanRequest
   for (int k = 0; k < layout.num_group_dofs(); ++k) {
     result.joint_names.push_back(model.dof_name(r.group->dofs[k]));
   }
-  result.path_length_rad = PathLength(result.trajectory);
+  const PathLengths lengths = SplitPathLength(result.trajectory, r.translation);
+  result.path_length_rad = lengths.rad;
+  result.path_length_m = lengths.m;
   result.termination = sco_result.termination;
   result.message = sco_result.message;
   // A portfolio that was stopped says so, whichever attempt was best: the

@@ -175,6 +175,13 @@ struct PlanRequest {
   int num_steps = 11;
   double joint_velocity_coeff = 1.0;      // Eq. 2: sum of squared displacements
   double joint_acceleration_coeff = 0.0;  // sum of squared second differences
+  // The metres of a translation DOF (a base's x, y, z, a prismatic joint)
+  // that count as one radian in those costs and in the SCO trust region:
+  // its displacement enters them divided by this, its box is this times
+  // the rotational DOFs'. Finite and > 0; unset: the group's reach
+  // (DefaultLengthScale, trajectory.h). Groups of rotational DOFs only
+  // plan the same either way.
+  std::optional<double> length_scale_m;
   // Per-DOF cap on |q(t+1) - q(t)| derived from velocity limits; <= 0 disables.
   double max_step_time_s = 0.0;
   std::vector<OrientationConstraint> orientation_constraints;
@@ -206,7 +213,7 @@ struct PlanRequest {
 // TOO_MANY_CONSTRAINTS, INVALID_ORIENTATION_CONSTRAINT, INVALID_LIMIT,
 // INVALID_MARGIN, WRONG_TRAJECTORY_SHAPE, INVALID_THREADS,
 // INVALID_ACCELERATION_LIMIT, INVALID_SCALING_FACTOR, INVALID_CONTROL_PERIOD
-// (fields "timing.<name>"),
+// (fields "timing.<name>"), INVALID_LENGTH_SCALE (field "length_scale_m"),
 // INVALID_SCO_OPTIONS (field "sco.<option>").
 Status ValidatePlanRequest(const kinematics::RobotModel& model, const PlanRequest& request);
 
@@ -230,7 +237,10 @@ struct PlanResult {
   bool within_limits = false;
   std::optional<Contact> first_contact;
   double goal_error = 0;
-  double path_length_rad = 0;  // sum of joint-space L2 segment lengths
+  // Sums of the L2 segment lengths over the rotational DOFs (rad) and,
+  // apart, the translations (m: a base's x, y, z, prismatic joints).
+  double path_length_rad = 0;
+  double path_length_m = 0;
   // The motion in time (PlanRequest::timing): positions, velocities and
   // accelerations at each time_from_start_s. Its blends (which cut the
   // waypoints' corners by at most 0.01 rad) are what the validator checked

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "engine/planning/resolved_request.h"
+#include "engine/planning/trajectory.h"
 
 namespace trajopt::planning {
 namespace {
@@ -99,7 +100,7 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     // The base's translation DOFs come first: x, y (planar), x, y, z (floating).
     const int translations = model.base_joint() == kinematics::BaseJoint::kPlanar     ? 2
                              : model.base_joint() == kinematics::BaseJoint::kFloating ? 3
-                                                                                     : 0;
+                                                                                      : 0;
     for (int k = 0; k < K; ++k) {
       const int axis = r.group->dofs[k];
       if (axis >= translations) continue;
@@ -131,7 +132,7 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
     for (int k = 0; k < K; ++k) {
       const int joint_index = model.dof_joint(r.group->dofs[k]);
       if (model.joints()[joint_index].type == kinematics::JointType::kContinuous) {
-        (*r.goal)(k) = request.start(k) + std::remainder((*r.goal)(k) - request.start(k), 2 * M_PI);
+        (*r.goal)(k) = request.start(k) + std::remainder((*r.goal)(k)-request.start(k), 2 * M_PI);
       }
     }
   } else {
@@ -190,6 +191,16 @@ StatusOr<Resolved> Resolve(const kinematics::RobotModel& model, const PlanReques
   TRAJOPT_RETURN_IF_ERROR(CheckWeight(request.joint_velocity_coeff, "joint_velocity_coeff"));
   TRAJOPT_RETURN_IF_ERROR(
       CheckWeight(request.joint_acceleration_coeff, "joint_acceleration_coeff"));
+  r.translation = TranslationDofs(model, r.group->dofs);
+  if (request.length_scale_m) {
+    if (!(std::isfinite(*request.length_scale_m) && *request.length_scale_m > 0)) {
+      return BadField("length_scale_m", "INVALID_LENGTH_SCALE",
+                      fmt::format("= {} m; must be finite and > 0", *request.length_scale_m));
+    }
+    r.length_scale_m = *request.length_scale_m;
+  } else {
+    r.length_scale_m = DefaultLengthScale(model, r.group->dofs);
+  }
   if (!std::isfinite(request.max_step_time_s)) {
     return BadField("max_step_time_s", "NON_FINITE_VALUE", "must be finite");
   }

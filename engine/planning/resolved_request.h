@@ -22,7 +22,11 @@ struct Resolved {
   int pose_link = -1;
   std::vector<int> orientation_links, cartesian_links;
   Eigen::VectorXd lower, upper;  // group limits
-  std::vector<double> margins;   // d_safe per link
+  // Per group DOF: a translation (m) or a rotation (rad) (TranslationDofs),
+  // and the request's length scale or its default.
+  std::vector<bool> translation;
+  double length_scale_m = 1.0;
+  std::vector<double> margins;  // d_safe per link
 };
 
 // Validates `request` for `model` (ValidatePlanRequest's errors) and resolves

@@ -1,5 +1,6 @@
 #include "engine/planning/trajectory.h"
 
+#include <algorithm>
 #include <utility>
 
 namespace trajopt::planning {
@@ -60,6 +61,56 @@ double PathLength(const Eigen::MatrixXd& trajectory) {
     length += (trajectory.row(t + 1) - trajectory.row(t)).norm();
   }
   return length;
+}
+
+std::vector<bool> TranslationDofs(const kinematics::RobotModel& model,
+                                  const std::vector<int>& dofs) {
+  std::vector<bool> translation;
+  for (int dof : dofs) {
+    // A base's x, y and z are virtual prismatic joints (robot_model.h).
+    translation.push_back(model.joints()[model.dof_joint(dof)].type ==
+                          kinematics::JointType::kPrismatic);
+  }
+  return translation;
+}
+
+double DefaultLengthScale(const kinematics::RobotModel& model, const std::vector<int>& dofs) {
+  kinematics::KinematicsState state(model);
+  kinematics::ForwardKinematics(model, model.default_configuration(), &state);
+  const std::vector<bool> translation = TranslationDofs(model, dofs);
+  double reach = 0;
+  for (size_t k = 0; k < dofs.size(); ++k) {
+    if (translation[k]) continue;
+    const kinematics::Joint& joint = model.joints()[model.dof_joint(dofs[k])];
+    // The joint's frame is its child link's, and its axis turns into itself.
+    const Eigen::Isometry3d& X_WJ = state.X_WL(joint.child_link);
+    const Eigen::Vector3d axis_W = X_WJ.linear() * joint.axis;
+    for (int link = 0; link < static_cast<int>(model.links().size()); ++link) {
+      const std::vector<int>& moved_by = model.supporting_dofs(link);
+      if (!std::binary_search(moved_by.begin(), moved_by.end(), dofs[k])) continue;
+      const Eigen::Vector3d r = state.X_WL(link).translation() - X_WJ.translation();
+      reach = std::max(reach, (r - r.dot(axis_W) * axis_W).norm());
+    }
+  }
+  return reach > 0 ? reach : 1.0;
+}
+
+PathLengths SplitPathLength(const Eigen::MatrixXd& trajectory,
+                            const std::vector<bool>& translation) {
+  // Masks, so that each norm sums the same entries in the same order as
+  // PathLength's (a row of a column-major matrix is summed one entry after
+  // another; masked entries add zeros).
+  Eigen::RowVectorXd turns(trajectory.cols()), moves(trajectory.cols());
+  for (int k = 0; k < trajectory.cols(); ++k) {
+    turns(k) = translation[k] ? 0.0 : 1.0;
+    moves(k) = 1.0 - turns(k);
+  }
+  PathLengths lengths;
+  for (int t = 0; t + 1 < trajectory.rows(); ++t) {
+    lengths.rad += (trajectory.row(t + 1) - trajectory.row(t)).cwiseProduct(turns).norm();
+    lengths.m += (trajectory.row(t + 1) - trajectory.row(t)).cwiseProduct(moves).norm();
+  }
+  return lengths;
 }
 
 }  // namespace trajopt::planning

@@ -65,7 +65,35 @@ class TrajectoryKinematics {
 };
 
 // Sum over segments of the joint-space L2 norm of the step (the path length
-// VAMP and the benchmark report), in rad (or m for prismatic DOFs).
+// VAMP reports), over every column whatever its unit.
 double PathLength(const Eigen::MatrixXd& trajectory);
+
+// Which of `dofs` translate (prismatic joints, a planar or floating base's x,
+// y and z: metres); the others turn (radians).
+std::vector<bool> TranslationDofs(const kinematics::RobotModel& model,
+                                  const std::vector<int>& dofs);
+
+// The default of PlanRequest::length_scale_m, the metres that count as one
+// radian in the costs and the trust region: the group's reach, the largest
+// distance at the model's default configuration from the axis of one of its
+// rotational DOFs to a link origin that DOF moves (the PR2's whole body and
+// right arm: 1.001 m, a shoulder's pan axis to its tool frame with the arm
+// stretched out ahead; the Panda: 0.71 m). Turning that DOF by 1 / reach rad
+// moves that link one metre, so one metre of base or torso travel costs
+// about what moving the tool a metre with the joints does, for a small robot
+// as for a large one (1 m = 1 rad holds that balance only at a reach of
+// 1 m). 1 when no rotational DOF moves a link off its axis (a group of
+// translations only).
+double DefaultLengthScale(const kinematics::RobotModel& model, const std::vector<int>& dofs);
+
+// Sums over segments of the L2 norm of the step, over the rotational DOFs
+// (rad) and the translations (m) apart; `translation` per column
+// (TranslationDofs). With none, `rad` is PathLength, bit for bit.
+struct PathLengths {
+  double rad = 0;
+  double m = 0;
+};
+PathLengths SplitPathLength(const Eigen::MatrixXd& trajectory,
+                            const std::vector<bool>& translation);
 
 }  // namespace trajopt::planning

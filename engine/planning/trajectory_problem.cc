@@ -30,9 +30,16 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
   const int K = layout.num_group_dofs();
   sco::Problem problem;
   problem.AddVariables("q", T * K, r.lower.replicate(T, 1), r.upper.replicate(T, 1));
+  // Radians per unit of each DOF: a translation's metres count as
+  // metres / length_scale_m rad in the costs, and its trust region is
+  // length_scale_m times as wide (rotations: 1, bit for bit as unscaled).
+  Eigen::VectorXd unit(K);
+  for (int k = 0; k < K; ++k) unit(k) = r.translation[k] ? 1.0 / r.length_scale_m : 1.0;
   for (int k = 0; k < K; ++k) {
     problem.SetBounds(layout.var(0, k), request.start(k), request.start(k));
     if (r.goal) problem.SetBounds(layout.var(T - 1, k), (*r.goal)(k), (*r.goal)(k));
+    if (!r.translation[k]) continue;
+    for (int t = 0; t < T; ++t) problem.SetTrustRegionScale(layout.var(t, k), r.length_scale_m);
   }
   for (int t = 0; t + 1 < T; ++t) {
     for (int k = 0; k < K; ++k) {
@@ -40,7 +47,7 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
       dq.AddTerm(layout.var(t + 1, k), 1.0);
       dq.AddTerm(layout.var(t, k), -1.0);
       if (request.joint_velocity_coeff > 0)
-        problem.AddSquaredCost(request.joint_velocity_coeff, dq);
+        problem.AddSquaredCost(request.joint_velocity_coeff * unit(k) * unit(k), dq);
       const double v_max = model.velocity_limits()(r.group->dofs[k]);
       if (request.moving) {
         // A plan in time must keep every limit, so a joint without one gets
@@ -60,7 +67,7 @@ sco::Problem BuildProblem(const kinematics::RobotModel& model, const PlanRequest
         ddq.AddTerm(layout.var(t + 1, k), 1.0);
         ddq.AddTerm(layout.var(t, k), -2.0);
         ddq.AddTerm(layout.var(t - 1, k), 1.0);
-        problem.AddSquaredCost(request.joint_acceleration_coeff, ddq);
+        problem.AddSquaredCost(request.joint_acceleration_coeff * unit(k) * unit(k), ddq);
       }
     }
   }

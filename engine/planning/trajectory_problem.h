@@ -10,7 +10,8 @@
 
 namespace trajopt::planning {
 
-// Velocity and acceleration costs exact in the QP, limits and the fixed start
+// Velocity and acceleration costs exact in the QP (translations in
+// r.length_scale_m, as the trust region), limits and the fixed start
 // (and joint goal) as bounds, everything else as penalized constraint terms;
 // `checker` (which must outlive the problem) and `max_substep` go to the
 // collision term.

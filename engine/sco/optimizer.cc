@@ -305,9 +305,11 @@ Status Sco::BuildQp(const VectorXd& x) {
 void Sco::TrustRegionBounds(const VectorXd& x, double s) {
   const VectorXd& lower = problem_.lower();
   const VectorXd& upper = problem_.upper();
+  const VectorXd& scale = problem_.trust_region_scale();
   for (int j = 0; j < n_; ++j) {
-    qp_.l[j] = std::min(std::max(lower[j] - x[j], -s), 0.0);
-    qp_.u[j] = std::max(std::min(upper[j] - x[j], s), 0.0);
+    const double half_width = s * scale[j];
+    qp_.l[j] = std::min(std::max(lower[j] - x[j], -half_width), 0.0);
+    qp_.u[j] = std::max(std::min(upper[j] - x[j], half_width), 0.0);
   }
 }
 
@@ -475,7 +477,11 @@ ScoResult Sco::Run(const VectorXd& x0) {
           values_at_x = true;
           s *= options_.trust_expand;
           summary.accepted = true;
-          const double step = delta.size() == 0 ? 0.0 : delta.lpNorm<Eigen::Infinity>();
+          // In the trust region's units, as s is.
+          const double step =
+              delta.size() == 0
+                  ? 0.0
+                  : delta.cwiseQuotient(problem_.trust_region_scale()).lpNorm<Eigen::Infinity>();
           if (step < options_.xtol) {
             converged_reason = fmt::format("step {:.3g} below xtol {:.3g}", step, options_.xtol);
             step_converged = true;

@@ -5,7 +5,7 @@
 //     for ConvexifyIteration:                     (budget: max_iterations)
 //       convexify costs/constraints at x          (line 3)
 //       for TrustRegionIteration:                 (line 4)
-//         delta = argmin model merit s.t. |delta|inf <= s, linear constraints
+//         delta = argmin model merit s.t. |delta_j| <= s scale_j, linear constraints
 //         if TrueImprove / ModelImprove > c: s <- tau+ s, accept, break
 //         else s <- tau- s; if s < min_trust_region: goto penalty check
 //       if |delta|inf < xtol or ModelImprove < ftol |merit|: converged
@@ -46,9 +46,10 @@ struct ScoOptions {
   int max_penalty_increases = 5;
   double initial_penalty = 10.0;          // mu0
   double penalty_increase_factor = 10.0;  // k: mu <- k mu when constraints are violated
-  double initial_trust_region = 0.1;      // s0, box half-width in variable units (rad, m)
-  double trust_expand = 1.5;              // tau+: s <- tau+ s after an accepted step
-  double trust_shrink = 0.1;              // tau-: s <- tau- s after a rejected step
+  // s0: the box's half-width, variable j's being s * Problem::trust_region_scale()[j].
+  double initial_trust_region = 0.1;
+  double trust_expand = 1.5;  // tau+: s <- tau+ s after an accepted step
+  double trust_shrink = 0.1;  // tau-: s <- tau- s after a rejected step
   // c: accept a step when TrueImprove / ModelImprove > this.
   double improve_ratio_threshold = 0.25;
   // The trust-region loop gives up (line 11) when s < this; the penalty
@@ -59,7 +60,7 @@ struct ScoOptions {
   double ftol = 1e-4;
   // Converged when ModelImprove < this (absolute; guards merit ~ 0).
   double min_model_improve = 1e-9;
-  // xtol: converged when an accepted step has |delta|inf < xtol.
+  // xtol: converged when an accepted step has |delta / trust_region_scale|inf < xtol.
   double xtol = 1e-6;
   // ctol: constraints are satisfied when every violation (|h|, |g|+, without
   // coefficients) is <= this.

@@ -42,9 +42,11 @@ void Problem::Grow(int size) {
   lower_.conservativeResize(num_variables_);
   upper_.conservativeResize(num_variables_);
   q_.conservativeResize(num_variables_);
+  trust_scale_.conservativeResize(num_variables_);
   lower_.tail(size).setConstant(-kInf);
   upper_.tail(size).setConstant(kInf);
   q_.tail(size).setZero();
+  trust_scale_.tail(size).setOnes();
   (void)old;
 }
 
@@ -81,6 +83,17 @@ void Problem::SetBounds(int index, double lower, double upper) {
   }
   lower_[index] = lower;
   upper_[index] = upper;
+}
+
+void Problem::SetTrustRegionScale(int index, double scale) {
+  if (index < 0 || index >= num_variables_) {
+    if (first_error_.empty()) {
+      first_error_ = fmt::format("SetTrustRegionScale: variable index {} out of range [0, {})",
+                                 index, num_variables_);
+    }
+    return;
+  }
+  trust_scale_[index] = scale;
 }
 
 void Problem::AddQuadraticCost(const Eigen::SparseMatrix<double>& P, const Eigen::VectorXd& q) {
@@ -171,6 +184,10 @@ Status Problem::Validate() const {
       return Invalid(fmt::format(
           "variable {}: a retraction block may not have finite bounds (use a constraint term)",
           block_name(i)));
+    }
+    if (!(std::isfinite(trust_scale_[i]) && trust_scale_[i] > 0)) {
+      return Invalid(fmt::format("variable {}: trust region scale {} must be finite and > 0",
+                                 block_name(i), trust_scale_[i]));
     }
     if (!std::isfinite(q_[i])) {
       return Invalid(fmt::format("linear cost of variable {} is not finite", block_name(i)));

@@ -152,6 +152,10 @@ class Problem {
   int AddVariables(std::string name, int size, Retraction retraction = {});
   // Tightens or replaces the bounds of variable `index`.
   void SetBounds(int index, double lower, double upper);
+  // The trust region's box is s * scale wide on either side of variable
+  // `index` (1 unless set; finite and > 0): variables in different units
+  // (rad and m) share one s in the units the costs weigh them in.
+  void SetTrustRegionScale(int index, double scale);
 
   // Adds 0.5 x'Px + q'x (P n x n symmetric PSD, full matrix; q size n). Sums.
   void AddQuadraticCost(const Eigen::SparseMatrix<double>& P, const Eigen::VectorXd& q);
@@ -172,6 +176,7 @@ class Problem {
   const std::vector<VariableBlock>& blocks() const { return blocks_; }
   const Eigen::VectorXd& lower() const { return lower_; }
   const Eigen::VectorXd& upper() const { return upper_; }
+  const Eigen::VectorXd& trust_region_scale() const { return trust_scale_; }
   // The exact quadratic cost: 0.5 x'Px + q'x + constant.
   Eigen::SparseMatrix<double> quadratic_cost() const;
   const Eigen::VectorXd& linear_cost() const { return q_; }
@@ -192,7 +197,7 @@ class Problem {
   std::string first_error_;
   int num_variables_ = 0;
   std::vector<VariableBlock> blocks_;
-  Eigen::VectorXd lower_, upper_, q_;
+  Eigen::VectorXd lower_, upper_, q_, trust_scale_;
   double cost_constant_ = 0.0;
   // Quadratic cost as triplets in insertion order (deterministic summation).
   std::vector<Eigen::Triplet<double>> p_triplets_;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -525,6 +526,60 @@ TEST(TrustRegionSco, RejectsBoundsOnARetractionBlock) {
   const Status status = problem.Validate();
   EXPECT_EQ(ReasonOf(status), "INVALID_SCO_PROBLEM");
   EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("pose[0]"));
+}
+
+// Variables in different units share one trust region s: each one's box is
+// s times its scale. Two exact quadratics pulled far away take one accepted
+// step to the edge of their boxes, 0.1 and 0.5 wide; the step test (xtol)
+// reads the step in the same units.
+TEST(TrustRegionSco, ScalesTheBoxPerVariable) {
+  Problem problem;
+  problem.AddVariables("x", 2);
+  for (int i = 0; i < 2; ++i) {
+    AffExpr e(-10.0);
+    e.AddTerm(i, 1.0);
+    problem.AddSquaredCost(1.0, e);
+  }
+  problem.SetTrustRegionScale(1, 5.0);
+  ScoOptions options;
+  options.max_iterations = 1;
+  auto result = Optimize(problem, VectorXd::Zero(2), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_EQ(result->iterations.size(), 1u);
+  EXPECT_TRUE(result->iterations[0].accepted);
+  EXPECT_NEAR(result->x[0], options.initial_trust_region, 1e-6);
+  EXPECT_NEAR(result->x[1], 5.0 * options.initial_trust_region, 1e-6);
+
+  // A step of 5 xtol in a variable of scale 10 is half xtol: converged.
+  Problem small;
+  small.AddVariables("x", 1);
+  AffExpr e(-5 * options.xtol);
+  e.AddTerm(0, 1.0);
+  small.AddSquaredCost(1.0, e);
+  small.SetTrustRegionScale(0, 10.0);
+  ScoOptions strict;
+  strict.ftol = 0;
+  strict.min_model_improve = 0;
+  auto converged = Optimize(small, VectorXd::Zero(1), strict);
+  ASSERT_TRUE(converged.ok()) << converged.status();
+  EXPECT_EQ(converged->termination, Termination::kConverged);
+  EXPECT_THAT(converged->message, ::testing::HasSubstr("step 5e-07 below xtol"));
+}
+
+TEST(TrustRegionSco, RejectsATrustRegionScaleThatIsNotPositive) {
+  for (double scale : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    Problem problem;
+    problem.AddVariables("q", 2);
+    problem.SetTrustRegionScale(1, scale);
+    const Status status = problem.Validate();
+    EXPECT_EQ(ReasonOf(status), "INVALID_SCO_PROBLEM") << scale;
+    EXPECT_THAT(std::string(status.message()), ::testing::HasSubstr("q[1]: trust region scale"));
+  }
+  Problem problem;
+  problem.AddVariables("q", 1);
+  problem.SetTrustRegionScale(1, 2.0);
+  EXPECT_THAT(std::string(problem.Validate().message()),
+              ::testing::HasSubstr("SetTrustRegionScale: variable index 1 out of range"));
 }
 
 }  // namespace
