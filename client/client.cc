@@ -306,6 +306,8 @@ void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel&
   wire->mutable_initial_penalty()->set_value(sco.initial_penalty);
   wire->mutable_function_tolerance()->set_value(sco.ftol);
   wire->mutable_step_tolerance()->set_value(sco.xtol);
+  wire->mutable_trust_expand()->set_value(sco.trust_expand);
+  wire->mutable_trust_shrink()->set_value(sco.trust_shrink);
   SetDuration(sco.time_limit, wire->mutable_time_limit());
 }
 

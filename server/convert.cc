@@ -294,6 +294,10 @@ Status ApplyScoOptions(const v1::ScoOptions& wire, sco::ScoOptions* sco) {
                                        "sco.function_tolerance", &sco->ftol));
   TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_step_tolerance(), wire.step_tolerance(),
                                        "sco.step_tolerance", &sco->xtol));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_trust_expand(), wire.trust_expand(),
+                                       "sco.trust_expand", &sco->trust_expand));
+  TRAJOPT_RETURN_IF_ERROR(SetIfPresent(wire.has_trust_shrink(), wire.trust_shrink(),
+                                       "sco.trust_shrink", &sco->trust_shrink));
   if (wire.has_time_limit()) {
     TRAJOPT_ASSIGN_OR_RETURN(const double seconds, Seconds(wire.time_limit(), "sco.time_limit"));
     sco->time_limit = std::chrono::milliseconds(std::llround(seconds * 1e3));

@@ -462,15 +462,22 @@ ScoResult Sco::Run(const VectorXd& x0) {
         const double true_improve = merit - new_merit;
         summary.model_improve = model_improve;
         summary.true_improve = true_improve;
-        if (model_improve < options_.min_model_improve ||
-            model_improve < options_.ftol * std::abs(merit)) {
+        // Only an exact solve that does not make the model worse shows that
+        // the model cannot improve. A step cut short by the QP's iteration
+        // limit, or one whose model merit is above the merit it starts from
+        // by more than the solver's rounding (1e-6 relative), is no optimum:
+        // the ratio test rejects it and the smaller box is solved again.
+        const bool exact = sol.status != qp::QpStatus::kIterationLimit &&
+                           model_improve >= -1e-6 * std::abs(merit);
+        if (exact && (model_improve < options_.min_model_improve ||
+                      model_improve < options_.ftol * std::abs(merit))) {
           converged_reason =
               fmt::format("model improvement {:.3g} below ftol {:.3g} x |merit| {:.6g}",
                           model_improve, options_.ftol, std::abs(merit));
           step_converged = true;
           break;
         }
-        if (true_improve / model_improve > options_.improve_ratio_threshold) {
+        if (model_improve > 0 && true_improve / model_improve > options_.improve_ratio_threshold) {
           x = x_new;
           eval = std::move(eval_new);
           merit = new_merit;
