@@ -227,11 +227,11 @@ took "HEALTHCHECK $health"
 
 # The image's CLI in the host's network namespace: it reaches the server only
 # through the port published on the host's 127.0.0.1. /mesh holds
-# models/mesh_bot, a robot whose base collides as an STL mesh, which the server
+# tests/data/mesh_bot, a robot whose base collides as an STL mesh, which the server
 # parses in its sandbox (a forked child under seccomp and rlimits).
 cli() {
   podman run --rm --name "$container-cli" --network host --no-healthcheck \
-    -v "$repo/models/demo_arm:/demo:ro" -v "$repo/models/mesh_bot:/mesh:ro" \
+    -v "$repo/models/demo_arm:/demo:ro" -v "$repo/tests/data/mesh_bot:/mesh:ro" \
     --entrypoint /opt/trajopt/bin/trajopt "$image" --server "127.0.0.1:$port" "$@"
 }
 

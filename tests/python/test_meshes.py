@@ -13,7 +13,7 @@ from trajopt_client import Client, TrajoptError, bundle_meshes
 from support import SOURCE_DIR
 
 # A closed tetrahedron, 10 cm on a side.
-TETRAHEDRON_STL = (SOURCE_DIR / "models" / "mesh_bot" / "tetra.stl").read_text()
+TETRAHEDRON_STL = (SOURCE_DIR / "tests" / "data" / "mesh_bot" / "tetra.stl").read_text()
 
 
 def urdf(mesh_uri: str) -> str:
