@@ -304,12 +304,12 @@ class RobotModelBuilder {
     TRAJOPT_RETURN_IF_ERROR(CheckOrigin(X_PJ, element));
     const Eigen::Vector3d axis(u->axis.x, u->axis.y, u->axis.z);
     if (u->type == urdf::Joint::FLOATING || u->type == urdf::Joint::PLANAR) {
-      if (u->type == urdf::Joint::PLANAR && axis.norm() < 1e-9) {
-        return InvalidArgument(
-            "INVALID_AXIS", fmt::format("{}: {}: the plane normal (axis) is zero", file_, element));
+      Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  // unused by a floating joint
+      if (u->type == urdf::Joint::PLANAR) {
+        TRAJOPT_ASSIGN_OR_RETURN(plane_normal, UnitAxis(axis, element, "the plane normal (axis)"));
       }
       return AddExpanded(edge.name, edge.name, /*moveit_names=*/false,
-                         u->type == urdf::Joint::FLOATING, axis, parent, X_PJ, edge.child,
+                         u->type == urdf::Joint::FLOATING, plane_normal, parent, X_PJ, edge.child,
                          /*is_virtual=*/false);
     }
     Joint j;
@@ -334,10 +334,7 @@ class RobotModelBuilder {
                                fmt::format("{}: {}: unknown joint type", file_, element));
     }
     if (j.type != JointType::kFixed) {
-      if (axis.norm() < 1e-9) {
-        return InvalidArgument("INVALID_AXIS", fmt::format("{}: {}: axis is zero", file_, element));
-      }
-      j.axis = axis.normalized();
+      TRAJOPT_ASSIGN_OR_RETURN(j.axis, UnitAxis(axis, element, "axis"));
       TRAJOPT_RETURN_IF_ERROR(ReadLimits(*u, element));
       if (u->mimic != nullptr) {
         j.mimic_multiplier = u->mimic->multiplier;
@@ -353,6 +350,18 @@ class RobotModelBuilder {
   // collision checks' arithmetic.
   Status CheckOrigin(const Eigen::Isometry3d& X, std::string_view element) const {
     return ValidatePose(X, fmt::format("{}: {}: origin", file_, element));
+  }
+
+  // The direction of a joint's axis (finite: urdfdom refuses the rest) as a
+  // unit vector. stableNormalized: normalized() squares the components, so an
+  // axis of (0, 1, 1e300) overflowed to a zero vector (found by
+  // urdf_srdf_fuzzer).
+  StatusOr<Eigen::Vector3d> UnitAxis(const Eigen::Vector3d& axis, std::string_view element,
+                                     std::string_view what) const {
+    if (axis.stableNorm() < 1e-9) {
+      return InvalidArgument("INVALID_AXIS", fmt::format("{}: {}: {} is zero", file_, element, what));
+    }
+    return Eigen::Vector3d(axis.stableNormalized());
   }
 
   Status ReadLimits(const urdf::Joint& u, std::string_view element) {

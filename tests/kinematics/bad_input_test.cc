@@ -1,6 +1,7 @@
 // Every kind of bad input returns an error with a stable reason and a message
 // naming the element and the file; nothing crashes or throws.
 
+#include <algorithm>
 #include <filesystem>
 #include <string>
 
@@ -226,6 +227,21 @@ TEST(BadUrdf, ZeroJointAxis) {
       <joint name="j" type="continuous"><parent link="a"/><child link="b"/>
       <axis xyz="0 0 0"/></joint>)")),
               "INVALID_AXIS", {"test.urdf", "joint 'j'", "axis is zero"});
+}
+
+// Found by urdf_srdf_fuzzer: normalizing (0, 1, 1e300) squared it to
+// infinity and gave a zero axis.
+TEST(BadUrdf, AnAxisWithAHugeComponentBecomesItsUnitDirection) {
+  auto model = RobotModel::Load(SourceFromStrings(Urdf(R"(<link name="a"/><link name="b"/>
+      <joint name="j" type="continuous"><parent link="a"/><child link="b"/>
+      <axis xyz="0 1 1e300"/></joint>)")));
+  ASSERT_TRUE(model.ok()) << model.status();
+  const auto& joints = (*model)->joints();
+  const auto j = std::find_if(joints.begin(), joints.end(),
+                              [](const auto& joint) { return joint.name == "j"; });
+  ASSERT_NE(j, joints.end());
+  EXPECT_NEAR(j->axis.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(j->axis.z(), 1.0, 1e-12);
 }
 
 TEST(BadUrdf, LowerLimitAboveUpper) {
