@@ -1,8 +1,6 @@
 #include "tests/server/etcd_process.h"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +12,7 @@
 #include <vector>
 
 #include "server/etcd_client.h"
+#include "tests/support/child_process.h"
 #include "tests/support/free_port.h"
 
 namespace trajopt::testing {
@@ -45,19 +44,7 @@ bool EtcdProcess::Start(std::chrono::milliseconds timeout) {
                                    "--election-timeout=100",
                                    "--logger=zap",
                                    "--log-level=warn"};
-  const int log_fd = open(log_path().c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  pid_ = fork();
-  if (pid_ == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGKILL);  // no etcd left behind by a crashed test
-    dup2(log_fd, STDOUT_FILENO);
-    dup2(log_fd, STDERR_FILENO);
-    std::vector<char*> argv;
-    for (std::string& arg : args) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  close(log_fd);
+  pid_ = StartProcess(args, log_path(), /*die_with_caller=*/true);
   const auto give_up = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < give_up) {
     auto client = etcd::Client::Connect(endpoint(), 200ms);

@@ -20,6 +20,7 @@
 
 #include "client/client.h"
 #include "tests/server/server_process.h"
+#include "tests/support/child_process.h"
 
 namespace trajopt::testing {
 namespace {
@@ -122,16 +123,7 @@ TEST_F(MetricsTest, PrometheusScrapesTheTargetAsUpAndSeesTheRequestCounterMove) 
                                          "--config.file=" + dir + "/prometheus.yml",
                                          "--storage.tsdb.path=" + dir + "/data",
                                          "--web.listen-address=127.0.0.1:" + std::to_string(port)};
-  const pid_t prometheus = fork();
-  if (prometheus == 0) {
-    freopen(log.c_str(), "w", stdout);
-    freopen(log.c_str(), "a", stderr);
-    std::vector<char*> argv;
-    for (const std::string& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
+  const pid_t prometheus = StartProcess(args, log, /*die_with_caller=*/true);
   // The first sample of `promql`, or NaN while there is none.
   auto query = [&](const std::string& promql) {
     const std::string body = HttpGet(port, "/api/v1/query?query=" + UrlEncode(promql));

@@ -1,7 +1,6 @@
 #include "tests/server/server_process.h"
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -19,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "engine/io/moveit_yaml.h"
+#include "tests/support/child_process.h"
 #include "tests/support/shared_data.h"
 
 // Last: httplib.h leaves macros behind that break Eigen headers.
@@ -42,24 +42,15 @@ ServerProcess::ServerProcess(std::vector<std::string> flags, client::ClientOptio
   grpc_port_ = FreePort();
   metrics_port_ = FreePort();
   char log_template[] = "/tmp/trajopt-server-log-XXXXXX";
-  const int log_fd = mkstemp(log_template);
+  close(mkstemp(log_template));
   log_path_ = log_template;
 
   std::vector<std::string> args = {BinDir() + "/trajopt-server",
                                    "--listen=" + listen_host + ":" + std::to_string(grpc_port_),
                                    "--metrics-listen=127.0.0.1:" + std::to_string(metrics_port_)};
   args.insert(args.end(), flags.begin(), flags.end());
-  pid_ = fork();
-  if (pid_ == 0) {
-    dup2(log_fd, STDOUT_FILENO);
-    dup2(log_fd, STDERR_FILENO);
-    std::vector<char*> argv;
-    for (std::string& arg : args) argv.push_back(arg.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  close(log_fd);
+  // Servers may be started from a test's helper threads and outlive them.
+  pid_ = StartProcess(args, log_path_, /*die_with_caller=*/false);
 
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (std::chrono::steady_clock::now() < give_up) {
