@@ -34,10 +34,8 @@ add_dependencies(server_bench trajopt-server)
 trajopt_benchmark(qp_bench SOURCES qp_bench.cc DEPS trajopt_qp)
 trajopt_benchmark(decomposition_bench SOURCES decomposition_bench.cc ../tests/collision/shelf_mesh.cc
                   DEPS trajopt_collision trajopt_kinematics)
-# The Atlas walks of the humanoid planner (paper Sec. VII-A) and their runner.
-add_library(trajopt_atlas_walks STATIC atlas_walks.cc)
-target_include_directories(trajopt_atlas_walks PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajopt_atlas_walks PUBLIC trajopt_planning PRIVATE trajopt_warnings)
+# The runner of the Atlas walks of the humanoid planner (paper Sec. VII-A);
+# their library, trajopt_atlas_walks, is client/CMakeLists.txt's (`trajopt walk --fig8`).
 add_executable(trajopt-humanoid-bench humanoid_bench.cc)
 target_compile_definitions(trajopt-humanoid-bench PRIVATE TRAJOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(trajopt-humanoid-bench PRIVATE trajopt_atlas_walks CLI11::CLI11

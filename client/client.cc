@@ -6,6 +6,7 @@
 #include <openssl/evp.h>
 #include <tinyxml2.h>
 
+#include <cmath>
 #include <random>
 
 #include "engine/io/moveit_yaml.h"
@@ -163,6 +164,45 @@ StatusOr<v1::RegisterRobotRequest> RobotRequestFromFiles(
     }
   }
   return request;
+}
+
+void ToProto(const planning::HumanoidRequest& request, const kinematics::RobotModel& model,
+             v1::PlanWalkRequest* out) {
+  v1::PlanRequest plan;
+  ToProto(request.plan, model, &plan);
+  out->set_group(plan.group());
+  out->mutable_start()->Swap(plan.mutable_start());
+  out->mutable_fixed_joints()->Swap(plan.mutable_fixed_joints());
+  out->set_num_steps(plan.num_steps());
+  out->mutable_costs()->Swap(plan.mutable_costs());
+  out->mutable_collision()->Swap(plan.mutable_collision());
+  out->mutable_sco()->Swap(plan.mutable_sco());
+  out->mutable_timing()->Swap(plan.mutable_timing());
+  if (plan.has_workspace()) out->mutable_workspace()->Swap(plan.mutable_workspace());
+  for (const planning::HumanoidPhase& phase : request.phases) {
+    v1::WalkPhase* wire = out->add_phases();
+    wire->set_name(phase.name);
+    for (const std::string& link : phase.support_links) wire->add_support_links(link);
+    for (const std::string& link : phase.final_support_links) wire->add_final_support_links(link);
+    for (const planning::PoseTarget& target : phase.targets) {
+      v1::WalkTarget* t = wire->add_targets();
+      t->set_link(target.pose.link);
+      ToProto(target.pose.X_WT, t->mutable_pose());
+      ToProto(target.pose.position_weights, t->mutable_position_weights());
+      ToProto(target.pose.rotation_weights, t->mutable_rotation_weights());
+      t->set_step(target.step);
+    }
+  }
+  out->mutable_stability_margin_m()->set_value(request.stability_margin_m);
+  const kinematics::Group* group = model.FindGroup(request.plan.group);
+  for (int k = 0; k < request.nominal_posture.size(); ++k) {
+    if (std::isnan(request.nominal_posture(k))) continue;
+    if (group != nullptr && k < static_cast<int>(group->dofs.size())) {
+      out->mutable_nominal_posture()->add_joint_names(model.dof_name(group->dofs[k]));
+    }
+    out->mutable_nominal_posture()->add_positions(request.nominal_posture(k));
+  }
+  out->set_posture_coeff(request.posture_coeff);
 }
 
 v1::Cell CellFromSpec(const io::CellSpec& spec, const std::vector<std::string>& robot_ids) {
@@ -337,7 +377,8 @@ Client::Client(const ClientOptions& options, std::shared_ptr<grpc::Channel> chan
       scenes_(v1::SceneService::NewStub(channel_)),
       planner_(v1::PlannerService::NewStub(channel_)),
       cells_(v1::CellService::NewStub(channel_)),
-      needles_(v1::NeedlePlanner::NewStub(channel_)) {
+      needles_(v1::NeedlePlanner::NewStub(channel_)),
+      walks_(v1::HumanoidPlanner::NewStub(channel_)) {
   for (const auto& replica : replicas) {
     replicas_.push_back({v1::RobotService::NewStub(replica), v1::SceneService::NewStub(replica),
                          v1::PlannerService::NewStub(replica)});
@@ -682,8 +723,13 @@ StatusOr<v1::PlanInCellResponse> Client::PlanInCell(const v1::PlanInCellRequest&
 
 StatusOr<v1::PlanNeedlesResponse> Client::PlanNeedles(const v1::PlanNeedlesRequest& request) {
   v1::PlanNeedlesResponse response;
-  TRAJOPT_RETURN_IF_ERROR(
-      FromGrpc(needles_->PlanNeedles(NewContext().get(), request, &response)));
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(needles_->PlanNeedles(NewContext().get(), request, &response)));
+  return response;
+}
+
+StatusOr<v1::PlanWalkResponse> Client::PlanWalk(const v1::PlanWalkRequest& request) {
+  v1::PlanWalkResponse response;
+  TRAJOPT_RETURN_IF_ERROR(FromGrpc(walks_->PlanWalk(NewContext().get(), request, &response)));
   return response;
 }
 

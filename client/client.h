@@ -48,7 +48,9 @@
 #include "engine/common/status.h"
 #include "engine/io/cell_file.h"
 #include "engine/kinematics/robot_model.h"
+#include "engine/planning/humanoid_planner.h"
 #include "engine/planning/planner.h"
+#include "trajopt/v1/humanoid.grpc.pb.h"
 #include "trajopt/v1/needle.grpc.pb.h"
 #include "trajopt/v1/trajopt.grpc.pb.h"
 
@@ -90,6 +92,10 @@ void ToProto(const collision::Scene& scene,
 // Names every joint, so the server checks them against its model.
 void ToProto(const planning::PlanRequest& request, const kinematics::RobotModel& model,
              v1::PlanRequest* out);
+// A walk's shared settings as ToProto of its PlanRequest, its phases and
+// posture; robot_id and the scene are the caller's.
+void ToProto(const planning::HumanoidRequest& request, const kinematics::RobotModel& model,
+             v1::PlanWalkRequest* out);
 
 // The wire cell of a cell file (engine/io/cell_file.h) whose robots are
 // registered as `robot_ids`, one per spec robot in order.
@@ -159,6 +165,8 @@ class Client {
   // Needles and channel layouts (NeedlePlanner). A stored scene the plan
   // names is not re-registered.
   StatusOr<v1::PlanNeedlesResponse> PlanNeedles(const v1::PlanNeedlesRequest& request);
+  // Statically stable humanoid walks (HumanoidPlanner), not re-registered either.
+  StatusOr<v1::PlanWalkResponse> PlanWalk(const v1::PlanWalkRequest& request);
 
   // True when the server reports SERVING for `service` ("" = the server).
   StatusOr<bool> Health(const std::string& service = "");
@@ -186,6 +194,7 @@ class Client {
   std::unique_ptr<v1::PlannerService::Stub> planner_;
   std::unique_ptr<v1::CellService::Stub> cells_;
   std::unique_ptr<v1::NeedlePlanner::Stub> needles_;
+  std::unique_ptr<v1::HumanoidPlanner::Stub> walks_;
   struct Replica {
     std::unique_ptr<v1::RobotService::Stub> robots;
     std::unique_ptr<v1::SceneService::Stub> scenes;

@@ -10,6 +10,8 @@
 //           [--package-path DIR ...] [--html FILE]
 //   trajopt [--server ADDR] cell plan CELL.yaml [--json]
 //   trajopt [--server ADDR] needle --target X,Y,Z ... [--kind ...] [--json] (needle_command.h)
+//   trajopt [--server ADDR] walk --robot URDF --srdf SRDF (--request WALK.json | --fig8)
+//           [--json] [--csv FILE] (walk_command.h)
 //   trajopt --server ADDR health
 //
 // Without --server, `plan` runs the engine in-process. With it, `plan`
@@ -40,6 +42,7 @@
 #include "client/client.h"
 #include "client/html_export.h"
 #include "client/needle_command.h"
+#include "client/walk_command.h"
 #include "engine/io/cell_loader.h"
 #include "engine/io/moveit_yaml.h"
 #include "engine/io/text_file.h"
@@ -80,7 +83,7 @@ std::string Stem(const std::string& path) { return std::filesystem::path(path).s
 
 struct PlanFlags {
   std::string robot, srdf, scene, request, planner = "trajopt-multi";
-  std::string joint_limits;  // MoveIt joint_limits.yaml; empty: none
+  std::string joint_limits;                // MoveIt joint_limits.yaml; empty: none
   std::vector<std::string> package_paths;  // where package:// URIs are looked for
   bool json = false;
   std::string html;  // --html: the standalone viewer page of the result
@@ -199,8 +202,8 @@ int PlanInProcess(const PlanFlags& flags) {
 
 // One task of `trajopt cell plan --json`: the cell format's result entry
 // (FORMAT.md section 3) plus collision_free and time_s.
-nlohmann::json CellTaskJson(const std::string& robot, const std::string& group,
-                            double start_time_s, const v1::PlanResult& result) {
+nlohmann::json CellTaskJson(const std::string& robot, const std::string& group, double start_time_s,
+                            const v1::PlanResult& result) {
   nlohmann::json task = ToJson(PlanFlags{}, result);
   for (const char* key : {"scene", "problem", "planner", "velocities", "accelerations"}) {
     task.erase(key);
@@ -363,6 +366,40 @@ int Needle(const trajopt::client::NeedleFlags& flags, trajopt::client::Client* c
   return response->success() ? 0 : 3;
 }
 
+// `walk`: on the server when `client` is set (the robot registered with a
+// floating base), else in process.
+int Walk(const trajopt::client::WalkFlags& flags, trajopt::client::Client* client) {
+  auto request = trajopt::client::WalkRequestOf(flags);
+  if (!request.ok()) return Fail(request.status());
+  if (flags.print_request) return PrintJson(*request);
+  StatusOr<v1::PlanWalkResponse> response = absl::UnknownError("not planned");
+  if (client != nullptr) {
+    auto robot_request = trajopt::client::WalkRobotRequest(flags);
+    if (!robot_request.ok()) return Fail(robot_request.status());
+    auto robot = client->RegisterRobot(*robot_request);
+    if (!robot.ok()) return Fail(robot.status());
+    request->set_robot_id(robot->robot_id());
+    response = client->PlanWalk(*request);
+  } else {
+    response = trajopt::client::PlanWalkInProcess(flags, *request);
+  }
+  if (!response.ok()) return Fail(response.status());
+  if (!flags.csv.empty()) {
+    std::FILE* file = std::fopen(flags.csv.c_str(), "w");
+    const std::string csv = trajopt::client::WalkCsv(*response);
+    if (file == nullptr || std::fwrite(csv.data(), 1, csv.size(), file) != csv.size() ||
+        std::fclose(file) != 0) {
+      return Fail(absl::UnavailableError("cannot write --csv " + flags.csv));
+    }
+  }
+  if (flags.json) {
+    if (int printed = PrintJson(*response); printed != 0) return printed;
+  } else {
+    std::cout << trajopt::client::WalkSummary(*response);
+  }
+  return response->success() ? 0 : 3;
+}
+
 // `robots list`: one line per robot (id, name, DOFs, meshes, bytes), or the
 // summaries as one JSON array.
 int ListRobots(trajopt::client::Client& client, bool json) {
@@ -519,6 +556,8 @@ int main(int argc, char** argv) {
 
   trajopt::client::NeedleFlags needle_flags;
   auto* needle = trajopt::client::AddNeedleCommand(app, &needle_flags);
+  trajopt::client::WalkFlags walk_flags;
+  auto* walk = trajopt::client::AddWalkCommand(app, &walk_flags);
 
   auto* health = app.add_subcommand("health", "ask the server's gRPC health service");
   CLI11_PARSE(app, argc, argv);
@@ -526,6 +565,7 @@ int main(int argc, char** argv) {
   if (plan->parsed() && servers.empty()) return PlanInProcess(flags);
   if (cell_plan->parsed() && servers.empty()) return CellPlanInProcess(cell_yaml, cell_json);
   if (needle->parsed() && servers.empty()) return Needle(needle_flags, nullptr);
+  if (walk->parsed() && servers.empty()) return Walk(walk_flags, nullptr);
   if (servers.empty()) {
     std::cerr << "trajopt: this command needs --server ADDR\n";
     return 2;
@@ -577,6 +617,7 @@ int main(int argc, char** argv) {
   if (plan->parsed()) return PlanRemote(**client, flags);
   if (cell_plan->parsed()) return CellPlanRemote(**client, cell_yaml, cell_json);
   if (needle->parsed()) return Needle(needle_flags, client->get());
+  if (walk->parsed()) return Walk(walk_flags, client->get());
   if (health->parsed()) {
     auto serving = (*client)->Health();
     if (!serving.ok()) return Fail(serving.status());

@@ -6,9 +6,10 @@ set(TRAJOPT_PROTO_FILES
   google/rpc/error_details.proto
   grpc/health/v1/health.proto
   trajopt/v1/trajopt.proto
-  trajopt/v1/needle.proto)
+  trajopt/v1/needle.proto
+  trajopt/v1/humanoid.proto)
 set(TRAJOPT_PROTO_GRPC_FILES trajopt/v1/trajopt.proto trajopt/v1/needle.proto
-    grpc/health/v1/health.proto)
+    trajopt/v1/humanoid.proto grpc/health/v1/health.proto)
 
 set(out ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${out})

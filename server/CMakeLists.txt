@@ -29,7 +29,7 @@ trajopt_library(trajopt_server_lib
   SOURCES status_mapping.cc convert.cc mesh_sandbox.cc registry.cc cell_store.cc durable_store.cc
           worker_pool.cc metrics.cc logging.cc services.cc server.cc tls.cc tenants.cc viewer.cc
           memory_governor.cc malformed_request.cc call_support.cc needle_convert.cc
-          needle_service.cc
+          needle_service.cc humanoid_convert.cc humanoid_service.cc
           ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc
   DEPS trajopt_proto trajopt_etcd trajopt_planning trajopt_needle trajopt_kinematics trajopt_collision
        trajopt_io

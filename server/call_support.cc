@@ -24,6 +24,40 @@ std::string RequestIdOf(const grpc::ServerContextBase& ctx, const std::string& f
   return fmt::format("req-{:08x}-{:06d}", static_cast<uint32_t>(prefix), ++counter);
 }
 
+Status Authenticate(const ServiceContext& context, const grpc::ServerContextBase& ctx,
+                    std::string* tenant) {
+  if (context.tokens == nullptr) return absl::OkStatus();
+  TRAJOPT_ASSIGN_OR_RETURN(*tenant, context.tokens->Authenticate(ctx.client_metadata()));
+  return absl::OkStatus();
+}
+
+Status AcquireTenantPlan(const ServiceContext& context, const std::string& tenant,
+                         std::optional<TenantPlanLimit::Slot>* slot) {
+  if (context.tenant_plans == nullptr) return absl::OkStatus();
+  TRAJOPT_ASSIGN_OR_RETURN(TenantPlanLimit::Slot acquired,
+                           context.tenant_plans->Acquire(tenant, context.metrics->RetryDelay()));
+  slot->emplace(std::move(acquired));
+  return absl::OkStatus();
+}
+
+Status CheckPlanLimits(const PlanLimits& limits, const sco::ScoOptions& sco,
+                       const std::function<std::string(const std::string&)>& wire_field) {
+  if (sco.time_limit > limits.max_time) {
+    const std::string field = wire_field("sco.time_limit");
+    return InvalidField(
+        field, "ABOVE_SERVER_LIMIT",
+        fmt::format("{} = {} s; this server plans for at most {} s (--max-plan-time-s)", field,
+                    sco.time_limit.count() / 1e3, limits.max_time.count() / 1e3));
+  }
+  if (sco.max_iterations > limits.max_iterations) {
+    const std::string field = wire_field("sco.max_iterations");
+    return InvalidField(field, "ABOVE_SERVER_LIMIT",
+                        fmt::format("{} = {}; this server runs at most {} (--max-plan-iterations)",
+                                    field, sco.max_iterations, limits.max_iterations));
+  }
+  return absl::OkStatus();
+}
+
 Status CheckSize(const ServiceContext& context, const google::protobuf::Message& message) {
   const auto size = static_cast<int64_t>(message.ByteSizeLong());
   if (size <= context.max_message_bytes) return absl::OkStatus();

@@ -62,18 +62,11 @@ class NeedleReactor final : public grpc::ServerUnaryReactor {
     received_ = Clock::now();
     request_id_ = RequestIdOf(*ctx, wire_->request_id());
     deadline_ = ctx->deadline();
-    if (context_.tokens != nullptr) {
-      TRAJOPT_ASSIGN_OR_RETURN(tenant_, context_.tokens->Authenticate(ctx->client_metadata()));
-    }
+    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant_));
     TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_->request_id(), "request_id"));
     TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, *wire_));
     TRAJOPT_RETURN_IF_ERROR(Prepare());
-    if (context_.tenant_plans != nullptr) {
-      TRAJOPT_ASSIGN_OR_RETURN(
-          TenantPlanLimit::Slot slot,
-          context_.tenant_plans->Acquire(tenant_, context_.metrics->RetryDelay()));
-      tenant_plan_.emplace(std::move(slot));
-    }
+    TRAJOPT_RETURN_IF_ERROR(AcquireTenantPlan(context_, tenant_, &tenant_plan_));
     return SubmitToPool(context_, [this](bool run) {
       if (run) return Run();
       Complete(ShuttingDown());

@@ -250,6 +250,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   server->planner_service_ = std::make_unique<PlannerServiceImpl>(context);
   server->cell_service_ = std::make_unique<CellServiceImpl>(context);
   server->needle_service_ = std::make_unique<NeedlePlannerServiceImpl>(context);
+  server->humanoid_service_ = std::make_unique<HumanoidPlannerServiceImpl>(context);
 
   grpc::EnableDefaultHealthCheckService(true);
   const bool reflection = options.reflection.value_or(IsLoopback(options.listen));
@@ -278,6 +279,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   builder.RegisterService(server->planner_service_.get());
   builder.RegisterService(server->cell_service_.get());
   builder.RegisterService(server->needle_service_.get());
+  builder.RegisterService(server->humanoid_service_.get());
   server->grpc_ = builder.BuildAndStart();
   if (server->grpc_ == nullptr || server->grpc_port_ == 0) {
     return WithReason(

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/common/status.h"
+#include "server/humanoid_service.h"
 #include "server/needle_service.h"
 #include "server/registry.h"
 #include "server/services.h"
@@ -122,6 +123,7 @@ class Server {
   std::unique_ptr<PlannerServiceImpl> planner_service_;
   std::unique_ptr<CellServiceImpl> cell_service_;
   std::unique_ptr<NeedlePlannerServiceImpl> needle_service_;
+  std::unique_ptr<HumanoidPlannerServiceImpl> humanoid_service_;
   std::unique_ptr<grpc::Server> grpc_;
   std::unique_ptr<httplib::Server> http_;
   std::thread http_thread_;

@@ -21,15 +21,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The caller's tenant: "" on a server without --tokens, else the one its
-// bearer token names (UNAUTHENTICATED otherwise).
-Status Authenticate(const ServiceContext& context, const grpc::ServerContextBase& ctx,
-                    std::string* tenant) {
-  if (context.tokens == nullptr) return absl::OkStatus();
-  TRAJOPT_ASSIGN_OR_RETURN(*tenant, context.tokens->Authenticate(ctx.client_metadata()));
-  return absl::OkStatus();
-}
-
 // Logs and counts one finished call and converts its status.
 grpc::Status Finish(const ServiceContext& context, const char* method,
                     const std::string& request_id, Clock::time_point start,
@@ -320,22 +311,7 @@ Status CheckPlan(const ServiceContext& context, const kinematics::RobotModel& mo
   if (Status valid = planning::ValidatePlanRequest(model, request); !valid.ok()) {
     return WithField(valid, wire_field(FieldOf(valid)));
   }
-  const PlanLimits& limits = context.plan_limits;
-  const sco::ScoOptions& sco = request.sco;
-  if (sco.time_limit > limits.max_time) {
-    const std::string field = wire_field("sco.time_limit");
-    return InvalidField(
-        field, "ABOVE_SERVER_LIMIT",
-        fmt::format("{} = {} s; this server plans for at most {} s (--max-plan-time-s)", field,
-                    sco.time_limit.count() / 1e3, limits.max_time.count() / 1e3));
-  }
-  if (sco.max_iterations > limits.max_iterations) {
-    const std::string field = wire_field("sco.max_iterations");
-    return InvalidField(field, "ABOVE_SERVER_LIMIT",
-                        fmt::format("{} = {}; this server runs at most {} (--max-plan-iterations)",
-                                    field, sco.max_iterations, limits.max_iterations));
-  }
-  return absl::OkStatus();
+  return CheckPlanLimits(context.plan_limits, request.sco, wire_field);
 }
 
 // A plan through the worker pool, as Plan, PlanStream and PlanInCell run
@@ -433,12 +409,7 @@ class PlanCall {
     TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_request_id, "request_id"));
     TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, wire));
     TRAJOPT_RETURN_IF_ERROR(Prepare());
-    if (context_.tenant_plans != nullptr) {
-      TRAJOPT_ASSIGN_OR_RETURN(
-          TenantPlanLimit::Slot slot,
-          context_.tenant_plans->Acquire(tenant_, context_.metrics->RetryDelay()));
-      tenant_plan_.emplace(std::move(slot));
-    }
+    TRAJOPT_RETURN_IF_ERROR(AcquireTenantPlan(context_, tenant_, &tenant_plan_));
     if (context_.plan_tap != nullptr) {
       tap_ = context_.plan_tap->Begin(tenant_, request_id_, method_, wire);
     }

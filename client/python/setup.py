@@ -1,5 +1,5 @@
 """The build step of trajopt-client: the gRPC stubs are generated from the
-checkout's proto/ (trajopt/v1/trajopt.proto, trajopt/v1/needle.proto and the
+checkout's proto/ (trajopt/v1/trajopt.proto, needle.proto, humanoid.proto and the
 google/rpc protos the server's errors carry) by grpc_tools.protoc into the built package, as
 trajopt_client._proto. They are never committed, so they always match the
 proto of the checkout they are built from.
@@ -21,9 +21,10 @@ from setuptools.command.build_py import build_py
 HERE = Path(__file__).resolve().parent
 # client/python/ sits two levels below the checkout's root.
 PROTO_ROOT = HERE.parent.parent / "proto"
-PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto", "google/rpc/status.proto",
-          "google/rpc/error_details.proto")
-SERVICE_PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto")
+PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto", "trajopt/v1/humanoid.proto",
+          "google/rpc/status.proto", "google/rpc/error_details.proto")
+SERVICE_PROTOS = ("trajopt/v1/trajopt.proto", "trajopt/v1/needle.proto",
+                  "trajopt/v1/humanoid.proto")
 STUB_PACKAGE = "trajopt_client._proto"
 
 
@@ -48,7 +49,7 @@ def generate_stubs(out_dir: Path) -> None:
             sys.exit(f"trajopt-client: protoc failed: {' '.join(command)}")
     # protoc writes absolute imports of the proto's own package
     # ("from trajopt.v1 import trajopt_pb2", in the services' modules and in
-    # needle_pb2, which imports trajopt.proto); inside trajopt_client they
+    # needle_pb2 and humanoid_pb2, which import trajopt.proto); inside trajopt_client they
     # must name the stub package instead.
     own = re.compile(r"^from (trajopt\.v1) import", re.MULTILINE)
     for root, _, files in os.walk(out_dir):

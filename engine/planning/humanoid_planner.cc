@@ -15,6 +15,7 @@
 #include "engine/planning/initialization.h"
 #include "engine/planning/kinematic_terms.h"
 #include "engine/planning/resolved_request.h"
+#include "engine/planning/result_timing.h"
 #include "engine/planning/trajectory_problem.h"
 
 namespace trajopt::planning {
@@ -243,6 +244,39 @@ PhaseChecks CheckPhase(const kinematics::RobotModel& model, const HumanoidPhase&
   return c;
 }
 
+// Appends a phase's motion, which starts at rest where `timed` ends, to
+// `timed` from `start_time_s`: its first point is `timed`'s last, and a point
+// no later than the one before is left out.
+void AppendPhase(const TimedPoints& phase, double start_time_s, TimedPoints* timed) {
+  const int K = static_cast<int>(phase.positions.cols());
+  const int kept = static_cast<int>(timed->time_from_start_s.size());
+  const int n = static_cast<int>(phase.time_from_start_s.size());
+  TimedPoints out;
+  out.time_from_start_s = timed->time_from_start_s;
+  out.positions.resize(kept + n, K);
+  out.velocities.resize(kept + n, K);
+  out.accelerations.resize(kept + n, K);
+  if (kept > 0) {
+    out.positions.topRows(kept) = timed->positions;
+    out.velocities.topRows(kept) = timed->velocities;
+    out.accelerations.topRows(kept) = timed->accelerations;
+  }
+  int rows = kept;
+  for (int i = 0; i < n; ++i) {
+    const double t = start_time_s + phase.time_from_start_s[i];
+    if (rows > 0 && !(t > out.time_from_start_s.back())) continue;
+    out.time_from_start_s.push_back(t);
+    out.positions.row(rows) = phase.positions.row(i);
+    out.velocities.row(rows) = phase.velocities.row(i);
+    out.accelerations.row(rows) = phase.accelerations.row(i);
+    ++rows;
+  }
+  out.positions.conservativeResize(rows, K);
+  out.velocities.conservativeResize(rows, K);
+  out.accelerations.conservativeResize(rows, K);
+  *timed = std::move(out);
+}
+
 }  // namespace
 
 Status ValidateHumanoidRequest(const kinematics::RobotModel& model,
@@ -363,6 +397,19 @@ StatusOr<HumanoidResult> PlanHumanoid(const collision::RobotGeometry& robot,
     for (const auto& tv : sco.violations) out.violations[tv.name] = tv.max_violation;
     const Eigen::MatrixXd trajectory = layout.ToMatrix(sco.x);
     for (int t = 1; t < T; ++t) rows.push_back(trajectory.row(t));
+
+    // The phase in time, from rest to rest, as Plan times its result.
+    const Clock::time_point timing_start = Clock::now();
+    PlanResult motion;
+    motion.trajectory = trajectory;
+    motion.collision_free = v.collision_free;
+    TRAJOPT_RETURN_IF_ERROR(TimeResult(robot, scene, plan, r, &motion).status());
+    out.first_point = std::max(0, static_cast<int>(result.timed.time_from_start_s.size()) - 1);
+    out.start_time_s = result.duration_s;
+    out.duration_s = motion.duration_s;
+    AppendPhase(motion.timed, result.duration_s, &result.timed);
+    result.duration_s += motion.duration_s;
+    result.timing_time += Clock::now() - timing_start;
     out.wall_time = Clock::now() - phase_wall;
     out.cpu_time = ThreadCpuTime() - phase_cpu;
     all_succeeded = out.success && sco.termination != sco::Termination::kCancelled;

@@ -57,10 +57,10 @@ inline constexpr int kMaxHumanoidPhases = 256;
 struct HumanoidRequest {
   // What every phase shares: group (with the base DOFs to walk), start (the
   // first phase's), fixed_positions, num_steps (per phase), the velocity
-  // and acceleration costs and step limits, collision and sco (its
-  // time_limit bounds each phase). Its goal, init, timing, moving and
-  // threads are not used: each phase starts stationary where the last ended
-  // and reaches its targets.
+  // and acceleration costs and step limits, collision, sco (its time_limit
+  // bounds each phase) and timing (each phase's motion in time, as Plan's).
+  // Its goal, init, moving and threads are not used: each phase starts
+  // stationary where the last ended and reaches its targets.
   PlanRequest plan;
   std::vector<HumanoidPhase> phases;
   // The COM's ground projection keeps this far inside the support polygon
@@ -106,6 +106,12 @@ struct HumanoidPhaseResult {
   std::string message;
   int iterations = 0;
   std::map<std::string, double> violations;  // term name -> largest violation
+  // Its motion in time: rows first_point to the next phase's first_point of
+  // HumanoidResult::timed (the boundary row is shared), from start_time_s
+  // for duration_s, at rest at both ends.
+  int first_point = 0;
+  double start_time_s = 0;
+  double duration_s = 0;
   std::chrono::duration<double> wall_time{0};
   std::chrono::duration<double> cpu_time{0};  // of the planning thread
 };
@@ -118,8 +124,22 @@ struct HumanoidResult {
   bool success = false;  // every phase planned and a success
   // Planned in order; planning stops after the first phase that fails.
   std::vector<HumanoidPhaseResult> phases;
+  // The planned phases' motions one after another, each timed as Plan
+  // times its result (PlanRequest::timing: the time-optimal motion along
+  // its waypoints from rest to rest, its blends validated against collision
+  // and the motion stopping at the waypoints where one would touch), so the
+  // robot rests at every phase boundary. The blends cut the waypoints'
+  // corners by at most 0.01 rad and are not re-checked for stability or
+  // the holds, which the waypoints and the segments between them are. Times are strictly increasing: a
+  // phase's first point is the last one's end, and a point the motion
+  // reaches no later than the one before (a duplicate waypoint's) is left
+  // out. With timing.control_period_s the points are that far apart within
+  // each phase, with a phase's end as a point of its own.
+  TimedPoints timed;
+  double duration_s = 0;
   std::chrono::duration<double> wall_time{0};
   std::chrono::duration<double> cpu_time{0};
+  std::chrono::duration<double> timing_time{0};  // the time parameterization, within wall_time
 };
 
 // Plans `request` for `robot` in `scene`. Bad input is

@@ -24,6 +24,11 @@ add_dependencies(hostile_input_test trajopt-server)
 add_dependencies(concurrency_test trajopt-server)
 add_dependencies(cell_service_test trajopt-server trajopt)
 add_dependencies(needle_service_test trajopt-server trajopt)
+# The Atlas walk it plans is the Fig. 8 demo's first footstep (bench/atlas_walks.h).
+trajopt_test(humanoid_service_test SOURCES humanoid_service_test.cc
+             DEPS trajopt_server_test_support trajopt_atlas_walks fmt::fmt
+                  nlohmann_json::nlohmann_json)
+add_dependencies(humanoid_service_test trajopt-server trajopt)
 
 # Debian's python3 (python3-grpcio, python3-grpc-tools), not whatever python3
 # comes first on PATH.

@@ -16,6 +16,8 @@ from trajopt_client._stubs import trajopt_pb2 as pb
 from trajopt_client.client import (CellPlan, CellRef, CellRobot, Client, JointValues, PlanOptions,
                                    PoseGoal, plan_request)
 from trajopt_client.errors import TrajoptError
+from trajopt_client.humanoid import (WalkPhase, WalkPhaseResult, WalkPlan, WalkTarget,
+                                     walk_request)
 from trajopt_client.meshes import bundle_meshes
 from trajopt_client.needles import (EntryBox, NeedleCurve, NeedleOptions, NeedlePlan,
                                     NeedleTarget, needle_request)
@@ -26,5 +28,6 @@ __all__ = [
     "Box", "Capsule", "CellPlan", "CellRef", "CellRobot", "Client", "Contact", "Cylinder", "EntryBox", "JointValues", "Mesh",
     "NeedleCurve", "NeedleOptions", "NeedlePlan", "NeedleTarget", "PlanOptions",
     "PlanResult", "Pose", "PoseGoal", "Progress", "Robot", "Scene", "SceneRef", "Shape",
-    "Sphere", "Timings", "TrajoptError", "bundle_meshes", "needle_request", "pb", "plan_request",
+    "Sphere", "Timings", "TrajoptError", "WalkPhase", "WalkPhaseResult", "WalkPlan", "WalkTarget", "bundle_meshes",
+    "needle_request", "pb", "plan_request", "walk_request",
 ]

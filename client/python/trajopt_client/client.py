@@ -10,6 +10,8 @@ import grpc
 import numpy as np
 
 from trajopt_client._files import PathLike, decode_text, read_file
+from trajopt_client._stubs import humanoid_pb2 as hpb
+from trajopt_client._stubs import humanoid_pb2_grpc as humanoid_rpc
 from trajopt_client._stubs import needle_pb2 as npb
 from trajopt_client._stubs import needle_pb2_grpc as needle_rpc
 from trajopt_client._stubs import trajopt_pb2 as pb
@@ -17,6 +19,7 @@ from trajopt_client._stubs import trajopt_pb2_grpc as rpc
 from trajopt_client.errors import TrajoptError
 from trajopt_client.meshes import bundle_meshes
 from trajopt_client.needles import EntryBox, NeedleOptions, NeedlePlan, NeedleTarget, Vector
+from trajopt_client.humanoid import WalkPhase, WalkPlan, walk_request
 from trajopt_client.needles import needle_request
 from trajopt_client.results import PlanResult, Progress, Robot
 from trajopt_client.scene import Pose, Scene, SceneRef
@@ -177,6 +180,7 @@ class Client:
         self._planner = rpc.PlannerServiceStub(self._channel)
         self._cells = rpc.CellServiceStub(self._channel)
         self._needles = needle_rpc.NeedlePlannerStub(self._channel)
+        self._walks = humanoid_rpc.HumanoidPlannerStub(self._channel)
 
     def close(self) -> None:
         """Closes the channel; calls in flight are cancelled."""
@@ -521,6 +525,46 @@ class Client:
     def plan_needles_proto(self, request: npb.PlanNeedlesRequest) -> NeedlePlan:
         """plan_needles() for a trajopt.v1.PlanNeedlesRequest built by hand."""
         return NeedlePlan.from_proto(self._call(self._needles.PlanNeedles, request))
+
+    def plan_walk(self, robot: Robot | str, group: str, start: JointValues,
+                  phases: Sequence[WalkPhase], *, scene: SceneRef | Scene | None = None,
+                  fixed_joints: Mapping[str, float] | None = None,
+                  options: PlanOptions | None = None, stability_margin_m: float | None = None,
+                  nominal_posture: Mapping[str, float] | None = None, posture_coeff: float = 0.0,
+                  request_id: str = "") -> WalkPlan:
+        """Plans a statically stable multi-phase motion of a humanoid (the
+        paper's Sec. VII-A): each phase holds its support links where it
+        starts them, keeps the centre of mass over them and reaches its
+        targets, from where the last phase ended; each is timed from rest
+        to rest and the walk comes back as one timed trajectory.
+
+        Args:
+            robot: a registered Robot (base_joint_type="floating") or its id.
+            group: the SRDF group that moves, with the base's joints.
+            start: the first phase's configuration; it must stand.
+            phases: WalkPhase, in order (at most 256).
+            scene, fixed_joints, options: as for plan(); options.num_steps
+                is per phase, options.time_limit_s bounds each phase.
+            stability_margin_m: how far inside the support polygon the
+                centre of mass stays (None: 0.02).
+            nominal_posture, posture_coeff: posture_coeff * the squared
+                distance of the named joints from these values at every
+                waypoint (keeps knees bent).
+            request_id: echoed in logs and the result; "": the server makes one.
+
+        Returns:
+            A WalkPlan with numpy arrays; a phase that fails is
+            success=False, not an exception (planning stops after it).
+        """
+        plan = plan_request(robot, group, start, start, scene=scene, fixed_joints=fixed_joints,
+                            options=options, request_id=request_id)
+        return self.plan_walk_proto(walk_request(
+            plan, phases, stability_margin_m=stability_margin_m,
+            nominal_posture=nominal_posture, posture_coeff=posture_coeff))
+
+    def plan_walk_proto(self, request: hpb.PlanWalkRequest) -> WalkPlan:
+        """plan_walk() for a trajopt.v1.PlanWalkRequest built by hand."""
+        return WalkPlan.from_proto(self._call(self._walks.PlanWalk, request))
 
 
 def _progress_bar(total: int | None) -> Any:
