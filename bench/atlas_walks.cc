@@ -115,11 +115,10 @@ AtlasWalk Build(const RobotModel& m, std::string name, const Layout& w) {
   // the box shrinks by half, not to a tenth, after a rejected step.
   plan.sco.trust_shrink = 0.5;
   // Collision at the waypoints, 2.5 cm clear, and the validator's swept
-  // check of the motion between them. The swept term stalls the whole-body
-  // optimizer: its arc bound is not linearized and a face contact's gradient
-  // goes to the wrong waypoint (tests/planning/term_gradient_test.cc skips
-  // both as known bugs); with it 18 of these 50 walks succeeded, without it
-  // 48 (44 at the default 1 cm).
+  // check of the motion between them. The swept term still stalls the
+  // whole-body optimizer: with it 30 of these 50 walks succeed (18 before its
+  // arc-bound and face-contact gradients were fixed), without it 47 (44 at
+  // the default 1 cm).
   plan.collision.continuous = false;
   plan.collision.safety_margin_m = 0.025;
   // Under a beam the posture the robot keeps to is a crouch: the top of the
