@@ -4,6 +4,7 @@
 # ThreadSanitizer, then every fuzzer for a short run. Installs the Debian
 # packages it needs first (deploy/install-deps.sh).
 #   build-test/: Debug (libraries -O1, executables -O0, -g1), ASan + UBSan
+#                (less TRAJOPT_NO_SANITIZE's checks; generated code uninstrumented)
 #   build-release/: Release with the tests, compiled only (users build
 #                   Release; the tests need not run twice)
 #   build-tsan/: the same with TSan, collision_test and planner_test only
