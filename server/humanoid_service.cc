@@ -26,39 +26,17 @@ google::protobuf::Duration Elapsed(Clock::time_point from, Clock::time_point to)
       std::chrono::duration_cast<std::chrono::nanoseconds>(to - from).count());
 }
 
-// One PlanWalk call from admission to its answer. Complete() finishes the
-// RPC, after which gRPC may delete the reactor at any time.
-class WalkReactor final : public grpc::ServerUnaryReactor {
+// One PlanWalk call from admission to its answer.
+class WalkReactor final : public PoolCallReactor<v1::PlanWalkRequest, v1::PlanWalkResponse> {
  public:
   WalkReactor(const ServiceContext& context, const v1::PlanWalkRequest* request,
               v1::PlanWalkResponse* response)
-      : context_(context), wire_(request), response_(response) {}
-
-  void Start(grpc::CallbackServerContext* ctx) {
-    if (Status submitted = Submit(ctx); !submitted.ok()) Complete(submitted);
-  }
-  void OnCancel() override { cancelled_ = true; }
-  void OnDone() override { delete this; }
+      : PoolCallReactor(context, "PlanWalk", request, response) {}
 
  private:
-  Status Submit(grpc::CallbackServerContext* ctx) {
-    received_ = Clock::now();
-    request_id_ = RequestIdOf(*ctx, wire_->request_id());
-    deadline_ = ctx->deadline();
-    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant_));
-    TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_->request_id(), "request_id"));
-    TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, *wire_));
-    TRAJOPT_RETURN_IF_ERROR(Prepare());
-    TRAJOPT_RETURN_IF_ERROR(AcquireTenantPlan(context_, tenant_, &tenant_plan_));
-    return SubmitToPool(context_, [this](bool run) {
-      if (run) return Run();
-      Complete(ShuttingDown());
-    });
-  }
-
   // On the gRPC thread: the robot, the scene's source, the walk converted
   // and validated, and its memory admitted.
-  Status Prepare() {
+  Status Prepare() override {
     TRAJOPT_ASSIGN_OR_RETURN(robot_, context_.robots->Get(tenant_, wire_->robot_id(), "robot_id"));
     int64_t obstacles = 0;
     switch (wire_->scene_source_case()) {
@@ -96,7 +74,7 @@ class WalkReactor final : public grpc::ServerUnaryReactor {
   }
 
   // On a worker: the walk within the call's deadline and --max-plan-time-s.
-  void Run() {
+  void Run() override {
     const auto dequeued = Clock::now();
     context_.metrics->ObserveQueueWait(std::chrono::duration<double>(dequeued - received_).count());
     if (cancelled_) return Complete(StoppedStatus(deadline_));
@@ -146,41 +124,18 @@ class WalkReactor final : public grpc::ServerUnaryReactor {
     return planning::PreparedScene::Build(scene);
   }
 
-  void Complete(const Status& status) {
-    tenant_plan_.reset();  // free before the answer leaves
-    memory_.reset();
-    if (!status.ok()) response_->Clear();
-    RequestLog entry;
-    entry.request_id = request_id_;
-    entry.method = "PlanWalk";
-    entry.tenant = tenant_;
-    entry.robot_id = wire_->robot_id();
-    entry.duration = Clock::now() - received_;
-    entry.code = CodeName(status.code());
-    if (!status.ok()) {
-      entry.reason = ReasonOrDefault(status);
-    } else if (response_->phases_size() > 0) {
-      const v1::WalkPhaseResult& last = response_->phases(response_->phases_size() - 1);
-      entry.termination = v1::Termination_Name(last.termination());
-      entry.iterations = 0;
-      for (const v1::WalkPhaseResult& phase : response_->phases()) {
-        entry.iterations += phase.iteration_count();
-      }
+  void Describe(bool answered, RequestLog* entry) const override {
+    entry->robot_id = wire_->robot_id();
+    if (!answered || response_->phases_size() == 0) return;
+    const v1::WalkPhaseResult& last = response_->phases(response_->phases_size() - 1);
+    entry->termination = v1::Termination_Name(last.termination());
+    entry->iterations = 0;
+    for (const v1::WalkPhaseResult& phase : response_->phases()) {
+      entry->iterations += phase.iteration_count();
     }
-    LogRequest(entry);
-    context_.metrics->CountRequest(entry.method, entry.code);
-    Finish(ToGrpcStatus(status));
   }
+  void Release() override { memory_.reset(); }
 
-  const ServiceContext& context_;
-  const v1::PlanWalkRequest* wire_;
-  v1::PlanWalkResponse* response_;
-  Clock::time_point received_;
-  std::chrono::system_clock::time_point deadline_;
-  std::string request_id_;
-  std::string tenant_;  // "" without --tokens
-  std::atomic<bool> cancelled_{false};
-  std::optional<TenantPlanLimit::Slot> tenant_plan_;
   std::optional<MemoryGovernor::Slot> memory_;
   std::shared_ptr<const RegisteredRobot> robot_;
   std::shared_ptr<const StoredScene> stored_;
@@ -190,8 +145,8 @@ class WalkReactor final : public grpc::ServerUnaryReactor {
 }  // namespace
 
 grpc::ServerUnaryReactor* HumanoidPlannerServiceImpl::PlanWalk(grpc::CallbackServerContext* ctx,
-                                                              const v1::PlanWalkRequest* request,
-                                                              v1::PlanWalkResponse* response) {
+                                                               const v1::PlanWalkRequest* request,
+                                                               v1::PlanWalkResponse* response) {
   auto* reactor = new WalkReactor(context_, request, response);
   reactor->Start(ctx);
   return reactor;

@@ -43,38 +43,17 @@ Status AboveLimit(const std::string& field, int value, int limit) {
                       fmt::format("{} = {}; this server takes at most {}", field, value, limit));
 }
 
-// One PlanNeedles call from admission to its answer. Complete() finishes the
-// RPC, after which gRPC may delete the reactor at any time.
-class NeedleReactor final : public grpc::ServerUnaryReactor {
+// One PlanNeedles call from admission to its answer.
+class NeedleReactor final
+    : public PoolCallReactor<v1::PlanNeedlesRequest, v1::PlanNeedlesResponse> {
  public:
   NeedleReactor(const ServiceContext& context, const v1::PlanNeedlesRequest* request,
                 v1::PlanNeedlesResponse* response)
-      : context_(context), wire_(request), response_(response) {}
-
-  void Start(grpc::CallbackServerContext* ctx) {
-    if (Status submitted = Submit(ctx); !submitted.ok()) Complete(submitted);
-  }
-  void OnCancel() override { cancelled_ = true; }
-  void OnDone() override { delete this; }
+      : PoolCallReactor(context, "PlanNeedles", request, response) {}
 
  private:
-  Status Submit(grpc::CallbackServerContext* ctx) {
-    received_ = Clock::now();
-    request_id_ = RequestIdOf(*ctx, wire_->request_id());
-    deadline_ = ctx->deadline();
-    TRAJOPT_RETURN_IF_ERROR(Authenticate(context_, *ctx, &tenant_));
-    TRAJOPT_RETURN_IF_ERROR(CheckIdLength(wire_->request_id(), "request_id"));
-    TRAJOPT_RETURN_IF_ERROR(CheckSize(context_, *wire_));
-    TRAJOPT_RETURN_IF_ERROR(Prepare());
-    TRAJOPT_RETURN_IF_ERROR(AcquireTenantPlan(context_, tenant_, &tenant_plan_));
-    return SubmitToPool(context_, [this](bool run) {
-      if (run) return Run();
-      Complete(ShuttingDown());
-    });
-  }
-
   // On the gRPC thread: what can be checked without building a scene.
-  Status Prepare() {
+  Status Prepare() override {
     switch (wire_->obstacles_case()) {
       case v1::PlanNeedlesRequest::kScene: {
         TRAJOPT_ASSIGN_OR_RETURN(stored_, context_.scenes->Get(tenant_, wire_->scene().scene_id(),
@@ -104,7 +83,7 @@ class NeedleReactor final : public grpc::ServerUnaryReactor {
   }
 
   // On a worker: the plan within the call's deadline and --max-plan-time-s.
-  void Run() {
+  void Run() override {
     const auto dequeued = Clock::now();
     context_.metrics->ObserveQueueWait(std::chrono::duration<double>(dequeued - received_).count());
     if (cancelled_) return Complete(StoppedStatus(deadline_));
@@ -165,35 +144,12 @@ class NeedleReactor final : public grpc::ServerUnaryReactor {
     return needle::PrepareScene(std::move(scene));
   }
 
-  void Complete(const Status& status) {
-    tenant_plan_.reset();  // free before the answer leaves
-    if (!status.ok()) response_->Clear();
-    RequestLog entry;
-    entry.request_id = request_id_;
-    entry.method = "PlanNeedles";
-    entry.tenant = tenant_;
-    entry.duration = Clock::now() - received_;
-    entry.code = CodeName(status.code());
-    if (!status.ok()) {
-      entry.reason = ReasonOrDefault(status);
-    } else {
-      entry.termination = v1::Termination_Name(response_->termination());
-      entry.iterations = response_->iteration_count();
-    }
-    LogRequest(entry);
-    context_.metrics->CountRequest(entry.method, entry.code);
-    Finish(ToGrpcStatus(status));
+  void Describe(bool answered, RequestLog* entry) const override {
+    if (!answered) return;
+    entry->termination = v1::Termination_Name(response_->termination());
+    entry->iterations = response_->iteration_count();
   }
 
-  const ServiceContext& context_;
-  const v1::PlanNeedlesRequest* wire_;
-  v1::PlanNeedlesResponse* response_;
-  Clock::time_point received_;
-  std::chrono::system_clock::time_point deadline_;
-  std::string request_id_;
-  std::string tenant_;  // "" without --tokens
-  std::atomic<bool> cancelled_{false};
-  std::optional<TenantPlanLimit::Slot> tenant_plan_;
   std::shared_ptr<const StoredScene> stored_;
   std::optional<BuiltinNeedleObstacles> builtin_;
   NeedleProblem problem_;
