@@ -196,10 +196,12 @@ wait
 
 # The first frame of a finding's stack outside the sanitizer runtimes,
 # libFuzzer and glibc (abort, raise and the like): where it happened.
+# One awk reading the log itself: a pipeline cut short by head -1 ended its
+# writers with SIGPIPE, which pipefail and set -e turned into the script's
+# exit (status 141) before any summary when a stack was long.
 culprit() {
-  grep -E '^ +#[0-9]+ 0x' "$1" |
-    grep -v -E '__(sanitizer|asan|lsan|ubsan|interceptor)|fuzzer::|in operator (new|delete)' |
-    grep -v -E 'libc\.so|(nptl|stdlib|signal|sysdeps|csu)/' | head -1
+  awk '/^ +#[0-9]+ 0x/ && !/__(sanitizer|asan|lsan|ubsan|interceptor)|fuzzer::|in operator (new|delete)/ &&
+       !/libc\.so|(nptl|stdlib|signal|sysdeps|csu)\// { print; exit }' "$1"
 }
 
 # Executions: the last "#N" progress or DONE line of each libFuzzer run.
@@ -220,7 +222,7 @@ for fuzzer in "${fuzzers[@]}"; do
     execs=$((execs + $(sed -nE 's/^#([0-9]+).*/\1/p' <<<"$last" | grep . || echo 0)))
     rate=$(sed -nE 's/.*exec\/s: ([0-9]+).*/\1/p' <<<"$last")
     cov=$(sed -nE 's/.* cov: ([0-9]+).*/\1/p' <<<"$last")
-    input=$(sed -nE 's/.*Test unit written to (.*)$/\1/p' "$log" | head -1)
+    input=$(sed -nE '/Test unit written to /{s/.*Test unit written to (.*)$/\1/p;q}' "$log")
     [ -n "$input" ] || continue
     count=$((count + 1))
     what=$(grep -m1 -E 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|FUZZ INVARIANT' \
