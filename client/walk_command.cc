@@ -47,20 +47,12 @@ StatusOr<v1::PlanWalkRequest> ReadWalkRequest(const std::string& path) {
 
 // An inline scene in the world frame, as the server's registry poses it.
 StatusOr<collision::Scene> InlineScene(const v1::PlanWalkRequest& request) {
-  collision::Scene scene;
-  if (!request.has_inline_scene()) return scene;
+  if (!request.has_inline_scene()) return collision::Scene{};
   const v1::Scene& wire = request.inline_scene();
   if (!wire.frame().robot_id().empty() || !wire.frame().link().empty()) {
     return absl::InvalidArgumentError("an inline scene in a robot link's frame needs --server");
   }
-  for (int i = 0; i < wire.objects_size(); ++i) {
-    TRAJOPT_ASSIGN_OR_RETURN(
-        collision::SceneObject object,
-        server::FromProto(wire.objects(i), Eigen::Isometry3d::Identity(),
-                          fmt::format("inline_scene.objects[{}]", i)));
-    scene.objects.push_back(std::move(object));
-  }
-  return scene;
+  return server::SceneFromProto(wire.objects(), Eigen::Isometry3d::Identity(), "inline_scene.");
 }
 
 }  // namespace
@@ -146,24 +138,25 @@ StatusOr<v1::PlanWalkResponse> PlanWalkInProcess(const WalkFlags& flags,
 }
 
 std::string WalkSummary(const v1::PlanWalkResponse& response) {
-  std::string text = fmt::format("{:<20} {:>7} {:>9} {:>7} {:>10} {:>11} {:>10} {:>5} {:>8} "
-                                 "{:>8} {:>8}  {}\n",
-                                 "phase", "success", "coll_free", "limits", "hold_mm", "depth_mm",
-                                 "target", "iters", "plan_s", "start_s", "dur_s", "termination");
+  std::string text = fmt::format(
+      "{:<20} {:>7} {:>9} {:>7} {:>10} {:>11} {:>10} {:>5} {:>8} "
+      "{:>8} {:>8}  {}\n",
+      "phase", "success", "coll_free", "limits", "hold_mm", "depth_mm", "target", "iters", "plan_s",
+      "start_s", "dur_s", "termination");
   for (const v1::WalkPhaseResult& p : response.phases()) {
     text += fmt::format(
         "{:<20} {:>7} {:>9} {:>7} {:>10.3f} {:>11.2f} {:>10.2e} {:>5} {:>8.3f} {:>8.3f} {:>8.3f}  "
         "{}\n",
         p.name(), p.success() ? "yes" : "no", p.collision_free() ? "yes" : "no",
-        p.within_limits() ? "yes" : "no", p.hold_error_m() * 1e3,
-        p.min_stability_depth_m() * 1e3, p.target_error(), p.iteration_count(),
-        Seconds(p.wall_time()), Seconds(p.start_time()), Seconds(p.duration()),
-        v1::Termination_Name(p.termination()));
+        p.within_limits() ? "yes" : "no", p.hold_error_m() * 1e3, p.min_stability_depth_m() * 1e3,
+        p.target_error(), p.iteration_count(), Seconds(p.wall_time()), Seconds(p.start_time()),
+        Seconds(p.duration()), v1::Termination_Name(p.termination()));
   }
-  text += fmt::format("success: {}  phases: {}  points: {}  duration_s: {:.3f}  plan_time_s: {:.3f}\n",
-                      response.success() ? "yes" : "no", response.phases_size(),
-                      response.trajectory().points_size(), Seconds(response.duration()),
-                      Seconds(response.timings().total_time()));
+  text +=
+      fmt::format("success: {}  phases: {}  points: {}  duration_s: {:.3f}  plan_time_s: {:.3f}\n",
+                  response.success() ? "yes" : "no", response.phases_size(),
+                  response.trajectory().points_size(), Seconds(response.duration()),
+                  Seconds(response.timings().total_time()));
   return text;
 }
 

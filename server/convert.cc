@@ -418,6 +418,20 @@ StatusOr<Eigen::Isometry3d> FromProto(const v1::Pose& pose, std::string_view fie
   return X;
 }
 
+StatusOr<collision::Scene> SceneFromProto(
+    const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
+    const Eigen::Isometry3d& X_WF, std::string_view field) {
+  collision::Scene scene;
+  for (int i = 0; i < objects.size(); ++i) {
+    TRAJOPT_ASSIGN_OR_RETURN(collision::SceneObject object,
+                             FromProto(objects[i], X_WF, fmt::format("{}objects[{}]", field, i)));
+    scene.objects.push_back(std::move(object));
+  }
+  Status valid = collision::ValidateScene(scene);
+  if (!valid.ok()) return WithField(valid, fmt::format("{}objects", field));
+  return scene;
+}
+
 StatusOr<collision::SceneObject> FromProto(const v1::SceneObject& object,
                                            const Eigen::Isometry3d& X_WF, std::string_view field) {
   collision::SceneObject out;

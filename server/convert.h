@@ -29,6 +29,12 @@ StatusOr<Eigen::Isometry3d> FromProto(const v1::Pose& pose, std::string_view fie
 StatusOr<collision::SceneObject> FromProto(const v1::SceneObject& object,
                                            const Eigen::Isometry3d& X_WF, std::string_view field);
 
+// A scene's objects posed by X_WF, checked as a whole (collision::ValidateScene:
+// duplicate ids and the like); `field` prefixes error fields ("scene.").
+StatusOr<collision::Scene> SceneFromProto(
+    const google::protobuf::RepeatedPtrField<v1::SceneObject>& objects,
+    const Eigen::Isometry3d& X_WF, std::string_view field);
+
 // The planning problem without the scene: what only the wire form can get
 // wrong, such as joint names checked against `model` (UNKNOWN_GROUP,
 // UNKNOWN_JOINT, MISSING_JOINT, DUPLICATE_JOINT, JOINT_COUNT_MISMATCH) and

@@ -420,15 +420,7 @@ StatusOr<collision::Scene> SceneRegistry::ToWorld(
         frame_field + ".robot_id", "MISSING_ROBOT",
         fmt::format("{}.link = '{}' needs the robot_id it belongs to", frame_field, frame.link()));
   }
-  collision::Scene scene;
-  for (int i = 0; i < objects.size(); ++i) {
-    TRAJOPT_ASSIGN_OR_RETURN(collision::SceneObject object,
-                             FromProto(objects[i], X_WF, fmt::format("{}objects[{}]", field, i)));
-    scene.objects.push_back(std::move(object));
-  }
-  Status valid = collision::ValidateScene(scene);
-  if (!valid.ok()) return WithField(valid, fmt::format("{}objects", field));
-  return scene;
+  return SceneFromProto(objects, X_WF, field);
 }
 
 StatusOr<std::shared_ptr<const StoredScene>> SceneRegistry::Create(std::string_view tenant,
